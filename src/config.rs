@@ -1,0 +1,271 @@
+//! Scene files (TOML): the raw, serde-parsed form and its conversion into a validated run.
+//!
+//! Parse, then validate: `SceneFile` mirrors the file; `SceneFile::into_run` checks every value
+//! and builds the engine's `Scene` with the run and observation settings. Errors name the key.
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{Floor, Lateral, RestitutionLaw, Scene, SceneError, Species, Vertical};
+use crate::observe::ObservablesSpec;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Free text naming the scene.
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(rename = "box")]
+    pub box_: BoxSpec,
+    /// Gravitational acceleration g (along -z).
+    pub gravity: f64,
+    #[serde(default)]
+    pub base: BaseSpec,
+    pub species: Vec<SpeciesSpec>,
+    pub restitution: RestitutionSpec,
+    #[serde(default)]
+    pub init: InitSpec,
+    pub run: RunSpec,
+    #[serde(default)]
+    pub observe: Option<ObservablesSpec>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    pub lx: f64,
+    pub lz: f64,
+    /// "fixed" (elastic side walls, the default) or "periodic".
+    #[serde(default = "default_lateral")]
+    pub lateral: Lateral,
+}
+
+fn default_lateral() -> Lateral {
+    Lateral::Fixed
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BaseKind {
+    /// A sinusoidally vibrating base (amplitude 0 is a fixed floor).
+    Vibrating,
+    /// A fixed floor that re-emits disks from a Maxwellian of `temperature`.
+    Thermal,
+    /// No floor and no lid: periodic in z (needs gravity = 0).
+    Periodic,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaseSpec {
+    #[serde(default = "default_base_kind")]
+    pub kind: BaseKind,
+    #[serde(default)]
+    pub amplitude: f64,
+    #[serde(default)]
+    pub omega: f64,
+    #[serde(default)]
+    pub phase: f64,
+    /// Restitution of disk-base collisions in the base's frame.
+    #[serde(default = "one")]
+    pub restitution: f64,
+    /// Temperature of a thermal base.
+    #[serde(default)]
+    pub temperature: Option<f64>,
+}
+
+impl Default for BaseSpec {
+    fn default() -> Self {
+        BaseSpec { kind: BaseKind::Vibrating, amplitude: 0.0, omega: 0.0, phase: 0.0, restitution: 1.0, temperature: None }
+    }
+}
+
+fn default_base_kind() -> BaseKind {
+    BaseKind::Vibrating
+}
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeciesSpec {
+    #[serde(default = "one")]
+    pub diameter: f64,
+    #[serde(default = "one")]
+    pub mass: f64,
+    pub count: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LawKind {
+    /// alpha(V_n) = 1 - (1 - r)(|V_n|/v0)^(3/4) below v0 (the paper's law; the default).
+    Velocity,
+    /// alpha = r.
+    Constant,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RestitutionSpec {
+    pub r11: f64,
+    #[serde(default)]
+    pub r22: Option<f64>,
+    /// Defaults to (r11 + r22) / 2.
+    #[serde(default)]
+    pub r12: Option<f64>,
+    #[serde(default = "default_law")]
+    pub law: LawKind,
+    /// v0 of the velocity-dependent law; default sqrt(g sigma_ij).
+    #[serde(default)]
+    pub v0: Option<f64>,
+    /// TC cut-off time; absent disables it.
+    #[serde(default)]
+    pub tc: Option<f64>,
+}
+
+fn default_law() -> LawKind {
+    LawKind::Velocity
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitSpec {
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Temperature of the initial Maxwellian (per species, T = m <v^2>/2 in 2D).
+    #[serde(default = "one")]
+    pub temperature: f64,
+}
+
+impl Default for InitSpec {
+    fn default() -> Self {
+        InitSpec { seed: default_seed(), temperature: 1.0 }
+    }
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Simulated time to run.
+    pub t_end: f64,
+    /// Length of an epoch (all disks synchronised and the queue rebuilt at each boundary).
+    #[serde(default = "one")]
+    pub epoch: f64,
+    /// Verify after every event that no overlap exceeds the tolerance (slow).
+    #[serde(default)]
+    pub check: bool,
+}
+
+/// A scene file checked and turned into what a run needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunConfig {
+    pub name: String,
+    pub scene: Scene,
+    pub seed: u64,
+    pub temperature: f64,
+    pub t_end: f64,
+    pub epoch: f64,
+    pub check: bool,
+    pub observe: Option<ObservablesSpec>,
+}
+
+impl SceneFile {
+    /// Parses TOML text; errors carry line and column.
+    pub fn parse(text: &str) -> Result<SceneFile, toml::de::Error> {
+        toml::from_str(text)
+    }
+
+    /// Builds the engine scene from the file's values (without run settings).
+    pub fn scene(&self) -> Result<Scene, SceneError> {
+        let ns = self.species.len();
+        if ns == 0 || ns > 2 {
+            return Err(SceneError::Invalid(format!("[[species]] must appear once or twice, not {ns} times")));
+        }
+        let r11 = self.restitution.r11;
+        let restitution = if ns == 1 {
+            if self.restitution.r22.is_some() || self.restitution.r12.is_some() {
+                return Err(SceneError::Invalid("`restitution.r22` and `r12` need a second [[species]]".into()));
+            }
+            vec![r11]
+        } else {
+            let r22 = self
+                .restitution
+                .r22
+                .ok_or_else(|| SceneError::Invalid("`restitution.r22` is required with two species".into()))?;
+            let r12 = self.restitution.r12.unwrap_or((r11 + r22) / 2.0);
+            vec![r11, r12, r12, r22]
+        };
+        let vertical = match self.base.kind {
+            BaseKind::Periodic => Vertical::Periodic,
+            BaseKind::Vibrating => Vertical::Walled {
+                floor: Floor::Vibrating {
+                    amplitude: self.base.amplitude,
+                    omega: self.base.omega,
+                    phase: self.base.phase,
+                    restitution: self.base.restitution,
+                },
+            },
+            BaseKind::Thermal => Vertical::Walled {
+                floor: Floor::Thermal {
+                    temperature: self.base.temperature.ok_or_else(|| {
+                        SceneError::Invalid("`base.temperature` is required for a thermal base".into())
+                    })?,
+                },
+            },
+        };
+        let scene = Scene {
+            lx: self.box_.lx,
+            lz: self.box_.lz,
+            gravity: self.gravity,
+            species: self.species.iter().map(|s| Species { diameter: s.diameter, mass: s.mass }).collect(),
+            counts: self.species.iter().map(|s| s.count).collect(),
+            restitution,
+            law: match self.restitution.law {
+                LawKind::Constant => RestitutionLaw::Constant,
+                LawKind::Velocity => RestitutionLaw::VelocityDependent { v0: self.restitution.v0 },
+            },
+            tc: self.restitution.tc,
+            lateral: self.box_.lateral,
+            vertical,
+        };
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Checks everything and returns the run configuration.
+    pub fn into_run(self) -> Result<RunConfig, SceneError> {
+        let scene = self.scene()?;
+        let oor = |key: &str, value: f64, allowed: &str| SceneError::OutOfRange {
+            key: key.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        if !(self.run.t_end.is_finite() && self.run.t_end >= 0.0) {
+            return Err(oor("run.t_end", self.run.t_end, "a finite number >= 0"));
+        }
+        if !(self.run.epoch.is_finite() && self.run.epoch > 0.0) {
+            return Err(oor("run.epoch", self.run.epoch, "a finite number > 0"));
+        }
+        if !(self.init.temperature.is_finite() && self.init.temperature >= 0.0) {
+            return Err(oor("init.temperature", self.init.temperature, "a finite number >= 0"));
+        }
+        if let Some(obs) = &self.observe {
+            crate::observe::validate_spec(obs, self.run.t_end)?;
+        }
+        Ok(RunConfig {
+            name: self.name.clone().unwrap_or_else(|| "scene".into()),
+            scene,
+            seed: self.init.seed,
+            temperature: self.init.temperature,
+            t_end: self.run.t_end,
+            epoch: self.run.epoch,
+            check: self.run.check,
+            observe: self.observe,
+        })
+    }
+}

@@ -1,0 +1,45 @@
+//! The one door through which measurements see a run: snapshots of all disks at a common instant.
+//!
+//! The engine never moves its stored disks to take a snapshot; it extrapolates them into a
+//! separate buffer, so a run's trajectory is the same bits whether or not anything is measured.
+
+use super::accounts::Accounts;
+
+/// All disks at one instant `time` (global simulated time).
+pub struct Snapshot<'a> {
+    pub time: f64,
+    pub x: &'a [f64],
+    pub z: &'a [f64],
+    pub vx: &'a [f64],
+    pub vz: &'a [f64],
+    /// Species index (0 or 1) of each disk.
+    pub species: &'a [u8],
+    /// Mass of each species.
+    pub masses: &'a [f64],
+    /// Height of the floor at `time` (0 for a fixed or thermal floor, or a periodic box).
+    pub floor_z: f64,
+    /// Totals at `time`.
+    pub accounts: &'a Accounts,
+    /// Events processed since the start of the run (not of the state).
+    pub events: u64,
+}
+
+/// Something that takes snapshots during a run.
+pub trait Observer {
+    /// Global time of the next snapshot wanted; `f64::INFINITY` when none.
+    fn next_sample(&self) -> f64;
+    /// Called with the disks at exactly `next_sample()`.
+    fn sample(&mut self, snapshot: &Snapshot<'_>);
+}
+
+/// Measures nothing: the event loop compiled with it pays nothing for measurement.
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    #[inline(always)]
+    fn next_sample(&self) -> f64 {
+        f64::INFINITY
+    }
+    #[inline(always)]
+    fn sample(&mut self, _: &Snapshot<'_>) {}
+}

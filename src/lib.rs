@@ -1,0 +1,9 @@
+//! `sweep`: event-driven molecular dynamics of vibrated granular gases, their measurements, and
+//! parameter sweeps over the convection phase diagram.
+//!
+//! See ARCHITECTURE.md for the code map and the invariants.
+
+pub mod config;
+pub mod engine;
+pub mod observe;
+pub mod params;

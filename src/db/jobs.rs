@@ -1,0 +1,611 @@
+//! The life of a job in the database: planned (pending), claimed (running, with an owner and a
+//! lease the owner renews), checkpointed, and finished (done, failed or interrupted).
+//!
+//! Claiming is one `BEGIN IMMEDIATE; UPDATE ... RETURNING` transaction, so two processes never
+//! claim one job; every later write checks `owner` and `status = 'running'` in its transaction.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use rusqlite::types::Value;
+use rusqlite::{params, params_from_iter, OptionalExtension, TransactionBehavior};
+
+use super::{code_version, hostname, now, Db, DbError};
+use crate::config::{BaseKind, LawKind, SceneFile};
+use crate::engine::Lateral;
+use crate::plan::{Plan, PlannedJob};
+
+/// What `insert_plan` did.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InsertReport {
+    pub sweep_id: i64,
+    /// Whether this file content was planned for the first time.
+    pub new_sweep: bool,
+    pub new_jobs: usize,
+    pub existing_jobs: usize,
+}
+
+/// A job this process has claimed.
+#[derive(Clone, Debug)]
+pub struct Claimed {
+    pub id: i64,
+    pub key: String,
+    pub seed: u64,
+    /// The complete scene file of the job.
+    pub scene: SceneFile,
+    pub checkpoint_id: Option<i64>,
+    pub prev_job_id: Option<i64>,
+    pub n2: usize,
+    pub attempts: i64,
+    pub t_end: f64,
+    /// `R = .., F_r = .., K = .., chi = ..` for progress lines and logs.
+    pub label: String,
+}
+
+/// Where a claimed job starts, as stored bytes.
+#[derive(Clone, Debug)]
+pub enum StartBlob {
+    Fresh,
+    /// The previous chain step's final state; `relabel` is the new N_2 when chi changed.
+    FromState { state: Vec<u8>, relabel: Option<usize> },
+    /// The job's own latest checkpoint.
+    Resume { checkpoint: Vec<u8>, state_id: i64 },
+}
+
+/// A finished run, ready to be written in one transaction.
+#[derive(Clone, Debug, Default)]
+pub struct Finished {
+    pub phi: Option<f64>,
+    pub phi_err: Option<f64>,
+    pub phi_abs: Option<f64>,
+    pub rolls: Option<i64>,
+    pub convergence_json: Option<String>,
+    pub temperature: Option<f64>,
+    pub kinetic: Option<f64>,
+    pub potential: Option<f64>,
+    pub injected: Option<f64>,
+    pub dissipated: Option<f64>,
+    pub drift_rel: Option<f64>,
+    pub collisions: Option<i64>,
+    pub events: Option<i64>,
+    pub collisions_per_s: Option<f64>,
+    pub wall_s: Option<f64>,
+    pub max_overlap: Option<f64>,
+    pub summary_json: String,
+    pub fields_json: Option<String>,
+    pub phi_series_json: Option<String>,
+    pub series_json: Option<String>,
+    pub final_state: Vec<u8>,
+    pub final_time: f64,
+}
+
+/// What `reclaim` returned to pending.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ReclaimReport {
+    /// Running jobs whose owner on this host is gone.
+    pub dead_owner: usize,
+    /// Running jobs whose lease expired.
+    pub expired: usize,
+    pub interrupted: usize,
+    pub failed: usize,
+}
+
+const JOB_COLUMNS: &str = "job_key, seed, chain_id, chain_pos, prev_job_id, n, n1, n2, lx, lz, lateral, \
+    gravity, base_kind, amplitude, omega, phase, base_restitution, base_temperature, sigma1, mass1, \
+    sigma2, mass2, r11, r22, r12, law, v0, tc, temperature0, t_end, epoch, window_t1, window_t2, \
+    req_R, req_F_r, req_K, req_chi, R, F_r, K, chi, n_layers, r_eff, R_eff, config_json, created_at";
+
+fn real(x: f64) -> Value {
+    if x.is_finite() {
+        Value::Real(x)
+    } else {
+        Value::Null
+    }
+}
+fn opt(x: Option<f64>) -> Value {
+    x.map_or(Value::Null, real)
+}
+fn text(s: &str) -> Value {
+    Value::Text(s.into())
+}
+
+fn job_values(job: &PlannedJob, chain_id: Option<i64>, prev_id: Option<i64>) -> Vec<Value> {
+    let s = &job.scene;
+    let n1 = s.species[0].count;
+    let n2 = s.species.get(1).map_or(0, |x| x.count);
+    let sp2 = s.species.get(1);
+    let r22 = s.restitution.r22.filter(|_| s.species.len() == 2);
+    let r12 = r22.map(|r22| s.restitution.r12.unwrap_or((s.restitution.r11 + r22) / 2.0));
+    let nb = &job.numbers;
+    let rq = &job.requested;
+    vec![
+        text(&job.key),
+        Value::Integer(job.seed as i64),
+        chain_id.map_or(Value::Null, Value::Integer),
+        job.chain.map_or(Value::Null, |(_, p)| Value::Integer(p as i64)),
+        prev_id.map_or(Value::Null, Value::Integer),
+        Value::Integer((n1 + n2) as i64),
+        Value::Integer(n1 as i64),
+        Value::Integer(n2 as i64),
+        real(s.box_.lx),
+        real(s.box_.lz),
+        text(match s.box_.lateral {
+            Lateral::Fixed => "fixed",
+            Lateral::Periodic => "periodic",
+        }),
+        real(s.gravity),
+        text(match s.base.kind {
+            BaseKind::Vibrating => "vibrating",
+            BaseKind::Thermal => "thermal",
+            BaseKind::Periodic => "periodic",
+        }),
+        real(s.base.amplitude),
+        real(s.base.omega),
+        real(s.base.phase),
+        real(s.base.restitution),
+        opt(s.base.temperature),
+        real(s.species[0].diameter),
+        real(s.species[0].mass),
+        opt(sp2.map(|x| x.diameter)),
+        opt(sp2.map(|x| x.mass)),
+        real(s.restitution.r11),
+        opt(r22),
+        opt(r12),
+        text(match s.restitution.law {
+            LawKind::Velocity => "velocity",
+            LawKind::Constant => "constant",
+        }),
+        opt(s.restitution.v0),
+        opt(s.restitution.tc),
+        real(s.init.temperature),
+        real(s.run.t_end),
+        real(s.run.epoch),
+        opt(s.observe.as_ref().map(|o| o.window[0])),
+        opt(s.observe.as_ref().map(|o| o.window[1])),
+        opt(rq.big_r),
+        opt(rq.froude),
+        opt(rq.knudsen),
+        opt(rq.chi),
+        real(nb.big_r),
+        opt(nb.froude),
+        real(nb.knudsen),
+        real(nb.chi),
+        real(nb.n_layers),
+        real(nb.r_eff),
+        real(nb.big_r_eff),
+        text(&serde_json::to_string(&job.scene).expect("a scene serialises")),
+        Value::Real(now()),
+    ]
+}
+
+/// `R = .., F_r = .., K = .., chi = ..` of a job row.
+pub(crate) const LABEL_SQL: &str = "printf('R=%.4g F_r=%s K=%.4g chi=%.3g seed=%d', R, \
+    coalesce(printf('%.4g', F_r), 'inf'), K, chi, seed)";
+
+impl Db {
+    /// Records a plan: the sweep, its chains and its jobs, in one transaction. Jobs already in
+    /// the database (same identity) are linked to the sweep, not added again.
+    pub fn insert_plan(&mut self, plan: &Plan) -> Result<InsertReport, DbError> {
+        let path = self.path.clone();
+        let busy = self.busy;
+        let e = |e| DbError::classify(&path, e, busy);
+        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let existing: Option<i64> = tx
+            .query_row(
+                "SELECT id FROM sweeps WHERE path = ?1 AND content_hash = ?2",
+                params![plan.path.to_string_lossy(), plan.content_hash],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(e)?;
+        let new_sweep = existing.is_none();
+        let sweep_id = match existing {
+            Some(id) => id,
+            None => {
+                tx.execute(
+                    "INSERT INTO sweeps (name, path, content_hash, spec_json, planned_at) VALUES (?1, ?2, ?3, ?4, ?5)",
+                    params![
+                        plan.name,
+                        plan.path.to_string_lossy(),
+                        plan.content_hash,
+                        serde_json::to_string(&plan.spec).expect("a sweep file serialises"),
+                        now()
+                    ],
+                )
+                .map_err(e)?;
+                tx.last_insert_rowid()
+            }
+        };
+        let mut chain_ids = Vec::with_capacity(plan.chains.len());
+        for c in &plan.chains {
+            tx.execute(
+                "INSERT INTO chains (chain_key, parameter, length) VALUES (?1, ?2, ?3) ON CONFLICT (chain_key) DO NOTHING",
+                params![c.key, c.parameter, c.jobs.len() as i64],
+            )
+            .map_err(e)?;
+            let id: i64 =
+                tx.query_row("SELECT id FROM chains WHERE chain_key = ?1", [&c.key], |r| r.get(0)).map_err(e)?;
+            chain_ids.push(id);
+        }
+        let placeholders: Vec<String> = (1..=JOB_COLUMNS.split(',').count()).map(|i| format!("?{i}")).collect();
+        let insert = format!(
+            "INSERT INTO jobs ({JOB_COLUMNS}) VALUES ({}) ON CONFLICT (job_key) DO NOTHING",
+            placeholders.join(", ")
+        );
+        let (mut new_jobs, mut existing_jobs) = (0, 0);
+        let mut ids: Vec<i64> = Vec::with_capacity(plan.jobs.len());
+        {
+            let mut st = tx.prepare(&insert).map_err(e)?;
+            for (point, job) in plan.jobs.iter().enumerate() {
+                let chain_id = job.chain.map(|(c, _)| chain_ids[c]);
+                let prev_id = job.prev.map(|p| ids[p]);
+                let added = st.execute(params_from_iter(job_values(job, chain_id, prev_id))).map_err(e)?;
+                let id: i64 =
+                    tx.query_row("SELECT id FROM jobs WHERE job_key = ?1", [&job.key], |r| r.get(0)).map_err(e)?;
+                if added == 1 {
+                    new_jobs += 1;
+                } else {
+                    existing_jobs += 1;
+                }
+                ids.push(id);
+                tx.execute(
+                    "INSERT INTO sweep_jobs (sweep_id, job_id, point) VALUES (?1, ?2, ?3) ON CONFLICT DO NOTHING",
+                    params![sweep_id, id, point as i64],
+                )
+                .map_err(e)?;
+            }
+        }
+        tx.commit().map_err(e)?;
+        Ok(InsertReport { sweep_id, new_sweep, new_jobs, existing_jobs })
+    }
+
+    /// Claims the next runnable job for `owner`: pending, and in a chain only once its
+    /// predecessor is done. Chain jobs go first (they are the longest serial work).
+    pub fn claim(&mut self, owner: &str, lease: Duration) -> Result<Option<Claimed>, DbError> {
+        let path = self.path.clone();
+        let busy = self.busy;
+        let e = |e| DbError::classify(&path, e, busy);
+        let t = now();
+        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let row = tx
+            .query_row(
+                &format!(
+                    "UPDATE jobs SET status = 'running', owner = ?1, lease_until = ?2, heartbeat_at = ?3,
+                        started_at = ?3, attempts = attempts + 1, progress_t = NULL
+                     WHERE status = 'pending' AND id = (
+                        SELECT j.id FROM jobs j LEFT JOIN jobs p ON p.id = j.prev_job_id
+                        WHERE j.status = 'pending' AND (j.prev_job_id IS NULL OR p.status = 'done')
+                        ORDER BY j.chain_id IS NULL, j.chain_id, j.chain_pos, j.id LIMIT 1)
+                     RETURNING id, job_key, seed, config_json, checkpoint_id, prev_job_id, n2, attempts, t_end, {LABEL_SQL}"
+                ),
+                params![owner, t + lease.as_secs_f64(), t],
+                |r| {
+                    Ok((
+                        r.get::<_, i64>(0)?,
+                        r.get::<_, String>(1)?,
+                        r.get::<_, i64>(2)?,
+                        r.get::<_, String>(3)?,
+                        r.get::<_, Option<i64>>(4)?,
+                        r.get::<_, Option<i64>>(5)?,
+                        r.get::<_, i64>(6)?,
+                        r.get::<_, i64>(7)?,
+                        r.get::<_, f64>(8)?,
+                        r.get::<_, String>(9)?,
+                    ))
+                },
+            )
+            .optional()
+            .map_err(e)?;
+        tx.commit().map_err(e)?;
+        let Some((id, key, seed, config, checkpoint_id, prev_job_id, n2, attempts, t_end, label)) = row else {
+            return Ok(None);
+        };
+        let scene: SceneFile = serde_json::from_str(&config).map_err(|err| DbError::NotSweep {
+            path: self.path.clone(),
+            why: format!("job `{key}` has an unreadable `config_json`: {err}"),
+        })?;
+        Ok(Some(Claimed {
+            id,
+            key,
+            seed: seed as u64,
+            scene,
+            checkpoint_id,
+            prev_job_id,
+            n2: n2 as usize,
+            attempts,
+            t_end,
+            label,
+        }))
+    }
+
+    /// Where a claimed job starts: its checkpoint, else its predecessor's final state, else
+    /// fresh. A damaged checkpoint is an error the caller may recover from with `drop_checkpoint`.
+    pub fn start_of(&self, job: &Claimed) -> Result<StartBlob, DbError> {
+        if let Some(state_id) = job.checkpoint_id {
+            return Ok(StartBlob::Resume { checkpoint: self.get_state(state_id)?, state_id });
+        }
+        if let Some(prev) = job.prev_job_id {
+            let e = |e| self.err(e);
+            let prev_n2: i64 = self.conn.query_row("SELECT n2 FROM jobs WHERE id = ?1", [prev], |r| r.get(0)).map_err(e)?;
+            let state_id = self.final_state_id(prev)?.ok_or_else(|| DbError::StateDamaged {
+                state: -1,
+                kind: "final".into(),
+                job: format!("{prev}"),
+                why: "the previous chain step is done but has no final state".into(),
+            })?;
+            let state = self.get_state(state_id)?;
+            let relabel = (prev_n2 as usize != job.n2).then_some(job.n2);
+            return Ok(StartBlob::FromState { state, relabel });
+        }
+        Ok(StartBlob::Fresh)
+    }
+
+    /// Forgets a job's checkpoint (a damaged one: the job then starts again from the beginning,
+    /// which gives the same result).
+    pub fn drop_checkpoint(&mut self, job_id: i64, owner: &str) -> Result<(), DbError> {
+        let files = self.owned_tx(job_id, owner, |db, tx| {
+            tx.execute("UPDATE jobs SET checkpoint_id = NULL WHERE id = ?1", [job_id]).map_err(|e| db.err(e))?;
+            db.drop_states(tx, job_id, "checkpoint", None)
+        })?;
+        remove_files(&files);
+        Ok(())
+    }
+
+    /// Runs `f` in an immediate transaction after checking `owner` still runs `job_id`.
+    fn owned_tx<T>(
+        &mut self,
+        job_id: i64,
+        owner: &str,
+        f: impl FnOnce(&Db, &rusqlite::Transaction<'_>) -> Result<T, DbError>,
+    ) -> Result<T, DbError> {
+        // IMMEDIATE: take the write lock before reading the owner, so the check and the writes
+        // are one atomic step.
+        let tx = rusqlite::Transaction::new_unchecked(&self.conn, TransactionBehavior::Immediate)
+            .map_err(|e| self.err(e))?;
+        let row: Option<(Option<String>, String, String)> = tx
+            .query_row("SELECT owner, status, job_key FROM jobs WHERE id = ?1", [job_id], |r| {
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+            })
+            .optional()
+            .map_err(|e| self.err(e))?;
+        let Some((cur, status, key)) = row else { return Err(DbError::NoSuchJob(job_id.to_string())) };
+        if cur.as_deref() != Some(owner) || status != "running" {
+            return Err(DbError::NotOwner { job: key, owner: owner.into() });
+        }
+        let out = f(self, &tx)?;
+        tx.commit().map_err(|e| self.err(e))?;
+        Ok(out)
+    }
+
+    /// Renews the leases of `jobs` (id, simulated time reached) held by `owner`; returns the ids
+    /// whose lease was lost (reclaimed by someone else).
+    pub fn heartbeat(&mut self, owner: &str, jobs: &[(i64, Option<f64>)], lease: Duration) -> Result<Vec<i64>, DbError> {
+        let path = self.path.clone();
+        let busy = self.busy;
+        let e = |e| DbError::classify(&path, e, busy);
+        let t = now();
+        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let mut lost = Vec::new();
+        for &(id, progress) in jobs {
+            let n = tx
+                .execute(
+                    "UPDATE jobs SET lease_until = ?1, heartbeat_at = ?2, progress_t = coalesce(?3, progress_t)
+                     WHERE id = ?4 AND owner = ?5 AND status = 'running'",
+                    params![t + lease.as_secs_f64(), t, progress, id, owner],
+                )
+                .map_err(e)?;
+            if n == 0 {
+                lost.push(id);
+            }
+        }
+        tx.commit().map_err(e)?;
+        Ok(lost)
+    }
+
+    /// Saves `bytes` as the job's checkpoint at simulated time `sim_time`, replacing the previous.
+    pub fn save_checkpoint(&mut self, job_id: i64, owner: &str, sim_time: f64, bytes: &[u8]) -> Result<(), DbError> {
+        let mut new_file = None;
+        let r = self.owned_tx(job_id, owner, |db, tx| {
+            let put = db.put_state(tx, job_id, "checkpoint", sim_time, bytes)?;
+            new_file = put.file.clone();
+            tx.execute("UPDATE jobs SET checkpoint_id = ?1, progress_t = ?2 WHERE id = ?3", params![put.id, sim_time, job_id])
+                .map_err(|e| db.err(e))?;
+            db.drop_states(tx, job_id, "checkpoint", Some(put.id))
+        });
+        match r {
+            Ok(files) => {
+                remove_files(&files);
+                Ok(())
+            }
+            Err(e) => {
+                remove_files(&new_file.into_iter().collect::<Vec<_>>());
+                Err(e)
+            }
+        }
+    }
+
+    /// Writes a finished job: result, measurement, final state and status `done`, in one
+    /// transaction, and only while `owner` still owns the job.
+    pub fn finish(&mut self, job_id: i64, owner: &str, f: &Finished) -> Result<(), DbError> {
+        let host = hostname();
+        let mut new_file = None;
+        let r = self.owned_tx(job_id, owner, |db, tx| {
+            let e = |e| db.err(e);
+            tx.execute(
+                "INSERT INTO results (job_id, phi, phi_err, phi_abs, rolls, convergence_json, temperature, kinetic,
+                    potential, injected, dissipated, drift_rel, collisions, events, collisions_per_s, wall_s,
+                    max_overlap, summary_json, code_version, host, finished_at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21)",
+                params![
+                    job_id,
+                    f.phi,
+                    f.phi_err,
+                    f.phi_abs,
+                    f.rolls,
+                    f.convergence_json,
+                    f.temperature,
+                    f.kinetic,
+                    f.potential,
+                    f.injected,
+                    f.dissipated,
+                    f.drift_rel,
+                    f.collisions,
+                    f.events,
+                    f.collisions_per_s,
+                    f.wall_s,
+                    f.max_overlap,
+                    f.summary_json,
+                    code_version(),
+                    host,
+                    now()
+                ],
+            )
+            .map_err(e)?;
+            if f.fields_json.is_some() || f.phi_series_json.is_some() || f.series_json.is_some() {
+                tx.execute(
+                    "INSERT INTO measurements (job_id, fields_json, phi_series_json, series_json) VALUES (?1, ?2, ?3, ?4)",
+                    params![job_id, f.fields_json, f.phi_series_json, f.series_json],
+                )
+                .map_err(e)?;
+            }
+            let put = db.put_state(tx, job_id, "final", f.final_time, &f.final_state)?;
+            new_file = put.file.clone();
+            tx.execute(
+                "UPDATE jobs SET status = 'done', owner = NULL, lease_until = NULL, checkpoint_id = NULL,
+                    error = NULL, finished_at = ?1, progress_t = ?2 WHERE id = ?3",
+                params![now(), f.final_time, job_id],
+            )
+            .map_err(e)?;
+            db.drop_states(tx, job_id, "checkpoint", None)
+        });
+        match r {
+            Ok(files) => {
+                remove_files(&files);
+                Ok(())
+            }
+            Err(e) => {
+                remove_files(&new_file.into_iter().collect::<Vec<_>>());
+                Err(e)
+            }
+        }
+    }
+
+    /// Marks a job failed with its error message (kept until it is retried and succeeds).
+    pub fn fail(&mut self, job_id: i64, owner: &str, message: &str) -> Result<(), DbError> {
+        self.owned_tx(job_id, owner, |db, tx| {
+            tx.execute(
+                "UPDATE jobs SET status = 'failed', owner = NULL, lease_until = NULL, error = ?1, finished_at = ?2
+                 WHERE id = ?3",
+                params![message, now(), job_id],
+            )
+            .map_err(|e| db.err(e))?;
+            Ok(())
+        })
+    }
+
+    /// Marks a job interrupted, saving `checkpoint` (if any) in the same transaction.
+    pub fn interrupt(&mut self, job_id: i64, owner: &str, checkpoint: Option<(f64, &[u8])>) -> Result<(), DbError> {
+        let mut new_file = None;
+        let r = self.owned_tx(job_id, owner, |db, tx| {
+            let e = |e| db.err(e);
+            let mut files = Vec::new();
+            if let Some((t, bytes)) = checkpoint {
+                let put = db.put_state(tx, job_id, "checkpoint", t, bytes)?;
+                new_file = put.file.clone();
+                tx.execute("UPDATE jobs SET checkpoint_id = ?1, progress_t = ?2 WHERE id = ?3", params![put.id, t, job_id])
+                    .map_err(e)?;
+                files = db.drop_states(tx, job_id, "checkpoint", Some(put.id))?;
+            }
+            tx.execute("UPDATE jobs SET status = 'interrupted', owner = NULL, lease_until = NULL WHERE id = ?1", [job_id])
+                .map_err(e)?;
+            Ok(files)
+        });
+        match r {
+            Ok(files) => {
+                remove_files(&files);
+                Ok(())
+            }
+            Err(e) => {
+                remove_files(&new_file.into_iter().collect::<Vec<_>>());
+                Err(e)
+            }
+        }
+    }
+
+    /// Gives a claimed job back, untouched, as pending (e.g. cancelled before it started).
+    pub fn release(&mut self, job_id: i64, owner: &str) -> Result<(), DbError> {
+        self.owned_tx(job_id, owner, |db, tx| {
+            tx.execute(
+                "UPDATE jobs SET status = 'pending', owner = NULL, lease_until = NULL, attempts = attempts - 1
+                 WHERE id = ?1",
+                [job_id],
+            )
+            .map_err(|e| db.err(e))?;
+            Ok(())
+        })
+    }
+
+    /// Returns to pending: running jobs whose owner on this host is dead or whose lease expired,
+    /// interrupted jobs, and with `retry_failed` failed ones. Their checkpoints are kept.
+    pub fn reclaim(&mut self, retry_failed: bool) -> Result<ReclaimReport, DbError> {
+        let host = hostname();
+        let path = self.path.clone();
+        let busy = self.busy;
+        let e = |e| DbError::classify(&path, e, busy);
+        let t = now();
+        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let mut report = ReclaimReport::default();
+        let running: Vec<(i64, Option<String>, Option<f64>)> = {
+            let mut st = tx.prepare("SELECT id, owner, lease_until FROM jobs WHERE status = 'running'").map_err(e)?;
+            let rows = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?))).map_err(e)?;
+            rows.collect::<Result<_, _>>().map_err(e)?
+        };
+        for (id, owner, lease) in running {
+            let dead = owner.as_deref().map_or(true, |o| super::owner_is_dead(o, &host));
+            let expired = lease.map_or(true, |l| l < t);
+            if dead || expired {
+                if dead {
+                    report.dead_owner += 1;
+                } else {
+                    report.expired += 1;
+                }
+                tracing::info!(
+                    job = id,
+                    owner = owner.as_deref().unwrap_or("-"),
+                    "returning job to pending ({})",
+                    if dead { "its owner is gone" } else { "its lease expired" }
+                );
+                tx.execute("UPDATE jobs SET status = 'pending', owner = NULL, lease_until = NULL WHERE id = ?1", [id])
+                    .map_err(e)?;
+            }
+        }
+        report.interrupted = tx
+            .execute("UPDATE jobs SET status = 'pending' WHERE status = 'interrupted'", [])
+            .map_err(e)?;
+        if retry_failed {
+            report.failed = tx.execute("UPDATE jobs SET status = 'pending' WHERE status = 'failed'", []).map_err(e)?;
+        }
+        tx.commit().map_err(e)?;
+        Ok(report)
+    }
+
+    /// Number of pending jobs that are waiting for a predecessor that is pending or running.
+    pub fn blocked_jobs(&self) -> Result<i64, DbError> {
+        self.conn
+            .query_row(
+                "SELECT count(*) FROM jobs j JOIN jobs p ON p.id = j.prev_job_id
+                 WHERE j.status = 'pending' AND p.status IN ('pending', 'running')",
+                [],
+                |r| r.get(0),
+            )
+            .map_err(|e| self.err(e))
+    }
+}
+
+fn remove_files(files: &[PathBuf]) {
+    for f in files {
+        if let Err(e) = std::fs::remove_file(f) {
+            tracing::warn!("cannot remove `{}`: {e}", f.display());
+        }
+    }
+}

@@ -1,0 +1,199 @@
+//! The SQLite job database: opening and migrating it (`schema`), planning jobs into it, claiming,
+//! leasing and finishing them (`jobs`), state blobs (`states`) and read-only queries (`query`).
+//!
+//! One `Db` is one connection; every thread opens its own. Every write is one transaction, so a
+//! crash or an error leaves no partial row. Every write to a running job checks that the caller
+//! still owns it, so a job whose lease was reclaimed by another process is never written twice.
+
+mod jobs;
+mod query;
+pub mod schema;
+mod states;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rusqlite::{Connection, ErrorCode, OpenFlags};
+use thiserror::Error;
+
+pub use jobs::{Claimed, Finished, InsertReport, ReclaimReport, StartBlob};
+pub use query::{FailedJob, PointRow, RunningJob, Status, SweepCounts, Table};
+pub use states::INLINE_LIMIT;
+
+/// The default wait for a lock held by another process.
+pub const DEFAULT_BUSY_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Everything that can go wrong with the database, each with the path in the message.
+#[derive(Debug, Error)]
+pub enum DbError {
+    #[error("database `{path}` does not exist (create it with `sweep plan SWEEP_FILE --db {path}`)")]
+    Missing { path: PathBuf },
+    #[error("database `{path}` is read-only: cannot write to it")]
+    ReadOnly { path: PathBuf },
+    #[error(
+        "database `{path}` is locked by another process: still busy after waiting {waited_ms} ms \
+         (the busy timeout); nothing was written"
+    )]
+    Locked { path: PathBuf, waited_ms: u64 },
+    #[error("disk full while writing to `{path}`: the transaction was rolled back and nothing was written")]
+    Full { path: PathBuf },
+    #[error(
+        "database `{path}` has schema version {found}, newer than this `sweep` understands \
+         (version {supported}): use a newer `sweep`"
+    )]
+    Newer { path: PathBuf, found: i64, supported: i64 },
+    #[error("`{path}` is not a sweep database: {why}")]
+    NotSweep { path: PathBuf, why: String },
+    #[error("state {state} (the {kind} state of job `{job}`) is damaged: {why}")]
+    StateDamaged { state: i64, kind: String, job: String, why: String },
+    #[error("job `{job}` is no longer owned by `{owner}` (it was reclaimed); nothing was written")]
+    NotOwner { job: String, owner: String },
+    #[error("no job matches `{0}`")]
+    NoSuchJob(String),
+    #[error("cannot {what} `{path}`: {source}")]
+    Io { what: &'static str, path: PathBuf, source: std::io::Error },
+    #[error("database `{path}`: {source}")]
+    Sqlite { path: PathBuf, source: rusqlite::Error },
+}
+
+impl DbError {
+    /// Classifies an SQLite error: busy, read-only and full get their own variants.
+    pub fn from_sqlite(path: &Path, e: rusqlite::Error) -> DbError {
+        Self::classify(path, e, DEFAULT_BUSY_TIMEOUT)
+    }
+
+    fn classify(path: &Path, e: rusqlite::Error, busy: Duration) -> DbError {
+        if let rusqlite::Error::SqliteFailure(f, _) = &e {
+            match f.code {
+                ErrorCode::DatabaseBusy | ErrorCode::DatabaseLocked => {
+                    return DbError::Locked { path: path.into(), waited_ms: busy.as_millis() as u64 }
+                }
+                ErrorCode::ReadOnly => return DbError::ReadOnly { path: path.into() },
+                ErrorCode::DiskFull => return DbError::Full { path: path.into() },
+                ErrorCode::NotADatabase => {
+                    return DbError::NotSweep { path: path.into(), why: "not an SQLite database".into() }
+                }
+                _ => {}
+            }
+        }
+        DbError::Sqlite { path: path.into(), source: e }
+    }
+
+    /// True for errors that a later attempt may not meet (lock contention).
+    pub fn is_transient(&self) -> bool {
+        matches!(self, DbError::Locked { .. })
+    }
+}
+
+/// A connection to a sweep database, migrated to the current schema.
+pub struct Db {
+    conn: Connection,
+    path: PathBuf,
+    busy: Duration,
+}
+
+impl Db {
+    /// Opens the database at `path`, creating it if it does not exist.
+    pub fn create(path: &Path) -> Result<Db, DbError> {
+        Self::open_with(path, true, DEFAULT_BUSY_TIMEOUT)
+    }
+
+    /// Opens an existing database for reading and writing.
+    pub fn open(path: &Path) -> Result<Db, DbError> {
+        Self::open_with(path, false, DEFAULT_BUSY_TIMEOUT)
+    }
+
+    /// Opens with an explicit busy timeout; `create` makes a missing database.
+    pub fn open_with(path: &Path, create: bool, busy: Duration) -> Result<Db, DbError> {
+        if !create && !path.exists() {
+            return Err(DbError::Missing { path: path.into() });
+        }
+        let mut flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX | OpenFlags::SQLITE_OPEN_URI;
+        if create {
+            flags |= OpenFlags::SQLITE_OPEN_CREATE;
+        }
+        let err = |e| DbError::classify(path, e, busy);
+        let mut conn = Connection::open_with_flags(path, flags).map_err(err)?;
+        if conn.is_readonly(rusqlite::DatabaseName::Main).map_err(err)? {
+            return Err(DbError::ReadOnly { path: path.into() });
+        }
+        conn.busy_timeout(busy).map_err(err)?;
+        // WAL: readers never block the writer. synchronous = FULL: a committed result survives
+        // power loss, at ~1 fsync per transaction (a few per job).
+        let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0)).map_err(err)?;
+        if !mode.eq_ignore_ascii_case("wal") {
+            tracing::warn!("database `{}` is in journal mode `{mode}`, not WAL", path.display());
+        }
+        conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;").map_err(err)?;
+        schema::migrate(&mut conn, path)?;
+        Ok(Db { conn, path: path.into(), busy })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The underlying connection, for queries the methods here do not cover.
+    pub fn conn(&self) -> &Connection {
+        &self.conn
+    }
+
+    fn err(&self, e: rusqlite::Error) -> DbError {
+        DbError::classify(&self.path, e, self.busy)
+    }
+
+    /// Limits the database file to `pages` pages: writes beyond it fail as on a full disk.
+    /// (For tests of the full-disk path; a real full disk gives the same SQLite error.)
+    pub fn limit_pages(&self, pages: u64) -> Result<(), DbError> {
+        self.conn.query_row(&format!("PRAGMA max_page_count = {pages}"), [], |_| Ok(())).map_err(|e| self.err(e))
+    }
+
+    /// The folder beside the database where large blobs live.
+    pub fn blob_dir(&self) -> PathBuf {
+        let mut name = self.path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+        name.push(".blobs");
+        self.path.with_file_name(name)
+    }
+}
+
+/// Unix time in seconds.
+pub fn now() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
+}
+
+/// This machine's host name.
+pub fn hostname() -> String {
+    let mut buf = [0u8; 256];
+    // SAFETY: gethostname writes at most `len` bytes into the buffer we own.
+    let rc = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) };
+    if rc != 0 {
+        return "localhost".into();
+    }
+    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+    String::from_utf8_lossy(&buf[..end]).into_owned()
+}
+
+/// The owner string of this process: `host:pid`.
+pub fn this_owner() -> String {
+    format!("{}:{}", hostname(), std::process::id())
+}
+
+/// Whether the owner `host:pid` is certainly dead: same host and no such process.
+pub fn owner_is_dead(owner: &str, host: &str) -> bool {
+    let Some((h, pid)) = owner.rsplit_once(':') else { return false };
+    let Ok(pid) = pid.parse::<i32>() else { return false };
+    if h != host || pid <= 0 {
+        return false;
+    }
+    // SAFETY: kill with signal 0 only checks whether the process exists.
+    let rc = unsafe { libc::kill(pid, 0) };
+    rc != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
+}
+
+/// The version of this code, recorded with every result.
+pub fn code_version() -> String {
+    match option_env!("SWEEP_GIT_REV") {
+        Some(rev) => format!("sweep {} ({rev})", env!("CARGO_PKG_VERSION")),
+        None => format!("sweep {}", env!("CARGO_PKG_VERSION")),
+    }
+}

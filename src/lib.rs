@@ -9,3 +9,4 @@ pub mod observe;
 pub mod params;
 pub mod plan;
 pub mod db;
+pub mod orchestrate;

@@ -168,6 +168,9 @@ impl Axis {
                 let n = steps as usize;
                 Ok((0..n)
                     .map(|i| {
+                        if i == 0 {
+                            return from;
+                        }
                         if i == n - 1 {
                             return to;
                         }
@@ -179,6 +182,17 @@ impl Axis {
                         }
                     })
                     .collect())
+            }
+        }
+    }
+}
+
+impl fmt::Display for Axis {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        match self {
+            Axis::List(v) => write!(f, "{v:?}"),
+            Axis::Range { from, to, steps, log } => {
+                write!(f, "{{ from = {from}, to = {to}, steps = {steps}, log = {log} }}")
             }
         }
     }

@@ -298,7 +298,7 @@ impl Planner<'_> {
         // Axes, each with its values; conflicts between axes moving one parameter are refused.
         let mut axes: Vec<(Key, Vec<f64>)> = Vec::new();
         for (key, axis) in grid_axes(&spec.grid) {
-            let values = axis.values().map_err(|why| self.value_error(&format!("grid.{}", key.name()), "", why))?;
+            let values = axis.values().map_err(|why| self.value_error(&format!("grid.{}", key.name()), axis, why))?;
             if let Some((other, _)) = axes.iter().find(|(k, _)| k.target() == key.target()) {
                 return Err(self.value_error(
                     &format!("grid.{}", key.name()),
@@ -382,7 +382,7 @@ impl Planner<'_> {
                 format!("`grid.{}` also moves `{}`; a parameter is either a grid axis or the chain", other.name(), key.target()),
             ));
         }
-        let mut values = c.values.values().map_err(|why| self.value_error("chain.values", "", why))?;
+        let mut values = c.values.values().map_err(|why| self.value_error("chain.values", &c.values, why))?;
         if c.both_directions && values.len() > 1 {
             let back: Vec<f64> = values.iter().rev().skip(1).copied().collect();
             values.extend(back);

@@ -74,8 +74,8 @@ CREATE TABLE jobs (
     K               REAL NOT NULL,        -- 2 / (sqrt(pi) N_layers)
     chi             REAL NOT NULL,        -- N_2 / N
     n_layers        REAL NOT NULL,        -- N sigma_1 / L_x
-    r_eff           REAL NOT NULL,        -- composition-weighted restitution
-    R_eff           REAL NOT NULL,        -- pi (1 - r_eff) N_layers^2
+    restitution_eff           REAL NOT NULL,        -- composition-weighted restitution
+    R_eff           REAL NOT NULL,        -- pi (1 - restitution_eff) N_layers^2
     config_json     TEXT NOT NULL,        -- the complete scene file of this job, as JSON
     -- execution
     status          TEXT NOT NULL DEFAULT 'pending'
@@ -159,7 +159,7 @@ CREATE INDEX states_job ON states (job_id, kind);
 -- One row per job with its dimensionless point and its result (NULL until done).
 CREATE VIEW points AS
 SELECT j.id AS job_id, j.job_key, j.status, j.seed, j.chain_id, j.chain_pos,
-       j.R, j.F_r, j.K, j.chi, j.R_eff, j.r_eff, j.r11 AS r, j.n, j.n2, j.lx, j.lz,
+       j.R, j.F_r, j.K, j.chi, j.R_eff, j.restitution_eff, j.r11, j.n, j.n2, j.lx, j.lz,
        r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.wall_s
 FROM jobs j LEFT JOIN results r ON r.job_id = j.id;
 
@@ -193,7 +193,7 @@ SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
        j.n, j.n1, j.n2, j.lx, j.lz, j.lateral, j.gravity, j.base_kind, j.amplitude, j.omega,
        j.base_restitution, j.sigma1, j.mass1, j.sigma2, j.mass2, j.r11, j.r22, j.r12, j.law,
        j.t_end, j.window_t1, j.window_t2,
-       j.req_R, j.req_F_r, j.req_K, j.req_chi, j.R, j.F_r, j.K, j.chi, j.n_layers, j.r_eff, j.R_eff,
+       j.req_R, j.req_F_r, j.req_K, j.req_chi, j.R, j.F_r, j.K, j.chi, j.n_layers, j.restitution_eff, j.R_eff,
        r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.kinetic, r.potential, r.injected,
        r.dissipated, r.drift_rel, r.collisions, r.events, r.collisions_per_s, r.wall_s,
        r.max_overlap, r.code_version, r.host, r.finished_at

@@ -93,7 +93,7 @@ pub struct ReclaimReport {
 const JOB_COLUMNS: &str = "job_key, seed, chain_id, chain_pos, prev_job_id, n, n1, n2, lx, lz, lateral, \
     gravity, base_kind, amplitude, omega, phase, base_restitution, base_temperature, sigma1, mass1, \
     sigma2, mass2, r11, r22, r12, law, v0, tc, temperature0, t_end, epoch, window_t1, window_t2, \
-    req_R, req_F_r, req_K, req_chi, R, F_r, K, chi, n_layers, r_eff, R_eff, config_json, created_at";
+    req_R, req_F_r, req_K, req_chi, R, F_r, K, chi, n_layers, restitution_eff, R_eff, config_json, created_at";
 
 fn real(x: f64) -> Value {
     if x.is_finite() {

@@ -125,6 +125,7 @@ impl Db {
             tracing::warn!("database `{}` is in journal mode `{mode}`, not WAL", path.display());
         }
         conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;").map_err(err)?;
+        add_math_functions(&conn).map_err(err)?;
         schema::migrate(&mut conn, path)?;
         Ok(Db { conn, path: path.into(), busy })
     }
@@ -154,6 +155,14 @@ impl Db {
         name.push(".blobs");
         self.path.with_file_name(name)
     }
+}
+
+/// `sqrt` for the views, which the bundled SQLite is built without (the sqlite3 shell has it).
+fn add_math_functions(conn: &Connection) -> rusqlite::Result<()> {
+    use rusqlite::functions::FunctionFlags;
+    conn.create_scalar_function("sqrt", 1, FunctionFlags::SQLITE_UTF8 | FunctionFlags::SQLITE_DETERMINISTIC, |ctx| {
+        Ok(ctx.get::<Option<f64>>(0)?.filter(|x| *x >= 0.0).map(f64::sqrt))
+    })
 }
 
 /// Unix time in seconds.

@@ -26,6 +26,14 @@ pub fn migrate(conn: &mut Connection, path: &Path) -> Result<(), DbError> {
 pub fn migrate_with(conn: &mut Connection, path: &Path, schema: &str, steps: &[&str]) -> Result<(), DbError> {
     let version_now = 1 + steps.len() as i64;
     let sql = |e| DbError::from_sqlite(path, e);
+    // The common case, an up-to-date database, needs no write lock.
+    let found: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0)).map_err(sql)?;
+    if found > version_now {
+        return Err(DbError::Newer { path: path.into(), found, supported: version_now });
+    }
+    if found == version_now {
+        return Ok(());
+    }
     let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate).map_err(sql)?;
     let found: i64 = tx.query_row("PRAGMA user_version", [], |r| r.get(0)).map_err(sql)?;
     if found > version_now {

@@ -75,7 +75,14 @@ pub struct BaseSpec {
 
 impl Default for BaseSpec {
     fn default() -> Self {
-        BaseSpec { kind: BaseKind::Vibrating, amplitude: 0.0, omega: 0.0, phase: 0.0, restitution: 1.0, temperature: None }
+        BaseSpec {
+            kind: BaseKind::Vibrating,
+            amplitude: 0.0,
+            omega: 0.0,
+            phase: 0.0,
+            restitution: 1.0,
+            temperature: None,
+        }
     }
 }
 
@@ -140,7 +147,10 @@ pub struct InitSpec {
 
 impl Default for InitSpec {
     fn default() -> Self {
-        InitSpec { seed: default_seed(), temperature: 1.0 }
+        InitSpec {
+            seed: default_seed(),
+            temperature: 1.0,
+        }
     }
 }
 
@@ -184,19 +194,22 @@ impl SceneFile {
     pub fn scene(&self) -> Result<Scene, SceneError> {
         let ns = self.species.len();
         if ns == 0 || ns > 2 {
-            return Err(SceneError::Invalid(format!("[[species]] must appear once or twice, not {ns} times")));
+            return Err(SceneError::Invalid(format!(
+                "[[species]] must appear once or twice, not {ns} times"
+            )));
         }
         let r11 = self.restitution.r11;
         let restitution = if ns == 1 {
             if self.restitution.r22.is_some() || self.restitution.r12.is_some() {
-                return Err(SceneError::Invalid("`restitution.r22` and `r12` need a second [[species]]".into()));
+                return Err(SceneError::Invalid(
+                    "`restitution.r22` and `r12` need a second [[species]]".into(),
+                ));
             }
             vec![r11]
         } else {
-            let r22 = self
-                .restitution
-                .r22
-                .ok_or_else(|| SceneError::Invalid("`restitution.r22` is required with two species".into()))?;
+            let r22 = self.restitution.r22.ok_or_else(|| {
+                SceneError::Invalid("`restitution.r22` is required with two species".into())
+            })?;
             let r12 = self.restitution.r12.unwrap_or((r11 + r22) / 2.0);
             vec![r11, r12, r12, r22]
         };
@@ -213,7 +226,9 @@ impl SceneFile {
             BaseKind::Thermal => Vertical::Walled {
                 floor: Floor::Thermal {
                     temperature: self.base.temperature.ok_or_else(|| {
-                        SceneError::Invalid("`base.temperature` is required for a thermal base".into())
+                        SceneError::Invalid(
+                            "`base.temperature` is required for a thermal base".into(),
+                        )
                     })?,
                 },
             },
@@ -222,12 +237,21 @@ impl SceneFile {
             lx: self.box_.lx,
             lz: self.box_.lz,
             gravity: self.gravity,
-            species: self.species.iter().map(|s| Species { diameter: s.diameter, mass: s.mass }).collect(),
+            species: self
+                .species
+                .iter()
+                .map(|s| Species {
+                    diameter: s.diameter,
+                    mass: s.mass,
+                })
+                .collect(),
             counts: self.species.iter().map(|s| s.count).collect(),
             restitution,
             law: match self.restitution.law {
                 LawKind::Constant => RestitutionLaw::Constant,
-                LawKind::Velocity => RestitutionLaw::VelocityDependent { v0: self.restitution.v0 },
+                LawKind::Velocity => RestitutionLaw::VelocityDependent {
+                    v0: self.restitution.v0,
+                },
             },
             tc: self.restitution.tc,
             lateral: self.box_.lateral,
@@ -252,7 +276,11 @@ impl SceneFile {
             return Err(oor("run.epoch", self.run.epoch, "a finite number > 0"));
         }
         if !(self.init.temperature.is_finite() && self.init.temperature >= 0.0) {
-            return Err(oor("init.temperature", self.init.temperature, "a finite number >= 0"));
+            return Err(oor(
+                "init.temperature",
+                self.init.temperature,
+                "a finite number >= 0",
+            ));
         }
         if let Some(obs) = &self.observe {
             crate::observe::validate_spec(obs, self.run.t_end)?;

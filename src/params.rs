@@ -54,7 +54,10 @@ mod tests {
         assert!((k - 0.0708).abs() < 1e-3, "K = {k}");
         for (r, expected) in [(0.9992, 0.64), (0.96, 32.0), (0.80, 159.0)] {
             let big_r = dissipation(r, nl);
-            assert!((big_r - expected).abs() / expected < 0.01, "R({r}) = {big_r}");
+            assert!(
+                (big_r - expected).abs() / expected < 0.01,
+                "R({r}) = {big_r}"
+            );
         }
     }
 

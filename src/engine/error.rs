@@ -6,7 +6,11 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SceneError {
     #[error("`{key}` = {value} is out of range: allowed {allowed}")]
-    OutOfRange { key: String, value: f64, allowed: String },
+    OutOfRange {
+        key: String,
+        value: f64,
+        allowed: String,
+    },
     #[error("{0}")]
     Invalid(String),
     #[error(
@@ -20,20 +24,39 @@ pub enum SceneError {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum EngineError {
     #[error("non-finite value at {site}: disk {disk} at t = {time}")]
-    NonFinite { site: &'static str, disk: usize, time: f64 },
+    NonFinite {
+        site: &'static str,
+        disk: usize,
+        time: f64,
+    },
     #[error(
         "inelastic collapse: disks {disks:?} collided {count} times within {window:e} of \
          simulated time around t = {time} (enable the TC cut-off `tc`, or the velocity-dependent \
          restitution law)"
     )]
-    InelasticCollapse { disks: Vec<usize>, count: u64, window: f64, time: f64 },
+    InelasticCollapse {
+        disks: Vec<usize>,
+        count: u64,
+        window: f64,
+        time: f64,
+    },
     #[error(
         "runaway event rate: {events} events in the epoch ending at t = {time} exceed the budget \
          of {budget}; most active disks {disks:?}"
     )]
-    Runaway { events: u64, budget: u64, time: f64, disks: Vec<usize> },
+    Runaway {
+        events: u64,
+        budget: u64,
+        time: f64,
+        disks: Vec<usize>,
+    },
     #[error("overlap {overlap:e} beyond tolerance {tolerance:e} between {what} at t = {time}")]
-    Overlap { what: String, overlap: f64, tolerance: f64, time: f64 },
+    Overlap {
+        what: String,
+        overlap: f64,
+        tolerance: f64,
+        time: f64,
+    },
     #[error("state does not match the scene: {0}")]
     StateMismatch(String),
 }
@@ -43,7 +66,9 @@ pub enum EngineError {
 pub enum StateError {
     #[error("not a sweep state (bad magic bytes)")]
     BadMagic,
-    #[error("state format version {found} is not supported (this build reads version {supported})")]
+    #[error(
+        "state format version {found} is not supported (this build reads version {supported})"
+    )]
     Version { found: u16, supported: u16 },
     #[error("state is damaged: checksum mismatch (stored {stored:08x}, computed {computed:08x})")]
     Checksum { stored: u32, computed: u32 },

@@ -3,11 +3,24 @@
 //! Invariant: nothing in `engine/` does I/O or knows of files, SQLite or the command line.
 
 mod accounts;
+pub mod base;
+mod cells;
 mod error;
+pub mod flight;
+mod init;
 mod observer;
+pub mod predict;
+pub mod queue;
+mod restitution;
 mod scene;
+mod state;
+mod system;
 
 pub use accounts::Accounts;
 pub use error::{EngineError, SceneError, StateError};
+pub use init::{gaussian_pair, initial_state};
 pub use observer::{NoObserver, Observer, Snapshot};
+pub use restitution::Restitution;
 pub use scene::{Floor, Lateral, RestitutionLaw, Scene, Species, Vertical};
+pub use state::{RngState, State, STATE_VERSION};
+pub use system::{build, build_with_queue, Dynamics, Energies, Engine, EngineOptions};

@@ -33,7 +33,12 @@ pub enum Lateral {
 pub enum Floor {
     /// A base moving as z_b(t) = amplitude * sin(omega t + phase); collisions are elastic in the
     /// base's frame when `restitution` = 1. amplitude = 0 (or omega = 0) is a fixed flat floor.
-    Vibrating { amplitude: f64, omega: f64, phase: f64, restitution: f64 },
+    Vibrating {
+        amplitude: f64,
+        omega: f64,
+        phase: f64,
+        restitution: f64,
+    },
     /// A fixed floor at z = 0 that re-emits every disk hitting it with a velocity drawn from the
     /// flux-weighted Maxwellian of temperature `temperature` (the "thermal wall" of earlier studies).
     Thermal { temperature: f64 },
@@ -113,9 +118,11 @@ impl Scene {
     /// The vibrating floor's amplitude, or 0 when there is none.
     pub fn floor_amplitude(&self) -> f64 {
         match &self.vertical {
-            Vertical::Walled { floor: Floor::Vibrating { amplitude, omega, .. } } if *omega != 0.0 => {
-                *amplitude
-            }
+            Vertical::Walled {
+                floor: Floor::Vibrating {
+                    amplitude, omega, ..
+                },
+            } if *omega != 0.0 => *amplitude,
             _ => 0.0,
         }
     }
@@ -123,7 +130,11 @@ impl Scene {
     /// Checks every value; a scene that passes is safe to simulate.
     pub fn validate(&self) -> Result<(), SceneError> {
         let bad = |key: &str, value: f64, allowed: &str| -> Result<(), SceneError> {
-            Err(SceneError::OutOfRange { key: key.to_string(), value, allowed: allowed.to_string() })
+            Err(SceneError::OutOfRange {
+                key: key.to_string(),
+                value,
+                allowed: allowed.to_string(),
+            })
         };
         let finite_pos = |key: &str, v: f64| -> Result<(), SceneError> {
             if !(v.is_finite() && v > 0.0) {
@@ -138,7 +149,9 @@ impl Scene {
         }
         let ns = self.species.len();
         if ns == 0 || ns > 2 {
-            return Err(SceneError::Invalid(format!("a scene has one or two species, not {ns}")));
+            return Err(SceneError::Invalid(format!(
+                "a scene has one or two species, not {ns}"
+            )));
         }
         if self.counts.len() != ns {
             return Err(SceneError::Invalid(format!(
@@ -172,7 +185,9 @@ impl Scene {
                     return bad(&format!("r{}{}", i + 1, j + 1), r, "0 < r <= 1");
                 }
                 if r != self.r(j, i) {
-                    return Err(SceneError::Invalid("`restitution` must be symmetric".into()));
+                    return Err(SceneError::Invalid(
+                        "`restitution` must be symmetric".into(),
+                    ));
                 }
             }
         }
@@ -191,7 +206,12 @@ impl Scene {
                 }
             }
             Vertical::Walled { floor } => match floor {
-                Floor::Vibrating { amplitude, omega, phase, restitution } => {
+                Floor::Vibrating {
+                    amplitude,
+                    omega,
+                    phase,
+                    restitution,
+                } => {
                     if !(amplitude.is_finite() && *amplitude >= 0.0) {
                         return bad("amplitude", *amplitude, "a finite number >= 0");
                     }
@@ -199,7 +219,11 @@ impl Scene {
                         return bad("omega", *omega, "a finite number >= 0");
                     }
                     if *omega == 0.0 && *amplitude > 0.0 {
-                        return bad("omega", *omega, "> 0 when amplitude > 0 (a base that never moves has A = 0)");
+                        return bad(
+                            "omega",
+                            *omega,
+                            "> 0 when amplitude > 0 (a base that never moves has A = 0)",
+                        );
                     }
                     if !phase.is_finite() {
                         return bad("phase", *phase, "a finite number");

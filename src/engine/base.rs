@@ -1,0 +1,318 @@
+//! The vibrating base z_b(t) = A sin(omega t + phase): its motion, the first contact of a disk's
+//! parabola with it, and the collision rule.
+//!
+//! Contact search. With f(t) = z(t) - a - z_b(t) the gap between the disk's bottom and the base,
+//! |f''| <= M = g + A omega^2 everywhere. From a point where f > 0, the parabola
+//! f + f' h - M h^2 / 2 is a lower bound of f, so f has no root before the bound's first positive
+//! root h*: stepping by h* can never skip a contact (it converges to the first root from the
+//! left like a damped Newton iteration). Above the band the base can reach (z - a > A) the flight
+//! is jumped over in closed form. Near a tangency the steps shrink; the search stops at a
+//! horizon (the disk's next other event) or after `MAX_STEPS` steps, and then asks to be
+//! re-run later (`BaseContact::Recheck`), so it never hangs.
+
+use super::flight::time_to_fall;
+
+/// Gap below which the disk touches the base, in units of its radius.
+pub const CONTACT_TOL: f64 = 1e-10;
+/// Smallest relative speed (in units of A omega) with which a disk leaves a moving base.
+pub const MIN_REBOUND: f64 = 1e-6;
+/// The search gives up (and asks for a later re-check) after this many safe-advance steps.
+pub const MAX_STEPS: usize = 400;
+
+/// A sinusoidally moving floor (A may be 0: a fixed floor at z = 0).
+#[derive(Clone, Copy, Debug)]
+pub struct VibratingBase {
+    pub amplitude: f64,
+    pub omega: f64,
+    /// omega t + phase at the start of the current epoch (t = 0 there).
+    pub phase: f64,
+    pub restitution: f64,
+}
+
+/// Outcome of a contact search.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BaseContact {
+    /// The disk touches the base at this time, approaching it.
+    At(f64),
+    /// The search was cut short at this time (a near-tangency): search again from there.
+    Recheck(f64),
+    /// No contact before the horizon.
+    None,
+}
+
+impl VibratingBase {
+    #[inline]
+    pub fn height(&self, t: f64) -> f64 {
+        self.amplitude * (self.omega * t + self.phase).sin()
+    }
+
+    #[inline]
+    pub fn velocity(&self, t: f64) -> f64 {
+        self.amplitude * self.omega * (self.omega * t + self.phase).cos()
+    }
+
+    fn is_moving(&self) -> bool {
+        self.amplitude != 0.0 && self.omega != 0.0
+    }
+
+    /// First contact after `t0` of a disk of radius `a` at height `z0` with vertical velocity
+    /// `vz0` at `t0`, under gravity `g`, searched up to `horizon`.
+    pub fn predict_disk_base(
+        &self,
+        z0: f64,
+        vz0: f64,
+        a: f64,
+        g: f64,
+        t0: f64,
+        horizon: f64,
+    ) -> BaseContact {
+        if !self.is_moving() {
+            // A fixed floor at z = 0: the parabola meets the plane in closed form.
+            return match time_to_fall(z0 - a, vz0, g) {
+                Some(dt) if t0 + dt < horizon => BaseContact::At(t0 + dt),
+                _ => BaseContact::None,
+            };
+        }
+        let amp = self.amplitude.abs();
+        let aw2 = amp * self.omega * self.omega;
+        let m = g + aw2;
+        let tol = CONTACT_TOL * a;
+        let band_top = amp + a;
+        // Relative speed below which a contact with a base accelerating into the disk counts as
+        // one (the disk resting on a rising base).
+        let resting = tol * self.omega;
+        let mut t = t0;
+        for _ in 0..MAX_STEPS {
+            if t >= horizon {
+                return BaseContact::None;
+            }
+            let dt = t - t0;
+            let z = z0 + vz0 * dt - 0.5 * g * dt * dt;
+            let vz = vz0 - g * dt;
+            if z - band_top > tol {
+                // Out of the base's reach: jump to where the flight comes down to the band.
+                match time_to_fall(z - band_top, vz, g) {
+                    Some(h) => {
+                        t += h;
+                        continue;
+                    }
+                    None => return BaseContact::None,
+                }
+            }
+            let (s, c) = (self.omega * t + self.phase).sin_cos();
+            let f = z - a - self.amplitude * s;
+            let fp = vz - self.amplitude * self.omega * c;
+            if f <= tol {
+                // Touching: a contact if approaching, or if (nearly) at rest relative to the base
+                // while the base accelerates into the disk; touching and separating is none.
+                let fpp = -g + self.amplitude * self.omega * self.omega * s;
+                if fp < -resting || (fp <= resting && fpp < 0.0) {
+                    return BaseContact::At(t);
+                }
+            }
+            let f = f.max(0.0);
+            let root = (fp * fp + 2.0 * m * f).sqrt();
+            let h = if fp > 0.0 {
+                (fp + root) / m
+            } else {
+                2.0 * f / (root - fp)
+            };
+            // NOTE: at an exact tangency (f = f' = 0) the bound gives h = 0; the minimum step
+            // lets the search move on, and over it the gap can shrink by at most
+            // M h^2 / 2 ~ 1e-26, far below CONTACT_TOL.
+            let h_min = 1e-12 / self.omega;
+            t += if h.is_nan() { h_min } else { h.max(h_min) };
+        }
+        if t >= horizon {
+            BaseContact::None
+        } else {
+            BaseContact::Recheck(t)
+        }
+    }
+
+    /// Vertical velocity after a collision at time `t` of a disk moving at `vz`: the relative
+    /// velocity reverses (times the restitution) in the base's frame. A disk that is not
+    /// approaching (resting on an accelerating base) leaves with a small relative speed, so
+    /// that the elastic limit of riding the base is approached by micro-bounces.
+    #[inline]
+    pub fn collide(&self, t: f64, vz: f64) -> f64 {
+        let vb = self.velocity(t);
+        let u = vz - vb;
+        let min_rebound = MIN_REBOUND * self.amplitude.abs() * self.omega;
+        let out = if u < 0.0 { -self.restitution * u } else { 0.0 };
+        vb + out.max(if self.is_moving() { min_rebound } else { 0.0 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first contact by brute force: march in tiny steps and bisect the first sign change.
+    fn brute_force(
+        b: &VibratingBase,
+        z0: f64,
+        vz0: f64,
+        a: f64,
+        g: f64,
+        t_end: f64,
+    ) -> Option<f64> {
+        let gap = |t: f64| z0 + vz0 * t - 0.5 * g * t * t - a - b.height(t);
+        let n = 2_000_000;
+        let dt = t_end / n as f64;
+        let mut prev = gap(0.0);
+        for k in 1..=n {
+            let t = k as f64 * dt;
+            let cur = gap(t);
+            if prev > 0.0 && cur <= 0.0 {
+                let (mut lo, mut hi) = (t - dt, t);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if gap(mid) > 0.0 {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
+                }
+                return Some(lo);
+            }
+            prev = cur;
+        }
+        None
+    }
+
+    fn base() -> VibratingBase {
+        VibratingBase {
+            amplitude: 0.5,
+            omega: 50.0,
+            phase: 0.3,
+            restitution: 1.0,
+        }
+    }
+
+    fn contact(b: &VibratingBase, z0: f64, vz0: f64, g: f64) -> Option<f64> {
+        match b.predict_disk_base(z0, vz0, 0.5, g, 0.0, 10.0) {
+            BaseContact::At(t) => Some(t),
+            BaseContact::Recheck(t) => panic!("recheck at {t}"),
+            BaseContact::None => None,
+        }
+    }
+
+    #[test]
+    fn drop_onto_moving_base_matches_brute_force() {
+        let b = base();
+        for &(z0, vz0, g) in &[
+            (5.0, 0.0, 1.0),
+            (3.0, 4.0, 1.0),
+            (1.2, -0.3, 1.0),
+            (20.0, -10.0, 28.0),
+            (2.0, 0.0, 300.0),
+            (1.01, 0.1, 1.0),
+        ] {
+            let exact = brute_force(&b, z0, vz0, 0.5, g, 10.0).unwrap();
+            let t = contact(&b, z0, vz0, g).unwrap();
+            assert!(
+                (t - exact).abs() < 1e-8,
+                "z0={z0} vz0={vz0} g={g}: {t} vs brute force {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn never_skips_an_early_shallow_contact() {
+        // A disk skimming just above the crest: brute force finds the first touch; the search
+        // must find the same one and not a later, deeper one.
+        let b = VibratingBase {
+            amplitude: 0.5,
+            omega: 50.0,
+            phase: 0.0,
+            restitution: 1.0,
+        };
+        // Crest at t = pi/100: base height 0.5. The disk's bottom passes 1e-6 below the crest.
+        let tc = std::f64::consts::PI / 100.0;
+        let (g, vz_at) = (1.0, 0.0);
+        let z_at = 0.5 + 0.5 - 1e-6;
+        let z0 = z_at - vz_at * tc - 0.5 * g * tc * tc;
+        let vz0 = vz_at + g * tc;
+        let exact = brute_force(&b, z0, vz0, 0.5, g, 1.0).unwrap();
+        let t = contact(&b, z0, vz0, g).unwrap();
+        assert!((t - exact).abs() < 1e-9, "{t} vs {exact}");
+        assert!(t < tc + 0.01);
+    }
+
+    #[test]
+    fn grazing_the_crest_from_above_is_no_contact() {
+        // Apex 1e-10 above the crest at the crest's instant, the disk then falls away slower
+        // than the base: the first contact is much later, on the base's next rise.
+        let b = VibratingBase {
+            amplitude: 0.5,
+            omega: 50.0,
+            phase: 0.0,
+            restitution: 1.0,
+        };
+        let tc = std::f64::consts::PI / 100.0;
+        let g = 1.0;
+        let z_apex = 0.5 + 0.5 + 1e-10;
+        let z0 = z_apex - 0.5 * g * tc * tc;
+        let vz0 = g * tc;
+        let exact = brute_force(&b, z0, vz0, 0.5, g, 2.0);
+        let t = contact(&b, z0, vz0, g);
+        assert!(t.unwrap() > tc + 0.05, "no contact at the crest");
+        assert!((t.unwrap() - exact.unwrap()).abs() < 1e-8);
+    }
+
+    #[test]
+    fn disk_resting_on_rising_base_is_hit_now() {
+        let b = VibratingBase {
+            amplitude: 0.5,
+            omega: 50.0,
+            phase: 0.0,
+            restitution: 1.0,
+        };
+        // Base at z = 0 moving up at A omega = 25; disk at rest on it.
+        assert_eq!(contact(&b, 0.5, 0.0, 1.0), Some(0.0));
+        // Elastic in the base frame: the disk leaves at 2 v_b.
+        assert!((b.collide(0.0, 0.0) - 50.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn disk_on_the_crest_of_a_falling_base_is_left_behind() {
+        // At the crest the base has zero velocity and accelerates down at A omega^2 >> g.
+        let b = VibratingBase {
+            amplitude: 0.5,
+            omega: 50.0,
+            phase: std::f64::consts::FRAC_PI_2,
+            restitution: 1.0,
+        };
+        let t = contact(&b, 1.0, 0.0, 1.0).unwrap();
+        let exact = brute_force(&b, 1.0 + 1e-13, 0.0, 0.5, 1.0, 3.0).unwrap();
+        assert!(t > 0.05 && (t - exact).abs() < 1e-7, "{t} vs {exact}");
+    }
+
+    #[test]
+    fn fixed_floor_is_closed_form() {
+        let b = VibratingBase {
+            amplitude: 0.0,
+            omega: 0.0,
+            phase: 0.0,
+            restitution: 1.0,
+        };
+        assert_eq!(
+            b.predict_disk_base(2.5, 0.0, 0.5, 2.0, 1.0, 10.0),
+            BaseContact::At(1.0 + 2.0f64.sqrt())
+        );
+        assert_eq!(
+            b.predict_disk_base(2.5, 0.0, 0.5, 0.0, 1.0, 10.0),
+            BaseContact::None
+        );
+    }
+
+    #[test]
+    fn horizon_cuts_the_search() {
+        let b = base();
+        assert_eq!(
+            b.predict_disk_base(50.0, 0.0, 0.5, 1.0, 0.0, 1.0),
+            BaseContact::None
+        );
+    }
+}

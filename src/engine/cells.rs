@@ -1,0 +1,177 @@
+//! The cell grid: cells at least one largest diameter wide, so that a disk can only touch disks
+//! in its own and the eight neighbouring cells; each cell holds an intrusive doubly linked list.
+
+pub const NONE: u32 = u32::MAX;
+
+/// Geometry of the grid and the lists of disks per cell.
+#[derive(Clone, Debug)]
+pub struct CellGrid {
+    pub ncx: usize,
+    pub ncz: usize,
+    pub x0: f64,
+    pub z0: f64,
+    pub wx: f64,
+    pub wz: f64,
+    pub periodic_x: bool,
+    pub periodic_z: bool,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    /// The cell each disk is filed in (its logical cell; within round-off of its position).
+    pub cell: Vec<u32>,
+}
+
+impl CellGrid {
+    /// A grid over [x0, x0 + lx) x [z0, z0 + lz) with cells at least `min_width` wide,
+    /// and at most about `max_cells` cells in all.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        n: usize,
+        x0: f64,
+        lx: f64,
+        z0: f64,
+        lz: f64,
+        min_width: f64,
+        periodic_x: bool,
+        periodic_z: bool,
+        max_cells: usize,
+    ) -> CellGrid {
+        let mut width = min_width * (1.0 + 1e-9);
+        loop {
+            let ncx = ((lx / width).floor() as usize).max(1);
+            let ncz = ((lz / width).floor() as usize).max(1);
+            if ncx * ncz <= max_cells.max(1) {
+                return CellGrid {
+                    ncx,
+                    ncz,
+                    x0,
+                    z0,
+                    wx: lx / ncx as f64,
+                    wz: lz / ncz as f64,
+                    periodic_x,
+                    periodic_z,
+                    head: vec![NONE; ncx * ncz],
+                    next: vec![NONE; n],
+                    prev: vec![NONE; n],
+                    cell: vec![NONE; n],
+                };
+            }
+            width *= 1.25;
+        }
+    }
+
+    #[inline]
+    pub fn index(&self, cx: usize, cz: usize) -> usize {
+        cz * self.ncx + cx
+    }
+
+    #[inline]
+    pub fn coords(&self, c: usize) -> (usize, usize) {
+        (c % self.ncx, c / self.ncx)
+    }
+
+    /// The cell a position falls in (clamped to the grid).
+    pub fn locate(&self, x: f64, z: f64) -> usize {
+        let cx = (((x - self.x0) / self.wx).floor().max(0.0) as usize).min(self.ncx - 1);
+        let cz = (((z - self.z0) / self.wz).floor().max(0.0) as usize).min(self.ncz - 1);
+        self.index(cx, cz)
+    }
+
+    pub fn clear(&mut self) {
+        self.head.iter_mut().for_each(|h| *h = NONE);
+        self.cell.iter_mut().for_each(|c| *c = NONE);
+    }
+
+    #[inline]
+    pub fn insert(&mut self, i: usize, c: usize) {
+        let h = self.head[c];
+        self.next[i] = h;
+        self.prev[i] = NONE;
+        if h != NONE {
+            self.prev[h as usize] = i as u32;
+        }
+        self.head[c] = i as u32;
+        self.cell[i] = c as u32;
+    }
+
+    #[inline]
+    pub fn remove(&mut self, i: usize) {
+        let c = self.cell[i] as usize;
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p != NONE {
+            self.next[p as usize] = n;
+        } else {
+            self.head[c] = n;
+        }
+        if n != NONE {
+            self.prev[n as usize] = p;
+        }
+    }
+
+    #[inline]
+    pub fn first(&self, c: usize) -> u32 {
+        self.head[c]
+    }
+
+    #[inline]
+    pub fn next_in_cell(&self, i: u32) -> u32 {
+        self.next[i as usize]
+    }
+
+    /// Column `cx + d` (d in -1..=1), wrapped when periodic, None past a wall.
+    #[inline]
+    pub fn column(&self, cx: usize, d: isize) -> Option<usize> {
+        shift(cx, d, self.ncx, self.periodic_x)
+    }
+
+    /// Row `cz + d` (d in -1..=1), wrapped when periodic, None past the floor or lid.
+    #[inline]
+    pub fn row(&self, cz: usize, d: isize) -> Option<usize> {
+        shift(cz, d, self.ncz, self.periodic_z)
+    }
+}
+
+#[inline]
+fn shift(c: usize, d: isize, n: usize, periodic: bool) -> Option<usize> {
+    let k = c as isize + d;
+    if k >= 0 && (k as usize) < n {
+        Some(k as usize)
+    } else if periodic {
+        Some(k.rem_euclid(n as isize) as usize)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_are_at_least_one_diameter() {
+        let g = CellGrid::new(10, 0.0, 10.5, -0.5, 20.0, 1.0, false, false, 1 << 20);
+        assert_eq!((g.ncx, g.ncz), (10, 19));
+        assert!(g.wx >= 1.0 && g.wz >= 1.0);
+        let g = CellGrid::new(10, 0.0, 100.0, 0.0, 100.0, 1.0, false, false, 100);
+        assert!(g.ncx * g.ncz <= 100 && g.wx >= 1.0);
+    }
+
+    #[test]
+    fn lists_insert_and_remove() {
+        let mut g = CellGrid::new(4, 0.0, 3.5, 0.0, 3.5, 1.0, true, false, 100);
+        for i in 0..4 {
+            g.insert(i, g.locate(0.5 + (i % 2) as f64, 0.5));
+        }
+        g.remove(2);
+        let mut seen = vec![];
+        let mut k = g.first(0);
+        while k != NONE {
+            seen.push(k);
+            k = g.next_in_cell(k);
+        }
+        assert_eq!(seen, vec![0]);
+        assert_eq!(g.column(0, -1), Some(2));
+        assert_eq!(g.row(0, -1), None);
+        assert_eq!(g.locate(-5.0, 99.0), g.index(0, 2));
+    }
+}

@@ -1,0 +1,1097 @@
+//! The event loop: disks on exact flights, one scheduled event per disk (its next cell crossing
+//! or its next interaction), processed in time order; epochs that synchronise every disk.
+//!
+//! Scheduling. Each disk keeps two predictions: its next cell crossing and its next interaction
+//! (a pair contact, a wall, the lid, the floor). The queue holds the earlier of the two per disk.
+//! A pair prediction remembers the partner's collision counter; when the partner's velocity has
+//! changed since, the event is stale and the disk is simply predicted again. A crossing does not
+//! change a velocity, so it only adds the pairs in the newly adjacent cells.
+//!
+//! Invariant: a disk's stored (x, z, vx, vz) hold at its own local time `t`, never at the clock
+//! `now`; positions at `now` are computed, not stored. Times are relative to the start of the
+//! current epoch; at each epoch boundary all disks are moved to the boundary, clocks reset to 0,
+//! and the cell lists and queue are rebuilt from the disks alone, so a state saved there and
+//! resumed continues bit for bit like the uninterrupted run.
+
+use std::f64::consts::TAU;
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use super::accounts::Accounts;
+use super::base::{BaseContact, VibratingBase};
+use super::cells::{CellGrid, NONE};
+use super::error::{EngineError, SceneError};
+use super::flight::{time_to_fall, time_to_rise};
+use super::init::gaussian_pair;
+use super::observer::{Observer, Snapshot};
+use super::predict::predict_disk_disk;
+use super::queue::{EventQueue, TournamentTree};
+use super::restitution::Restitution;
+use super::scene::{Floor, Lateral, Scene, Vertical};
+use super::state::{RngState, State};
+
+/// Settings of the event loop that are not physics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineOptions {
+    /// Length of an epoch in simulated time.
+    pub epoch: f64,
+    /// Check for overlaps after every event (slow); otherwise at every epoch boundary only.
+    pub check: bool,
+    /// Largest overlap tolerated, as a fraction of the largest diameter.
+    pub overlap_tol: f64,
+    /// Events allowed in one epoch before the run is stopped as a runaway. None: a default of
+    /// 10^7 + 10^4 N events per unit of simulated time.
+    pub max_events_per_epoch: Option<u64>,
+    /// Two collisions of a disk closer in time than this count towards inelastic collapse ...
+    pub collapse_window: f64,
+    /// ... and this many in a row stop the run.
+    pub collapse_count: u32,
+}
+
+impl Default for EngineOptions {
+    fn default() -> Self {
+        EngineOptions {
+            epoch: 1.0,
+            check: false,
+            overlap_tol: 1e-8,
+            max_events_per_epoch: None,
+            collapse_window: 1e-12,
+            collapse_count: 1000,
+        }
+    }
+}
+
+/// What a disk's next interaction is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    None,
+    Pair,
+    WallLeft,
+    WallRight,
+    Lid,
+    Floor,
+    /// The floor search stopped early near a tangency: predict again then.
+    Recheck,
+}
+
+/// A disk's reference point on its flight.
+#[derive(Clone, Copy, Debug)]
+struct Disk {
+    x: f64,
+    z: f64,
+    vx: f64,
+    vz: f64,
+    /// Local time at which (x, z, vx, vz) hold.
+    t: f64,
+    radius: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Schedule {
+    t_int: f64,
+    t_cross: f64,
+    partner: u32,
+    partner_count: u32,
+    kind: Kind,
+    /// 0: -x, 1: +x, 2: -z, 3: +z.
+    cross_dir: u8,
+}
+
+const UNSCHEDULED: Schedule = Schedule {
+    t_int: f64::INFINITY,
+    t_cross: f64::INFINITY,
+    partner: NONE,
+    partner_count: 0,
+    kind: Kind::None,
+    cross_dir: 0,
+};
+
+#[derive(Clone, Debug)]
+enum FloorModel {
+    Vibrating(VibratingBase),
+    Thermal { temperature: f64 },
+}
+
+/// Energies of the current configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Energies {
+    pub kinetic: f64,
+    pub potential: f64,
+}
+
+/// What every engine offers, whichever boundaries it was compiled for.
+pub trait Dynamics: Send {
+    /// Runs until global time `t` (>= the current time), giving `observer` its snapshots.
+    fn advance_to(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), EngineError>;
+    /// Global simulated time.
+    fn time(&self) -> f64;
+    /// True when the clock is on an epoch boundary (a state taken now resumes exactly).
+    fn at_epoch_boundary(&self) -> bool;
+    /// The state at the current time (exact at an epoch boundary).
+    fn state(&self) -> State;
+    fn accounts(&self) -> &Accounts;
+    fn energies(&self) -> Energies;
+    /// Largest overlap seen so far (in units of length; 0 if none).
+    fn max_overlap(&self) -> f64;
+    /// Events processed by this engine since it was built.
+    fn events(&self) -> u64;
+    fn scene(&self) -> &Scene;
+}
+
+/// Builds the engine for `scene` from `state`, monomorphised for its boundaries.
+pub fn build(
+    scene: &Scene,
+    state: State,
+    options: EngineOptions,
+) -> Result<Box<dyn Dynamics>, SceneError> {
+    build_with_queue::<TournamentTree>(scene, state, options)
+}
+
+/// As `build`, with a chosen event queue (for benchmarks).
+pub fn build_with_queue<Q: EventQueue + 'static>(
+    scene: &Scene,
+    state: State,
+    options: EngineOptions,
+) -> Result<Box<dyn Dynamics>, SceneError> {
+    let px = scene.lateral == Lateral::Periodic;
+    let pz = scene.vertical == Vertical::Periodic;
+    Ok(match (px, pz) {
+        (false, false) => Box::new(Engine::<false, false, Q>::new(scene, state, options)?),
+        (true, false) => Box::new(Engine::<true, false, Q>::new(scene, state, options)?),
+        (false, true) => Box::new(Engine::<false, true, Q>::new(scene, state, options)?),
+        (true, true) => Box::new(Engine::<true, true, Q>::new(scene, state, options)?),
+    })
+}
+
+/// The event-driven engine, for periodic x (`PX`) or not and periodic z (`PZ`) or not.
+pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
+    scene: Scene,
+    g: f64,
+    lx: f64,
+    lz: f64,
+    floor: Option<FloorModel>,
+    disks: Vec<Disk>,
+    species: Vec<u8>,
+    mass: Vec<f64>,
+    sched: Vec<Schedule>,
+    count: Vec<u32>,
+    last_collision: Vec<f64>,
+    rapid: Vec<u32>,
+    epoch_disk_events: Vec<u32>,
+    cells: CellGrid,
+    /// Rows 0..floor_rows can hold a disk touching the floor.
+    floor_rows: usize,
+    queue: Q,
+    restitution: Restitution,
+    tc: f64,
+    rng: ChaCha8Rng,
+    accounts: Accounts,
+    /// Global time at the start of the current epoch.
+    time: f64,
+    /// Clock relative to the start of the epoch.
+    now: f64,
+    options: EngineOptions,
+    budget: u64,
+    epoch_events: u64,
+    events: u64,
+    max_overlap: f64,
+    species_mass: Vec<f64>,
+    snap: [Vec<f64>; 4],
+}
+
+impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
+    pub fn new(scene: &Scene, state: State, options: EngineOptions) -> Result<Self, SceneError> {
+        scene.validate()?;
+        if !(options.epoch.is_finite() && options.epoch > 0.0) {
+            return Err(SceneError::OutOfRange {
+                key: "epoch".into(),
+                value: options.epoch,
+                allowed: "a finite time > 0".into(),
+            });
+        }
+        let n = scene.n();
+        if state.n() != n {
+            return Err(SceneError::Invalid(format!(
+                "the state has {} disks, the scene {n}",
+                state.n()
+            )));
+        }
+        let counts = state.species_counts();
+        let want = [scene.counts[0], scene.counts.get(1).copied().unwrap_or(0)];
+        if counts != want {
+            return Err(SceneError::Invalid(format!(
+                "the state has {counts:?} disks per species, the scene {want:?}"
+            )));
+        }
+        let dmax = scene.max_diameter();
+        for (axis, l, periodic) in [("lx", scene.lx, PX), ("lz", scene.lz, PZ)] {
+            if periodic && l < 3.0 * dmax {
+                return Err(SceneError::Invalid(format!(
+                    "a periodic `{axis}` = {l} must be at least 3 diameters"
+                )));
+            }
+        }
+        let (floor, z0) = match &scene.vertical {
+            Vertical::Periodic => (None, 0.0),
+            Vertical::Walled {
+                floor:
+                    Floor::Vibrating {
+                        amplitude,
+                        omega,
+                        restitution,
+                        ..
+                    },
+            } => {
+                let (amplitude, omega) = if *omega == 0.0 {
+                    (0.0, 0.0)
+                } else {
+                    (*amplitude, *omega)
+                };
+                let base = VibratingBase {
+                    amplitude,
+                    omega,
+                    phase: state.phase,
+                    restitution: *restitution,
+                };
+                (Some(FloorModel::Vibrating(base)), -amplitude.abs())
+            }
+            Vertical::Walled {
+                floor: Floor::Thermal { temperature },
+            } => (
+                Some(FloorModel::Thermal {
+                    temperature: *temperature,
+                }),
+                0.0,
+            ),
+        };
+        let height = scene.lz - z0;
+        let cells = CellGrid::new(n, 0.0, scene.lx, z0, height, dmax, PX, PZ, 16 * n + 1024);
+        if (PX && cells.ncx < 3) || (PZ && cells.ncz < 3) {
+            return Err(SceneError::Invalid(format!(
+                "a periodic box needs at least 3 cells of one diameter along each periodic axis (got {} x {})",
+                cells.ncx, cells.ncz
+            )));
+        }
+        let reach = -2.0 * z0 + 0.5 * dmax;
+        let floor_rows = if floor.is_some() {
+            ((reach / cells.wz).floor() as usize + 1).min(cells.ncz)
+        } else {
+            0
+        };
+        let species_mass: Vec<f64> = scene.species.iter().map(|s| s.mass).collect();
+        let mut disks = Vec::with_capacity(n);
+        for i in 0..n {
+            let s = state.species[i] as usize;
+            for (v, what) in [
+                (state.x[i], "x"),
+                (state.z[i], "z"),
+                (state.vx[i], "vx"),
+                (state.vz[i], "vz"),
+            ] {
+                if !v.is_finite() {
+                    return Err(SceneError::Invalid(format!(
+                        "the state's `{what}` of disk {i} is {v}"
+                    )));
+                }
+            }
+            disks.push(Disk {
+                x: state.x[i],
+                z: state.z[i],
+                vx: state.vx[i],
+                vz: state.vz[i],
+                t: 0.0,
+                radius: 0.5 * scene.species[s].diameter,
+            });
+        }
+        let budget = options
+            .max_events_per_epoch
+            .unwrap_or(((1e7 + 1e4 * n as f64) * options.epoch).ceil() as u64);
+        let mut engine = Engine {
+            scene: scene.clone(),
+            g: scene.gravity,
+            lx: scene.lx,
+            lz: scene.lz,
+            floor,
+            mass: state
+                .species
+                .iter()
+                .map(|&s| species_mass[s as usize])
+                .collect(),
+            species: state.species.clone(),
+            disks,
+            sched: vec![UNSCHEDULED; n],
+            count: vec![0; n],
+            last_collision: state.last_collision.clone(),
+            rapid: vec![0; n],
+            epoch_disk_events: vec![0; n],
+            cells,
+            floor_rows,
+            queue: Q::with_len(n),
+            restitution: Restitution::new(scene),
+            tc: scene.tc.unwrap_or(0.0),
+            rng: state.rng.restore(),
+            accounts: state.accounts.clone(),
+            time: state.time,
+            now: 0.0,
+            options,
+            budget,
+            epoch_events: 0,
+            events: 0,
+            max_overlap: 0.0,
+            species_mass,
+            snap: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        };
+        engine.rebuild();
+        if let Err(e) = engine.check_all_overlaps() {
+            return Err(SceneError::Invalid(format!(
+                "the initial state is not valid: {e}"
+            )));
+        }
+        Ok(engine)
+    }
+
+    // ----- kinematics -------------------------------------------------------------------------
+
+    /// Position and velocity of disk `i` at local time `t`.
+    #[inline(always)]
+    fn at(&self, i: usize, t: f64) -> (f64, f64, f64, f64) {
+        let d = &self.disks[i];
+        let dt = t - d.t;
+        (
+            d.x + d.vx * dt,
+            d.z + d.vz * dt - 0.5 * self.g * dt * dt,
+            d.vx,
+            d.vz - self.g * dt,
+        )
+    }
+
+    /// Moves disk `i`'s reference point to the clock.
+    #[inline(always)]
+    fn bring_to_now(&mut self, i: usize) {
+        let (x, z, vx, vz) = self.at(i, self.now);
+        let d = &mut self.disks[i];
+        d.x = x;
+        d.z = z;
+        d.vx = vx;
+        d.vz = vz;
+        d.t = self.now;
+    }
+
+    #[inline(always)]
+    fn floor_height(&self, t: f64) -> f64 {
+        match &self.floor {
+            Some(FloorModel::Vibrating(b)) => b.height(t),
+            _ => 0.0,
+        }
+    }
+
+    // ----- prediction -------------------------------------------------------------------------
+
+    /// Earliest contact of disk `i` (at (x, z, vx, vz) now) with the disks in cell `c`.
+    #[inline(always)]
+    fn scan_cell(&self, i: usize, c: usize, p: (f64, f64, f64, f64), best: &mut (f64, u32)) {
+        let (x, z, vx, vz) = p;
+        let ri = self.disks[i].radius;
+        let mut j = self.cells.first(c);
+        while j != NONE {
+            let ju = j as usize;
+            if ju != i {
+                let d = &self.disks[ju];
+                let dt = self.now - d.t;
+                let mut dx = x - (d.x + d.vx * dt);
+                let dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
+                let dvz = vz - (d.vz - self.g * dt);
+                if PX {
+                    let h = 0.5 * self.lx;
+                    if dx > h {
+                        dx -= self.lx
+                    } else if dx < -h {
+                        dx += self.lx
+                    }
+                }
+                let dz = if PZ {
+                    let h = 0.5 * self.lz;
+                    if dz > h {
+                        dz - self.lz
+                    } else if dz < -h {
+                        dz + self.lz
+                    } else {
+                        dz
+                    }
+                } else {
+                    dz
+                };
+                if let Some(tau) = predict_disk_disk(dx, dz, vx - d.vx, dvz, ri + d.radius) {
+                    let t = self.now + tau;
+                    if t < best.0 {
+                        *best = (t, j);
+                    }
+                }
+            }
+            j = self.cells.next_in_cell(j);
+        }
+    }
+
+    /// Next crossing of disk `i` out of its cell: (time, direction).
+    fn predict_crossing(&self, i: usize, p: (f64, f64, f64, f64)) -> (f64, u8) {
+        let (x, z, vx, vz) = p;
+        let c = &self.cells;
+        let (cx, cz) = c.coords(c.cell[i] as usize);
+        let x_lo = c.x0 + cx as f64 * c.wx;
+        let z_lo = c.z0 + cz as f64 * c.wz;
+        let mut best = (f64::INFINITY, 0u8);
+        if vx > 0.0 && (PX || cx + 1 < c.ncx) {
+            best = (((x_lo + c.wx - x) / vx).max(0.0), 1);
+        } else if vx < 0.0 && (PX || cx > 0) {
+            best = (((x - x_lo) / -vx).max(0.0), 0);
+        }
+        let up = if PZ || cz + 1 < c.ncz {
+            time_to_rise(z_lo + c.wz - z, vz, self.g)
+        } else {
+            None
+        };
+        let tz = match up {
+            Some(t) => Some((t, 3)),
+            None if PZ || cz > 0 => time_to_fall(z - z_lo, vz, self.g).map(|t| (t, 2)),
+            None => None,
+        };
+        if let Some((t, d)) = tz {
+            if t < best.0 {
+                best = (t, d);
+            }
+        }
+        (self.now + best.0, best.1)
+    }
+
+    /// Walls and lid reachable from disk `i`'s cell, earlier than `best`.
+    #[inline]
+    fn predict_walls(&self, i: usize, p: (f64, f64, f64, f64), best: &mut (f64, Kind)) {
+        let (x, z, vx, vz) = p;
+        let a = self.disks[i].radius;
+        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        if !PX {
+            if cx == 0 && vx < 0.0 {
+                let t = self.now + ((x - a) / -vx).max(0.0);
+                if t < best.0 {
+                    *best = (t, Kind::WallLeft);
+                }
+            }
+            if cx + 1 == self.cells.ncx && vx > 0.0 {
+                let t = self.now + ((self.lx - a - x) / vx).max(0.0);
+                if t < best.0 {
+                    *best = (t, Kind::WallRight);
+                }
+            }
+        }
+        if !PZ && cz + 1 == self.cells.ncz {
+            if let Some(tau) = time_to_rise(self.lz - a - z, vz, self.g) {
+                let t = self.now + tau;
+                if t < best.0 {
+                    *best = (t, Kind::Lid);
+                }
+            }
+        }
+    }
+
+    /// The floor contact of disk `i`, searched up to `horizon`, if its cell is near the floor.
+    #[inline]
+    fn predict_floor(
+        &self,
+        i: usize,
+        p: (f64, f64, f64, f64),
+        horizon: f64,
+        best: &mut (f64, Kind),
+    ) {
+        let cz = self.cells.cell[i] as usize / self.cells.ncx;
+        if cz >= self.floor_rows {
+            return;
+        }
+        let a = self.disks[i].radius;
+        let (_, z, _, vz) = p;
+        match &self.floor {
+            Some(FloorModel::Vibrating(b)) => {
+                match b.predict_disk_base(z, vz, a, self.g, self.now, horizon) {
+                    BaseContact::At(t) => *best = (t, Kind::Floor),
+                    BaseContact::Recheck(t) => *best = (t, Kind::Recheck),
+                    BaseContact::None => {}
+                }
+            }
+            Some(FloorModel::Thermal { .. }) => {
+                if let Some(tau) = time_to_fall(z - a, vz, self.g) {
+                    let t = self.now + tau;
+                    if t < horizon {
+                        *best = (t, Kind::Floor);
+                    }
+                }
+            }
+            None => {}
+        }
+    }
+
+    /// Predicts everything for disk `i` from scratch and schedules it.
+    fn predict(&mut self, i: usize) {
+        let p = self.at(i, self.now);
+        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        let mut pair = (f64::INFINITY, NONE);
+        for dz in -1..=1isize {
+            let Some(row) = self.cells.row(cz, dz) else {
+                continue;
+            };
+            for dx in -1..=1isize {
+                if let Some(col) = self.cells.column(cx, dx) {
+                    self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+                }
+            }
+        }
+        let mut best = if pair.1 != NONE {
+            (pair.0, Kind::Pair)
+        } else {
+            (f64::INFINITY, Kind::None)
+        };
+        self.predict_walls(i, p, &mut best);
+        let (t_cross, dir) = self.predict_crossing(i, p);
+        self.predict_floor(i, p, best.0.min(t_cross), &mut best);
+        let partner = if best.1 == Kind::Pair { pair.1 } else { NONE };
+        self.schedule(i, best.0, best.1, partner, t_cross, dir);
+    }
+
+    #[inline(always)]
+    fn schedule(
+        &mut self,
+        i: usize,
+        t_int: f64,
+        kind: Kind,
+        partner: u32,
+        t_cross: f64,
+        cross_dir: u8,
+    ) {
+        let partner_count = if partner != NONE {
+            self.count[partner as usize]
+        } else {
+            0
+        };
+        self.sched[i] = Schedule {
+            t_int,
+            t_cross,
+            partner,
+            partner_count,
+            kind,
+            cross_dir,
+        };
+        self.queue.set(i, t_int.min(t_cross));
+    }
+
+    // ----- events -----------------------------------------------------------------------------
+
+    /// Processes events strictly before relative time `stop`.
+    fn run_events(&mut self, stop: f64) -> Result<(), EngineError> {
+        loop {
+            let (i, t) = self.queue.min();
+            if !(t < stop) {
+                return Ok(());
+            }
+            self.now = t;
+            self.events += 1;
+            self.epoch_events += 1;
+            self.epoch_disk_events[i] += 1;
+            if self.epoch_events > self.budget {
+                return Err(self.runaway());
+            }
+            let s = self.sched[i];
+            if s.t_cross <= s.t_int {
+                self.cross(i, s.cross_dir);
+                continue;
+            }
+            match s.kind {
+                Kind::Pair => {
+                    let j = s.partner as usize;
+                    if self.count[j] != s.partner_count {
+                        self.accounts.stale_events += 1;
+                        self.predict(i);
+                    } else {
+                        self.collide_pair(i, j)?;
+                        self.predict(i);
+                        self.predict(j);
+                        if self.options.check {
+                            self.check_disk(i)?;
+                            self.check_disk(j)?;
+                        }
+                    }
+                }
+                Kind::Recheck => self.predict(i),
+                Kind::None => {
+                    unreachable!("a disk with no event is never at the head of the queue")
+                }
+                wall => {
+                    self.collide_boundary(i, wall)?;
+                    self.predict(i);
+                    if self.options.check {
+                        self.check_disk(i)?;
+                    }
+                }
+            }
+        }
+    }
+
+    fn cross(&mut self, i: usize, dir: u8) {
+        self.accounts.cell_crossings += 1;
+        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        let (dx, dz): (isize, isize) = match dir {
+            0 => (-1, 0),
+            1 => (1, 0),
+            2 => (0, -1),
+            _ => (0, 1),
+        };
+        let (ncx, ncz) = (self.cells.ncx, self.cells.ncz);
+        let ncxi = cx as isize + dx;
+        let nczi = cz as isize + dz;
+        // Wrapping through a periodic boundary shifts the disk's reference point by a period.
+        if PX && ncxi < 0 {
+            self.disks[i].x += self.lx;
+        } else if PX && ncxi >= ncx as isize {
+            self.disks[i].x -= self.lx;
+        }
+        if PZ && nczi < 0 {
+            self.disks[i].z += self.lz;
+        } else if PZ && nczi >= ncz as isize {
+            self.disks[i].z -= self.lz;
+        }
+        let ncx_new = ncxi.rem_euclid(ncx as isize) as usize;
+        let ncz_new = nczi.rem_euclid(ncz as isize) as usize;
+        self.cells.remove(i);
+        let c = self.cells.index(ncx_new, ncz_new);
+        self.cells.insert(i, c);
+        let p = self.at(i, self.now);
+        let (t_cross, cross_dir) = self.predict_crossing(i, p);
+        // The cells that just became adjacent: one row or column further in the direction of motion.
+        let mut pair = (f64::INFINITY, NONE);
+        for k in -1..=1isize {
+            let cell = if dx != 0 {
+                self.cells
+                    .column(ncx_new, dx)
+                    .zip(self.cells.row(ncz_new, k))
+            } else {
+                self.cells
+                    .column(ncx_new, k)
+                    .zip(self.cells.row(ncz_new, dz))
+            };
+            if let Some((col, row)) = cell {
+                self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+            }
+        }
+        let s = self.sched[i];
+        let mut best = (s.t_int, s.kind);
+        let mut fresh_pair = NONE;
+        if pair.0 < best.0 {
+            best = (pair.0, Kind::Pair);
+            fresh_pair = pair.1;
+        }
+        let before = best.0;
+        self.predict_walls(i, p, &mut best);
+        self.predict_floor(i, p, best.0.min(t_cross), &mut best);
+        if best.0 == s.t_int && best.1 == s.kind && fresh_pair == NONE {
+            // The old interaction stands, with the partner counter it was predicted against.
+            self.sched[i] = Schedule {
+                t_cross,
+                cross_dir,
+                ..s
+            };
+            self.queue.set(i, s.t_int.min(t_cross));
+        } else {
+            let partner = if best.0 == before && best.1 == Kind::Pair {
+                fresh_pair
+            } else {
+                NONE
+            };
+            self.schedule(i, best.0, best.1, partner, t_cross, cross_dir);
+        }
+    }
+
+    fn collide_pair(&mut self, i: usize, j: usize) -> Result<(), EngineError> {
+        self.bring_to_now(i);
+        self.bring_to_now(j);
+        let (di, dj) = (self.disks[i], self.disks[j]);
+        let mut dx = di.x - dj.x;
+        let mut dz = di.z - dj.z;
+        if PX {
+            dx -= self.lx * (dx / self.lx).round();
+        }
+        if PZ {
+            dz -= self.lz * (dz / self.lz).round();
+        }
+        let dist = (dx * dx + dz * dz).sqrt();
+        let (nx, nz) = (dx / dist, dz / dist);
+        let vn = (di.vx - dj.vx) * nx + (di.vz - dj.vz) * nz;
+        let now = self.now;
+        for k in [i, j] {
+            if now - self.last_collision[k] < self.options.collapse_window {
+                self.rapid[k] += 1;
+                if self.rapid[k] > self.options.collapse_count {
+                    return Err(EngineError::InelasticCollapse {
+                        disks: vec![i, j],
+                        count: self.rapid[k] as u64,
+                        window: self.options.collapse_window,
+                        time: self.time + now,
+                    });
+                }
+            } else {
+                self.rapid[k] = 0;
+            }
+        }
+        let elastic_by_tc = self.tc > 0.0
+            && (now - self.last_collision[i] < self.tc || now - self.last_collision[j] < self.tc);
+        self.last_collision[i] = now;
+        self.last_collision[j] = now;
+        self.count[i] = self.count[i].wrapping_add(1);
+        self.count[j] = self.count[j].wrapping_add(1);
+        self.accounts.pair_collisions += 1;
+        if vn >= 0.0 {
+            // Touching and already separating (round-off at a grazing contact): nothing to do.
+            return Ok(());
+        }
+        let alpha = if elastic_by_tc {
+            self.accounts.tc_elastic += 1;
+            1.0
+        } else {
+            self.restitution.alpha(self.species[i], self.species[j], vn)
+        };
+        let (mi, mj) = (self.mass[i], self.mass[j]);
+        let mu = mi * mj / (mi + mj);
+        let impulse = -(1.0 + alpha) * mu * vn;
+        let (ji, jj) = (impulse / mi, impulse / mj);
+        let a = &mut self.disks[i];
+        a.vx += ji * nx;
+        a.vz += ji * nz;
+        let d = &mut self.disks[j];
+        d.vx -= jj * nx;
+        d.vz -= jj * nz;
+        self.accounts.dissipated += 0.5 * mu * vn * vn * (1.0 - alpha * alpha);
+        self.accounts.virial += dist * impulse;
+        let (a, d) = (self.disks[i], self.disks[j]);
+        if !(a.vx.is_finite() && a.vz.is_finite() && d.vx.is_finite() && d.vz.is_finite()) {
+            return Err(EngineError::NonFinite {
+                site: "pair collision",
+                disk: i,
+                time: self.time + now,
+            });
+        }
+        Ok(())
+    }
+
+    fn collide_boundary(&mut self, i: usize, kind: Kind) -> Result<(), EngineError> {
+        self.bring_to_now(i);
+        self.count[i] = self.count[i].wrapping_add(1);
+        let m = self.mass[i];
+        let now = self.now;
+        match kind {
+            Kind::WallLeft | Kind::WallRight => {
+                self.disks[i].vx = -self.disks[i].vx;
+                self.accounts.wall_collisions += 1;
+            }
+            Kind::Lid => {
+                let vz = self.disks[i].vz;
+                self.disks[i].vz = -vz;
+                self.accounts.lid_impulse += 2.0 * m * vz.abs();
+                self.accounts.lid_collisions += 1;
+            }
+            Kind::Floor => {
+                let (vx, vz) = (self.disks[i].vx, self.disks[i].vz);
+                let (vx_new, vz_new) = match &self.floor {
+                    Some(FloorModel::Vibrating(b)) => (vx, b.collide(now, vz)),
+                    Some(FloorModel::Thermal { temperature }) => {
+                        // Re-emission from the flux-weighted Maxwellian: vz is Rayleigh distributed.
+                        let sd = (temperature / m).sqrt();
+                        let u: f64 = 1.0 - self.rng.gen::<f64>();
+                        let vz_new = sd * (-2.0 * u.ln()).sqrt();
+                        let (gx, _) = gaussian_pair(&mut self.rng);
+                        (sd * gx, vz_new)
+                    }
+                    None => unreachable!("no floor events without a floor"),
+                };
+                self.disks[i].vx = vx_new;
+                self.disks[i].vz = vz_new;
+                self.accounts.injected +=
+                    0.5 * m * (vx_new * vx_new + vz_new * vz_new - vx * vx - vz * vz);
+                self.accounts.floor_impulse += m * (vz_new - vz);
+                self.accounts.floor_collisions += 1;
+                if !(vz_new.is_finite() && vx_new.is_finite()) {
+                    return Err(EngineError::NonFinite {
+                        site: "floor collision",
+                        disk: i,
+                        time: self.time + now,
+                    });
+                }
+            }
+            _ => unreachable!(),
+        }
+        Ok(())
+    }
+
+    // ----- epochs -----------------------------------------------------------------------------
+
+    /// Rebuilds the cell lists and the queue from the disks alone (index order throughout).
+    fn rebuild(&mut self) {
+        self.cells.clear();
+        for i in 0..self.disks.len() {
+            let (x, z) = (self.disks[i].x, self.disks[i].z);
+            let c = self.cells.locate(x, z);
+            self.cells.insert(i, c);
+        }
+        self.count.iter_mut().for_each(|c| *c = 0);
+        self.rapid.iter_mut().for_each(|c| *c = 0);
+        self.epoch_disk_events.iter_mut().for_each(|c| *c = 0);
+        self.epoch_events = 0;
+        self.queue.clear();
+        for i in 0..self.disks.len() {
+            self.predict(i);
+        }
+    }
+
+    /// Moves every disk to relative time `tau`, starts a new epoch there, and rebuilds.
+    fn start_epoch_at(&mut self, tau: f64) -> Result<(), EngineError> {
+        self.now = tau;
+        for i in 0..self.disks.len() {
+            self.bring_to_now(i);
+            let d = &mut self.disks[i];
+            d.t = 0.0;
+            if PX {
+                d.x = d.x.rem_euclid(self.lx);
+            }
+            if PZ {
+                d.z = d.z.rem_euclid(self.lz);
+            }
+            if !(d.x.is_finite() && d.z.is_finite() && d.vx.is_finite() && d.vz.is_finite()) {
+                return Err(EngineError::NonFinite {
+                    site: "epoch boundary",
+                    disk: i,
+                    time: self.time + tau,
+                });
+            }
+            self.last_collision[i] -= tau;
+        }
+        if let Some(FloorModel::Vibrating(b)) = &mut self.floor {
+            b.phase = (b.phase + b.omega * tau).rem_euclid(TAU);
+        }
+        self.time += tau;
+        self.now = 0.0;
+        self.rebuild();
+        self.check_all_overlaps()
+    }
+
+    fn runaway(&self) -> EngineError {
+        let mut idx: Vec<usize> = (0..self.disks.len()).collect();
+        idx.sort_by_key(|&i| std::cmp::Reverse(self.epoch_disk_events[i]));
+        idx.truncate(5);
+        EngineError::Runaway {
+            events: self.epoch_events,
+            budget: self.budget,
+            time: self.time + self.now,
+            disks: idx,
+        }
+    }
+
+    // ----- checks -----------------------------------------------------------------------------
+
+    /// Overlap of disk `i` with its neighbours and the boundaries, now; errors past tolerance.
+    fn check_disk(&mut self, i: usize) -> Result<(), EngineError> {
+        let (x, z, _, _) = self.at(i, self.now);
+        let a = self.disks[i].radius;
+        let mut worst = (0.0f64, String::new());
+        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        for dzc in -1..=1isize {
+            let Some(row) = self.cells.row(cz, dzc) else {
+                continue;
+            };
+            for dxc in -1..=1isize {
+                let Some(col) = self.cells.column(cx, dxc) else {
+                    continue;
+                };
+                let mut j = self.cells.first(self.cells.index(col, row));
+                while j != NONE {
+                    let ju = j as usize;
+                    if ju != i {
+                        let (xj, zj, _, _) = self.at(ju, self.now);
+                        let mut dx = x - xj;
+                        let mut dz = z - zj;
+                        if PX {
+                            dx -= self.lx * (dx / self.lx).round();
+                        }
+                        if PZ {
+                            dz -= self.lz * (dz / self.lz).round();
+                        }
+                        let o = a + self.disks[ju].radius - (dx * dx + dz * dz).sqrt();
+                        if o > worst.0 {
+                            worst = (o, format!("disks {i} and {ju}"));
+                        }
+                    }
+                    j = self.cells.next_in_cell(j);
+                }
+            }
+        }
+        let mut wall = |o: f64, what: &str| {
+            if o > worst.0 {
+                worst = (o, format!("disk {i} and the {what}"));
+            }
+        };
+        if !PX {
+            wall(a - x, "left wall");
+            wall(x + a - self.lx, "right wall");
+        }
+        if !PZ {
+            wall(z + a - self.lz, "lid");
+            wall(self.floor_height(self.now) + a - z, "floor");
+        }
+        self.max_overlap = self.max_overlap.max(worst.0);
+        let tolerance = self.options.overlap_tol * self.scene.max_diameter();
+        if worst.0 > tolerance {
+            return Err(EngineError::Overlap {
+                what: worst.1,
+                overlap: worst.0,
+                tolerance,
+                time: self.time + self.now,
+            });
+        }
+        Ok(())
+    }
+
+    fn check_all_overlaps(&mut self) -> Result<(), EngineError> {
+        for i in 0..self.disks.len() {
+            self.check_disk(i)?;
+        }
+        Ok(())
+    }
+
+    fn fill_snapshot(&mut self) {
+        for i in 0..self.disks.len() {
+            let (mut x, mut z, vx, vz) = self.at(i, self.now);
+            if PX {
+                x = x.rem_euclid(self.lx);
+            }
+            if PZ {
+                z = z.rem_euclid(self.lz);
+            }
+            self.snap[0][i] = x;
+            self.snap[1][i] = z;
+            self.snap[2][i] = vx;
+            self.snap[3][i] = vz;
+        }
+    }
+}
+
+impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, Q> {
+    fn advance_to(
+        &mut self,
+        t_target: f64,
+        observer: &mut dyn Observer,
+    ) -> Result<(), EngineError> {
+        loop {
+            let epoch_end = self.time + self.options.epoch;
+            let sample = observer.next_sample();
+            // Never run backwards: a target or a sample in the past is taken now.
+            let stop = t_target
+                .min(epoch_end)
+                .min(sample)
+                .max(self.time + self.now);
+            self.run_events(stop - self.time)?;
+            self.now = stop - self.time;
+            if sample <= stop {
+                self.fill_snapshot();
+                let floor_z = self.floor_height(self.now);
+                let [x, z, vx, vz] = &self.snap;
+                let snapshot = Snapshot {
+                    time: stop,
+                    x,
+                    z,
+                    vx,
+                    vz,
+                    species: &self.species,
+                    masses: &self.species_mass,
+                    floor_z,
+                    accounts: &self.accounts,
+                    events: self.events,
+                };
+                observer.sample(&snapshot);
+            }
+            if stop >= epoch_end {
+                self.start_epoch_at(self.options.epoch)?;
+            }
+            if stop >= t_target {
+                return Ok(());
+            }
+        }
+    }
+
+    fn time(&self) -> f64 {
+        self.time + self.now
+    }
+
+    fn at_epoch_boundary(&self) -> bool {
+        self.now == 0.0
+    }
+
+    fn state(&self) -> State {
+        let n = self.disks.len();
+        let (mut x, mut z, mut vx, mut vz) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for i in 0..n {
+            let (mut xi, mut zi, vxi, vzi) = self.at(i, self.now);
+            if PX {
+                xi = xi.rem_euclid(self.lx);
+            }
+            if PZ {
+                zi = zi.rem_euclid(self.lz);
+            }
+            x.push(xi);
+            z.push(zi);
+            vx.push(vxi);
+            vz.push(vzi);
+        }
+        let phase = match &self.floor {
+            Some(FloorModel::Vibrating(b)) => (b.phase + b.omega * self.now).rem_euclid(TAU),
+            _ => 0.0,
+        };
+        State {
+            time: self.time + self.now,
+            phase,
+            x,
+            z,
+            vx,
+            vz,
+            species: self.species.clone(),
+            last_collision: self.last_collision.iter().map(|t| t - self.now).collect(),
+            rng: RngState::capture(&self.rng),
+            accounts: self.accounts.clone(),
+        }
+    }
+
+    fn accounts(&self) -> &Accounts {
+        &self.accounts
+    }
+
+    fn energies(&self) -> Energies {
+        let (mut kinetic, mut potential) = (0.0, 0.0);
+        for i in 0..self.disks.len() {
+            let (_, z, vx, vz) = self.at(i, self.now);
+            kinetic += 0.5 * self.mass[i] * (vx * vx + vz * vz);
+            potential += self.mass[i] * self.g * z;
+        }
+        Energies { kinetic, potential }
+    }
+
+    fn max_overlap(&self) -> f64 {
+        self.max_overlap
+    }
+
+    fn events(&self) -> u64 {
+        self.events
+    }
+
+    fn scene(&self) -> &Scene {
+        &self.scene
+    }
+}

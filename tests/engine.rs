@@ -1,0 +1,602 @@
+//! Engine against exact cases: each event type, conservation laws, determinism, save and resume,
+//! and the hard-disk equation of state.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use sweep::engine::*;
+
+// ----- helpers ---------------------------------------------------------------------------------
+
+fn one_species(
+    lx: f64,
+    lz: f64,
+    g: f64,
+    n: usize,
+    r: f64,
+    lateral: Lateral,
+    vertical: Vertical,
+) -> Scene {
+    Scene {
+        lx,
+        lz,
+        gravity: g,
+        species: vec![Species {
+            diameter: 1.0,
+            mass: 1.0,
+        }],
+        counts: vec![n],
+        restitution: vec![r],
+        law: RestitutionLaw::Constant,
+        tc: None,
+        lateral,
+        vertical,
+    }
+}
+
+fn vibrating(amplitude: f64, omega: f64, phase: f64) -> Vertical {
+    Vertical::Walled {
+        floor: Floor::Vibrating {
+            amplitude,
+            omega,
+            phase,
+            restitution: 1.0,
+        },
+    }
+}
+
+fn fixed_floor() -> Vertical {
+    vibrating(0.0, 0.0, 0.0)
+}
+
+fn periodic_box(n: usize, phi: f64) -> Scene {
+    let l = (n as f64 * PI / 4.0 / phi).sqrt();
+    one_species(l, l, 0.0, n, 1.0, Lateral::Periodic, Vertical::Periodic)
+}
+
+fn checked() -> EngineOptions {
+    EngineOptions {
+        check: true,
+        ..EngineOptions::default()
+    }
+}
+
+/// Records snapshots at given times.
+struct Recorder {
+    times: Vec<f64>,
+    next: usize,
+    seen: Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Accounts)>,
+}
+
+impl Recorder {
+    fn at(times: &[f64]) -> Recorder {
+        Recorder {
+            times: times.to_vec(),
+            next: 0,
+            seen: vec![],
+        }
+    }
+}
+
+impl Observer for Recorder {
+    fn next_sample(&self) -> f64 {
+        self.times.get(self.next).copied().unwrap_or(f64::INFINITY)
+    }
+    fn sample(&mut self, s: &Snapshot<'_>) {
+        self.next += 1;
+        self.seen.push((
+            s.time,
+            s.x.to_vec(),
+            s.z.to_vec(),
+            s.vx.to_vec(),
+            s.vz.to_vec(),
+            s.accounts.clone(),
+        ));
+    }
+}
+
+fn total_energy(e: &dyn Dynamics) -> f64 {
+    let en = e.energies();
+    en.kinetic + en.potential
+}
+
+fn momentum(s: &State) -> (f64, f64) {
+    (s.vx.iter().sum(), s.vz.iter().sum())
+}
+
+// ----- single events against exact motion --------------------------------------------------------
+
+#[test]
+fn head_on_pair_collides_at_the_exact_time_with_restitution() {
+    let r = 0.8;
+    let sc = one_species(20.0, 20.0, 0.0, 2, r, Lateral::Fixed, fixed_floor());
+    // Centres 3 apart, closing at 2: contact at t = 1 when they are 1 apart.
+    let st = State::from_disks(
+        vec![5.0, 8.0],
+        vec![5.0, 5.0],
+        vec![1.0, -1.0],
+        vec![0.0, 0.0],
+        vec![0, 0],
+        0.0,
+        1,
+    );
+    let mut e = build(&sc, st, checked()).unwrap();
+    let mut rec = Recorder::at(&[0.999_999, 2.0]);
+    e.advance_to(2.0, &mut rec).unwrap();
+    assert_eq!(rec.seen[0].5.pair_collisions, 0);
+    let (_, x, _, vx, _, acc) = &rec.seen[1];
+    assert_eq!(acc.pair_collisions, 1);
+    // Equal masses: each velocity becomes -r times its own. Contact at x = 6 and 7.
+    assert!(
+        (vx[0] + r).abs() < 1e-15 && (vx[1] - r).abs() < 1e-15,
+        "{vx:?}"
+    );
+    assert!(
+        (x[0] - (6.0 - r)).abs() < 1e-12 && (x[1] - (7.0 + r)).abs() < 1e-12,
+        "{x:?}"
+    );
+    // Energy lost: (1 - r^2) mu V_n^2 / 2 with mu = 1/2, V_n = 2.
+    assert!((acc.dissipated - (1.0 - r * r) * 0.25 * 4.0).abs() < 1e-14);
+    // The virial sum is sigma |J|, J = (1 + r) mu |V_n|.
+    assert!((acc.virial - (1.0 + r)).abs() < 1e-14);
+}
+
+#[test]
+fn grazing_pair_deflects_little_and_conserves_momentum() {
+    let sc = one_species(30.0, 30.0, 0.0, 2, 1.0, Lateral::Fixed, fixed_floor());
+    let b = 1.0 - 1e-6;
+    let st = State::from_disks(
+        vec![5.0, 10.0],
+        vec![10.0, 10.0 + b],
+        vec![1.0, 0.0],
+        vec![0.0, 0.0],
+        vec![0, 0],
+        0.0,
+        1,
+    );
+    let mut e = build(&sc, st, checked()).unwrap();
+    e.advance_to(6.0, &mut NoObserver).unwrap();
+    let s = e.state();
+    assert_eq!(e.accounts().pair_collisions, 1);
+    let (px, pz) = momentum(&s);
+    assert!((px - 1.0).abs() < 1e-14 && pz.abs() < 1e-14);
+    // Normal along z to within 1e-6: the struck disk gets |V_n| = cos(theta) = sqrt(1 - b^2).
+    let kick = (1.0 - b * b).sqrt();
+    let v1 = (s.vx[1] * s.vx[1] + s.vz[1] * s.vz[1]).sqrt();
+    assert!((v1 - kick).abs() < 1e-9, "{v1} vs {kick}");
+}
+
+#[test]
+fn parabola_onto_the_lid_reflects_exactly() {
+    let g = 2.0;
+    let sc = one_species(10.0, 10.0, g, 1, 1.0, Lateral::Fixed, fixed_floor());
+    // From z = 5 at vz = 6: the top of the disk (z + 0.5) reaches the lid at 10 when z = 9.5.
+    let st = State::from_disks(vec![5.0], vec![5.0], vec![0.0], vec![6.0], vec![0], 0.0, 1);
+    let t_hit = (6.0 - (36.0f64 - 2.0 * g * 4.5).sqrt()) / g;
+    let v_hit = 6.0 - g * t_hit;
+    let t_obs = t_hit + 0.1;
+    let mut e = build(&sc, st, checked()).unwrap();
+    let mut rec = Recorder::at(&[t_obs]);
+    e.advance_to(t_obs, &mut rec).unwrap();
+    let (_, _, z, _, vz, acc) = &rec.seen[0];
+    assert_eq!(acc.lid_collisions, 1);
+    let dt = 0.1;
+    assert!((vz[0] - (-v_hit - g * dt)).abs() < 1e-12, "{}", vz[0]);
+    assert!((z[0] - (9.5 - v_hit * dt - 0.5 * g * dt * dt)).abs() < 1e-12);
+    assert!((acc.lid_impulse - 2.0 * v_hit).abs() < 1e-12);
+}
+
+#[test]
+fn side_walls_reflect_and_periodic_sides_wrap() {
+    let sc = one_species(10.0, 10.0, 0.0, 1, 1.0, Lateral::Fixed, fixed_floor());
+    let st = State::from_disks(vec![5.0], vec![5.0], vec![2.0], vec![0.0], vec![0], 0.0, 1);
+    let mut e = build(&sc, st.clone(), checked()).unwrap();
+    e.advance_to(3.0, &mut NoObserver).unwrap();
+    // Hits x = 9.5 at t = 2.25, then comes back for 0.75 at speed 2.
+    let s = e.state();
+    assert!((s.x[0] - 8.0).abs() < 1e-12 && s.vx[0] == -2.0 && e.accounts().wall_collisions == 1);
+
+    let sc = one_species(10.0, 10.0, 0.0, 1, 1.0, Lateral::Periodic, fixed_floor());
+    let mut e = build(&sc, st, checked()).unwrap();
+    e.advance_to(3.0, &mut NoObserver).unwrap();
+    let s = e.state();
+    assert!((s.x[0] - 1.0).abs() < 1e-12 && s.vx[0] == 2.0 && e.accounts().wall_collisions == 0);
+}
+
+/// The first contact of a parabola with the sinusoidal base, by marching and bisection.
+fn brute_force_base_contact(
+    z0: f64,
+    vz0: f64,
+    a: f64,
+    g: f64,
+    amp: f64,
+    omega: f64,
+    phase: f64,
+) -> f64 {
+    let gap = |t: f64| z0 + vz0 * t - 0.5 * g * t * t - a - amp * (omega * t + phase).sin();
+    let dt = 1e-6;
+    let mut t = 0.0;
+    while gap(t + dt) > 0.0 {
+        t += dt;
+    }
+    let (mut lo, mut hi) = (t, t + dt);
+    for _ in 0..100 {
+        let m = 0.5 * (lo + hi);
+        if gap(m) > 0.0 {
+            lo = m
+        } else {
+            hi = m
+        }
+    }
+    lo
+}
+
+#[test]
+fn drop_onto_the_moving_base_matches_brute_force() {
+    let (amp, omega, g) = (0.5, 50.0, 1.0);
+    for &(z0, vz0, phase) in &[
+        (4.0, 0.0, 0.0),
+        (2.0, -3.0, 1.0),
+        (1.3, 0.5, 2.5),
+        (8.0, 2.0, 4.0),
+    ] {
+        let sc = one_species(
+            10.0,
+            20.0,
+            g,
+            1,
+            1.0,
+            Lateral::Fixed,
+            vibrating(amp, omega, phase),
+        );
+        let st = State::from_disks(vec![5.0], vec![z0], vec![0.0], vec![vz0], vec![0], phase, 1);
+        let tc = brute_force_base_contact(z0, vz0, 0.5, g, amp, omega, phase);
+        let mut e = build(&sc, st, checked()).unwrap();
+        let mut rec = Recorder::at(&[tc - 1e-7, tc + 1e-7]);
+        e.advance_to(tc + 1e-7, &mut rec).unwrap();
+        assert_eq!(
+            rec.seen[0].5.floor_collisions, 0,
+            "no contact before the brute-force time"
+        );
+        assert_eq!(
+            rec.seen[1].5.floor_collisions, 1,
+            "contact by the brute-force time"
+        );
+        // Elastic in the base frame: v' = 2 v_b - v.
+        let v_in = vz0 - g * tc;
+        let v_b = amp * omega * (omega * tc + phase).cos();
+        let v_out = rec.seen[1].4[0] + g * 1e-7;
+        assert!(
+            (v_out - (2.0 * v_b - v_in)).abs() < 1e-4,
+            "{v_out} vs {}",
+            2.0 * v_b - v_in
+        );
+        let injected = rec.seen[1].5.injected;
+        assert!(
+            (injected - 0.5 * ((2.0 * v_b - v_in).powi(2) - v_in * v_in)).abs()
+                < 1e-3 * injected.abs().max(1.0)
+        );
+    }
+}
+
+#[test]
+fn disk_resting_on_the_rising_base_is_lifted_and_leaves_where_the_base_decelerates_past_g() {
+    // Base at its trough (phase -pi/2), at rest and accelerating up at A omega^2 = 1250 >> g.
+    let (amp, omega, g) = (0.5, 50.0, 1.0);
+    let sc = one_species(
+        10.0,
+        400.0,
+        g,
+        1,
+        1.0,
+        Lateral::Fixed,
+        vibrating(amp, omega, -FRAC_PI_2),
+    );
+    let st = State::from_disks(
+        vec![5.0],
+        vec![-amp + 0.5],
+        vec![0.0],
+        vec![0.0],
+        vec![0],
+        -FRAC_PI_2,
+        1,
+    );
+    // Riding the base (the elastic limit of ever smaller bounces), the disk leaves when the base's
+    // deceleration reaches g: sin(omega t + phase) = g / (A omega^2), with the base's velocity.
+    let leave_phase = (g / (amp * omega * omega)).asin();
+    let t_leave = (leave_phase + FRAC_PI_2) / omega;
+    let v_leave = amp * omega * leave_phase.cos();
+    let t_obs = t_leave + 0.02;
+    let mut e = build(&sc, st, checked()).unwrap();
+    let mut rec = Recorder::at(&[t_obs]);
+    e.advance_to(t_obs, &mut rec).unwrap();
+    let vz = rec.seen[0].4[0];
+    let expected = v_leave - g * 0.02;
+    assert!(
+        (vz - expected).abs() < 1e-3 * v_leave,
+        "vz = {vz}, riding limit {expected}"
+    );
+    assert!(
+        rec.seen[0].5.floor_collisions > 10,
+        "lifted by many micro-bounces"
+    );
+}
+
+#[test]
+fn thermal_floor_re_emits_at_its_temperature() {
+    // Dilute elastic gas on a thermal floor at T = 2: the mean kinetic energy per disk of the
+    // disks leaving the floor is not T, but the gas in a box with no other dissipation
+    // equilibrates to T (the wall is a heat bath): <m v^2 / 2> -> T.
+    let t_base = 2.0;
+    let sc = Scene {
+        vertical: Vertical::Walled {
+            floor: Floor::Thermal {
+                temperature: t_base,
+            },
+        },
+        ..one_species(60.0, 60.0, 0.5, 200, 1.0, Lateral::Fixed, fixed_floor())
+    };
+    let st = initial_state(&sc, 3, 0.5).unwrap();
+    let mut e = build(
+        &sc,
+        st,
+        EngineOptions {
+            epoch: 10.0,
+            ..EngineOptions::default()
+        },
+    )
+    .unwrap();
+    e.advance_to(300.0, &mut NoObserver).unwrap();
+    let times: Vec<f64> = (0..200).map(|k| 300.0 + 2.0 * k as f64).collect();
+    let mut rec = Recorder::at(&times);
+    e.advance_to(700.0, &mut rec).unwrap();
+    let mean_t: f64 = rec
+        .seen
+        .iter()
+        .map(|(_, _, _, vx, vz, _)| {
+            vx.iter()
+                .zip(vz)
+                .map(|(a, b)| 0.5 * (a * a + b * b))
+                .sum::<f64>()
+                / vx.len() as f64
+        })
+        .sum::<f64>()
+        / rec.seen.len() as f64;
+    assert!((mean_t - t_base).abs() < 0.05 * t_base, "T = {mean_t}");
+}
+
+// ----- conservation -------------------------------------------------------------------------------
+
+#[test]
+fn elastic_periodic_gas_conserves_energy_and_momentum_over_a_million_events() {
+    let sc = periodic_box(2000, 0.4);
+    let st = initial_state(&sc, 11, 1.0).unwrap();
+    let p0 = momentum(&st);
+    let mut e = build(
+        &sc,
+        st,
+        EngineOptions {
+            epoch: 5.0,
+            ..EngineOptions::default()
+        },
+    )
+    .unwrap();
+    let e0 = total_energy(e.as_ref());
+    while e.events() < 1_000_000 {
+        let t = e.time() + 10.0;
+        e.advance_to(t, &mut NoObserver).unwrap();
+    }
+    let s = e.state();
+    let p = momentum(&s);
+    let drift = (total_energy(e.as_ref()) - e0) / e0;
+    assert!(drift.abs() < 1e-11, "relative energy drift {drift:e}");
+    assert!(
+        (p.0 - p0.0).abs() < 1e-10 && (p.1 - p0.1).abs() < 1e-10,
+        "momentum {p:?} vs {p0:?}"
+    );
+    assert!(e.max_overlap() < 1e-8, "overlap {}", e.max_overlap());
+}
+
+#[test]
+fn elastic_gas_under_gravity_conserves_total_energy() {
+    let sc = one_species(40.0, 40.0, 1.0, 400, 1.0, Lateral::Fixed, fixed_floor());
+    let st = initial_state(&sc, 5, 4.0).unwrap();
+    let mut e = build(
+        &sc,
+        st,
+        EngineOptions {
+            epoch: 2.0,
+            check: true,
+            ..EngineOptions::default()
+        },
+    )
+    .unwrap();
+    let e0 = total_energy(e.as_ref());
+    e.advance_to(400.0, &mut NoObserver).unwrap();
+    assert!(
+        e.events() > 1_000_000,
+        "{} events {:?}",
+        e.events(),
+        e.accounts()
+    );
+    let drift = (total_energy(e.as_ref()) - e0) / e0;
+    assert!(drift.abs() < 1e-10, "relative drift {drift:e}");
+}
+
+#[test]
+fn driven_inelastic_gas_balances_injected_and_dissipated_energy() {
+    let mut sc = one_species(
+        40.0,
+        60.0,
+        1.0,
+        300,
+        0.9,
+        Lateral::Fixed,
+        vibrating(0.5, 50.0, 0.0),
+    );
+    sc.law = RestitutionLaw::VelocityDependent { v0: None };
+    let st = initial_state(&sc, 2, 10.0).unwrap();
+    let mut e = build(
+        &sc,
+        st,
+        EngineOptions {
+            epoch: 1.0,
+            check: true,
+            ..EngineOptions::default()
+        },
+    )
+    .unwrap();
+    let e0 = total_energy(e.as_ref());
+    e.advance_to(30.0, &mut NoObserver).unwrap();
+    let a = e.accounts().clone();
+    assert!(
+        a.injected > 0.0 && a.dissipated > 0.0 && a.floor_collisions > 100,
+        "{a:?}"
+    );
+    let balance = total_energy(e.as_ref()) - e0 - (a.injected - a.dissipated);
+    assert!(
+        balance.abs() < 1e-9 * a.injected,
+        "energy not accounted for: {balance:e} of {}",
+        a.injected
+    );
+}
+
+// ----- determinism, save and resume ---------------------------------------------------------------
+
+fn driven_mixture() -> Scene {
+    Scene {
+        lx: 40.0,
+        lz: 50.0,
+        gravity: 1.0,
+        species: vec![
+            Species {
+                diameter: 1.0,
+                mass: 1.0,
+            },
+            Species {
+                diameter: 0.8,
+                mass: 0.6,
+            },
+        ],
+        counts: vec![150, 100],
+        restitution: vec![0.9, 0.85, 0.85, 0.8],
+        law: RestitutionLaw::VelocityDependent { v0: None },
+        tc: Some(1e-6),
+        lateral: Lateral::Fixed,
+        vertical: vibrating(0.5, 50.0, 0.3),
+    }
+}
+
+#[test]
+fn same_seed_same_bits_and_resume_equals_uninterrupted() {
+    for sc in [
+        driven_mixture(),
+        Scene {
+            vertical: Vertical::Walled {
+                floor: Floor::Thermal { temperature: 5.0 },
+            },
+            ..driven_mixture()
+        },
+        Scene {
+            lateral: Lateral::Periodic,
+            ..driven_mixture()
+        },
+    ] {
+        let opts = EngineOptions {
+            epoch: 0.5,
+            ..EngineOptions::default()
+        };
+        let run = |t: f64| {
+            let mut e = build(&sc, initial_state(&sc, 9, 20.0).unwrap(), opts.clone()).unwrap();
+            e.advance_to(t, &mut NoObserver).unwrap();
+            e.state().to_bytes()
+        };
+        let full = run(10.0);
+        assert_eq!(full, run(10.0), "two runs, same bits");
+        // Stop at an epoch boundary, serialise, resume.
+        let mut e = build(&sc, initial_state(&sc, 9, 20.0).unwrap(), opts.clone()).unwrap();
+        e.advance_to(4.0, &mut NoObserver).unwrap();
+        assert!(e.at_epoch_boundary());
+        let saved = State::from_bytes(&e.state().to_bytes()).unwrap();
+        let mut resumed = build(&sc, saved, opts.clone()).unwrap();
+        resumed.advance_to(10.0, &mut NoObserver).unwrap();
+        assert_eq!(
+            resumed.state().to_bytes(),
+            full,
+            "resume continues bit for bit"
+        );
+        // Snapshots do not perturb the trajectory.
+        let mut e = build(&sc, initial_state(&sc, 9, 20.0).unwrap(), opts.clone()).unwrap();
+        let times: Vec<f64> = (1..97).map(|k| k as f64 * 0.1037).collect();
+        e.advance_to(10.0, &mut Recorder::at(&times)).unwrap();
+        assert_eq!(e.state().to_bytes(), full, "measuring changes nothing");
+    }
+}
+
+#[test]
+fn determinism_holds_across_threads() {
+    let sc = driven_mixture();
+    let run = || {
+        let mut e = build(
+            &sc,
+            initial_state(&sc, 4, 20.0).unwrap(),
+            EngineOptions::default(),
+        )
+        .unwrap();
+        e.advance_to(5.0, &mut NoObserver).unwrap();
+        e.state().to_bytes()
+    };
+    let here = run();
+    let there: Vec<Vec<u8>> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..2).map(|_| s.spawn(run)).collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert!(there.iter().all(|b| *b == here));
+}
+
+// ----- the hard-disk equation of state ------------------------------------------------------------
+
+/// Henderson's equation of state for hard disks, Z = (1 + eta^2 / 8) / (1 - eta)^2
+/// (D. Henderson, Mol. Phys. 30, 971 (1975)); within ~0.5% of simulation data for eta <= 0.5.
+fn henderson(eta: f64) -> f64 {
+    (1.0 + eta * eta / 8.0) / (1.0 - eta).powi(2)
+}
+
+#[test]
+fn elastic_disks_follow_the_hard_disk_equation_of_state() {
+    for &eta in &[0.1, 0.3, 0.5] {
+        let n = 1000;
+        let sc = periodic_box(n, eta);
+        let st = initial_state(&sc, 21, 1.0).unwrap();
+        let mut e = build(
+            &sc,
+            st,
+            EngineOptions {
+                epoch: 5.0,
+                ..EngineOptions::default()
+            },
+        )
+        .unwrap();
+        e.advance_to(20.0, &mut NoObserver).unwrap(); // equilibrate
+                                                      // Z = PA/(NT) = 1 + sum(sigma |J|) / (2 N T t), in 8 blocks for an error bar.
+        let t_block = 25.0;
+        let mut z_blocks = vec![];
+        for _ in 0..8 {
+            let v0 = e.accounts().virial;
+            let t0 = e.time();
+            e.advance_to(t0 + t_block, &mut NoObserver).unwrap();
+            let temp = e.energies().kinetic / n as f64;
+            z_blocks.push(1.0 + (e.accounts().virial - v0) / (2.0 * n as f64 * temp * t_block));
+        }
+        let mean = z_blocks.iter().sum::<f64>() / 8.0;
+        let sd = (z_blocks.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / 7.0).sqrt();
+        let err = sd / 8f64.sqrt();
+        let expected = henderson(eta);
+        // Tolerance: 4 standard errors plus Henderson's own accuracy (0.5%) and the finite-N
+        // correction (O(1/N) ~ 0.1%).
+        let tol = 4.0 * err + 0.006 * expected;
+        assert!(
+            (mean - expected).abs() < tol,
+            "eta {eta}: Z = {mean} +- {err}, Henderson {expected}"
+        );
+    }
+}

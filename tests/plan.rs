@@ -4,7 +4,7 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-use sweep::plan::{self, lattice_capacity, plan_file, plan_text, Plan};
+use sweep::plan::{self, plan_file, plan_text, Plan};
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
@@ -182,17 +182,6 @@ fn replicas_count_up_from_the_scene_seed() {
     let seeds: Vec<u64> = p.jobs.iter().take(3).map(|j| j.seed).collect();
     assert_eq!(seeds, vec![7, 8, 9]);
     assert!(p.jobs.iter().all(|j| j.scene.init.seed == j.seed));
-}
-
-#[test]
-fn lattice_capacity_bounds_the_packing() {
-    // 10 x 10 box, unit disks: rows at pitch sqrt(3)/2 -> 11 rows of 10 and 9 alternately.
-    assert_eq!(lattice_capacity(10.0, 10.0, 1.0), 6 * 10 + 5 * 9);
-    assert_eq!(lattice_capacity(0.5, 10.0, 1.0), 0);
-    // The hexagonal packing fraction pi / (2 sqrt 3) = 0.9069 bounds it for a large box.
-    let c = lattice_capacity(1000.0, 1000.0, 1.0) as f64;
-    let fraction = c * PI / 4.0 / 1e6;
-    assert!(fraction < 0.9069 + 1e-3 && fraction > 0.89, "{fraction}");
 }
 
 #[test]

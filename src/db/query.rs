@@ -13,8 +13,10 @@ pub struct Status {
     pub sweeps: Vec<SweepCounts>,
     pub running: Vec<RunningJob>,
     pub failed: Vec<FailedJob>,
-    /// Pending chain jobs waiting for a predecessor that is not done.
+    /// Pending chain jobs waiting for a predecessor that is pending or running.
     pub blocked: i64,
+    /// Pending chain jobs behind a failed step: they run only after `--retry-failed`.
+    pub stuck: i64,
 }
 
 #[derive(Clone, Debug)]
@@ -141,7 +143,18 @@ impl Db {
             .map_err(e)?
             .collect::<Result<_, _>>()
             .map_err(e)?;
-        Ok(Status { counts, sweeps, running, failed, blocked: self.blocked_jobs()? })
+        let stuck = c
+            .query_row(
+                "WITH RECURSIVE stuck(id) AS (
+                    SELECT j.id FROM jobs j JOIN jobs p ON p.id = j.prev_job_id
+                    WHERE j.status = 'pending' AND p.status = 'failed'
+                    UNION SELECT j.id FROM jobs j JOIN stuck s ON j.prev_job_id = s.id WHERE j.status = 'pending')
+                 SELECT count(*) FROM stuck",
+                [],
+                |r| r.get(0),
+            )
+            .map_err(e)?;
+        Ok(Status { counts, sweeps, running, failed, blocked: self.blocked_jobs()?, stuck })
     }
 
     /// The points of a sweep (by name; the latest planned content of that name) with their state.

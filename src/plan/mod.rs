@@ -623,25 +623,12 @@ pub fn numbers(scene: &SceneFile) -> Numbers {
     }
 }
 
-/// Validates a planned scene as the run will (`SceneFile::into_run`), plus the packing.
+/// Validates a planned scene as the run will: `SceneFile::into_run`, then the engine's own
+/// initial placement, so a point too dense to place is refused now rather than at run time.
+// NOTE: placement costs ~1 ms per 1000 disks, negligible at plan time.
 fn check_scene(scene: &SceneFile) -> Result<(), PointError> {
     let run = scene.clone().into_run().map_err(scene_error)?;
-    let s = &run.scene;
-    let sigma = s.max_diameter();
-    let capacity = lattice_capacity(s.lx, s.lz - 2.0 * s.floor_amplitude(), sigma);
-    if s.n() > capacity {
-        return Err(PointError {
-            key: "N".into(),
-            value: s.n().to_string(),
-            reason: format!(
-                "packing too dense to place: at most {capacity} disks of diameter {sigma} fit on a \
-                 triangular lattice in the {} x {} box above the base stroke (area fraction {:.4})",
-                s.lx,
-                s.lz,
-                s.area_fraction()
-            ),
-        });
-    }
+    crate::engine::initial_state(&run.scene, run.seed, run.temperature).map_err(scene_error)?;
     Ok(())
 }
 
@@ -650,23 +637,11 @@ fn scene_error(e: SceneError) -> PointError {
         SceneError::OutOfRange { key, value, allowed } => {
             PointError { key, value: value.to_string(), reason: format!("out of range: allowed {allowed}") }
         }
-        SceneError::TooDense { n, .. } => PointError { key: "N".into(), value: n.to_string(), reason: e.to_string() },
+        SceneError::TooDense { n, .. } => {
+            PointError { key: "N".into(), value: n.to_string(), reason: format!("packing too dense to place: {e}") }
+        }
         SceneError::Invalid(why) => PointError { key: "scene".into(), value: "-".into(), reason: why },
     }
-}
-
-/// How many disks of diameter `sigma` fit on a triangular lattice in a `w` x `h` rectangle.
-// NOTE: an upper bound the engine's placement cannot beat; a point above it is refused at plan
-// time instead of failing at run time.
-pub fn lattice_capacity(w: f64, h: f64, sigma: f64) -> usize {
-    if w < sigma || h < sigma {
-        return 0;
-    }
-    let per_row = ((w - sigma) / sigma).floor() as usize + 1;
-    let short_row = ((w - 1.5 * sigma) / sigma).floor().max(-1.0) as i64 + 1;
-    let rows = ((h - sigma) / (sigma * 3f64.sqrt() / 2.0)).floor() as usize + 1;
-    let long = rows.div_ceil(2);
-    long * per_row + (rows - long) * short_row.max(0) as usize
 }
 
 /// The identity of a job: sha256 of its scene (without the free-text name) and predecessor.

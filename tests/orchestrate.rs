@@ -1,0 +1,431 @@
+//! The orchestrator end to end with a test double for the engine (`Toy`): every job runs once,
+//! chains run in order from their predecessor's state, cancel and kill -9 followed by resume give
+//! the same database as an uninterrupted run, failures keep their message, a lost lease writes
+//! nothing, and damaged states are handled.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use serde_json::json;
+use sweep::config::RunConfig;
+use sweep::db::Db;
+use sweep::engine::StateError;
+use sweep::orchestrate::{finished_from_json, run_pending, Hooks, JobOutcome, JobStart, LogMonitor, RunOptions, Runner};
+use sweep::plan::plan_file;
+
+/// A deterministic stand-in for the engine, for these tests only: its state is (epoch, word),
+/// the word hashed forward once per epoch; its bytes carry a CRC like the engine's states.
+struct Toy {
+    epochs: u64,
+    epoch_sleep: Duration,
+    /// Jobs with this seed fail with an engine-like error.
+    fail_seed: Option<u64>,
+}
+
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+fn encode(k: u64, x: u64) -> Vec<u8> {
+    let mut b = Vec::new();
+    b.extend_from_slice(&k.to_le_bytes());
+    b.extend_from_slice(&x.to_le_bytes());
+    let crc = crc32fast::hash(&b);
+    b.extend_from_slice(&crc.to_le_bytes());
+    b
+}
+
+fn decode(b: &[u8]) -> Result<(u64, u64), StateError> {
+    if b.len() != 20 {
+        return Err(StateError::Malformed(format!("{} bytes", b.len())));
+    }
+    let stored = u32::from_le_bytes(b[16..20].try_into().unwrap());
+    let computed = crc32fast::hash(&b[..16]);
+    if stored != computed {
+        return Err(StateError::Checksum { stored, computed });
+    }
+    Ok((u64::from_le_bytes(b[..8].try_into().unwrap()), u64::from_le_bytes(b[8..16].try_into().unwrap())))
+}
+
+/// What distinguishes one job's physics from another's, as a word.
+fn physics(c: &RunConfig) -> u64 {
+    let s = &c.scene;
+    mix(s.restitution[0].to_bits() ^ mix(s.gravity.to_bits()) ^ mix(s.n() as u64) ^ mix(c.seed))
+}
+
+impl Runner for Toy {
+    fn run(&self, config: &RunConfig, start: JobStart, hooks: &mut Hooks<'_>) -> anyhow::Result<JobOutcome> {
+        if Some(config.seed) == self.fail_seed {
+            anyhow::bail!("inelastic collapse: disks [3, 4] collided 1000 times (toy)");
+        }
+        let (mut k, mut x) = match start {
+            JobStart::Fresh => (0, physics(config)),
+            JobStart::FromState { state, relabel } => {
+                let (_, x) = decode(&state)?;
+                (0, mix(x ^ physics(config) ^ relabel.unwrap_or(0) as u64))
+            }
+            JobStart::Resume(b) => decode(&b)?,
+        };
+        let dt = config.t_end / self.epochs as f64;
+        let wall = Instant::now();
+        let mut last = Instant::now();
+        while k < self.epochs {
+            std::thread::sleep(self.epoch_sleep);
+            x = mix(x ^ k);
+            k += 1;
+            (hooks.on_progress)(&sweep::orchestrate::Progress {
+                t: k as f64 * dt,
+                t_end: config.t_end,
+                events: k,
+                events_per_s: 1.0,
+            });
+            if hooks.cancel.load(Ordering::SeqCst) && k < self.epochs {
+                return Ok(JobOutcome::Interrupted { time: k as f64 * dt, checkpoint: encode(k, x) });
+            }
+            if let Some(every) = hooks.checkpoint_every {
+                if last.elapsed() >= every {
+                    (hooks.on_checkpoint)(k as f64 * dt, &encode(k, x))?;
+                    last = Instant::now();
+                }
+            }
+        }
+        let wall_s = wall.elapsed().as_secs_f64();
+        let summary = json!({
+            "phi": (x % 1000) as f64 / 1000.0 - 0.5,
+            "phi_err": 0.01,
+            "phi_abs": (x % 1000) as f64 / 1000.0,
+            "rolls": x % 3,
+            "convergence": [[1.0, 0.1], [2.0, 0.2]],
+            "energy": {"kinetic": (x % 97) as f64, "potential": 1.0, "injected": 2.0, "dissipated": 1.0, "drift_rel": 0.0},
+            "collisions": k * 10,
+            "events": k * 12,
+            "collisions_per_s": k as f64 * 10.0 / wall_s,
+            "wall_s": wall_s,
+        });
+        let measurement = json!({"fields": {"rho": [x % 7]}, "phi_series": [x % 11], "series": {"E": [1, 2]}});
+        Ok(JobOutcome::Finished(Box::new(finished_from_json(
+            &summary,
+            Some(&measurement),
+            encode(k, x),
+            config.t_end,
+            config.scene.n(),
+        ))))
+    }
+}
+
+fn toy() -> Toy {
+    Toy { epochs: 8, epoch_sleep: Duration::from_millis(2), fail_seed: None }
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+}
+
+fn opts(jobs: usize, owner: &str) -> RunOptions {
+    RunOptions {
+        jobs,
+        owner: owner.into(),
+        lease: Duration::from_secs(5),
+        heartbeat: Duration::from_millis(50),
+        checkpoint_every: Some(Duration::from_millis(20)),
+        ..RunOptions::default()
+    }
+}
+
+fn planned(dir: &Path, sweeps: &[&str]) -> PathBuf {
+    let path = dir.join("sweep.db");
+    let mut db = Db::create(&path).unwrap();
+    for s in sweeps {
+        db.insert_plan(&plan_file(&data(s)).unwrap()).unwrap();
+    }
+    path
+}
+
+fn count(path: &Path, sql: &str) -> i64 {
+    Db::open(path).unwrap().conn().query_row(sql, [], |r| r.get(0)).unwrap()
+}
+
+/// Every result and final state, keyed by job, without the wall-clock fields.
+fn snapshot(path: &Path) -> Vec<(String, String, Vec<u8>)> {
+    let db = Db::open(path).unwrap();
+    let mut st = db
+        .conn()
+        .prepare(
+            "SELECT j.job_key, r.summary_json, s.bytes, j.status FROM jobs j
+             LEFT JOIN results r ON r.job_id = j.id LEFT JOIN states s ON s.job_id = j.id AND s.kind = 'final'
+             ORDER BY j.job_key",
+        )
+        .unwrap();
+    let rows = st
+        .query_map([], |r| {
+            let key: String = r.get(0)?;
+            let summary: Option<String> = r.get(1)?;
+            let bytes: Option<Vec<u8>> = r.get(2)?;
+            let status: String = r.get(3)?;
+            let mut v: serde_json::Value = serde_json::from_str(summary.as_deref().unwrap_or("null")).unwrap();
+            if let Some(o) = v.as_object_mut() {
+                o.remove("wall_s");
+                o.remove("collisions_per_s");
+            }
+            Ok((key, format!("{status} {v}"), bytes.unwrap_or_default()))
+        })
+        .unwrap();
+    rows.map(|r| r.unwrap()).collect()
+}
+
+fn reference(sweeps: &[&str]) -> (tempfile::TempDir, Vec<(String, String, Vec<u8>)>) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), sweeps);
+    run_pending(&path, &toy(), &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let snap = snapshot(&path);
+    (dir, snap)
+}
+
+#[test]
+fn every_job_runs_once_and_its_result_is_stored() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml"]);
+    let stats = run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    assert_eq!((stats.done, stats.failed, stats.interrupted, stats.lost), (12, 0, 0, 0));
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1"), 12);
+    assert_eq!(count(&path, "SELECT count(*) FROM results"), 12);
+    assert_eq!(count(&path, "SELECT count(*) FROM measurements WHERE fields_json IS NOT NULL"), 12);
+    assert_eq!(count(&path, "SELECT count(*) FROM states WHERE kind = 'final'"), 12);
+    assert_eq!(count(&path, "SELECT count(*) FROM states WHERE kind = 'checkpoint'"), 0);
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE owner IS NOT NULL"), 0);
+    // A second run finds nothing to do.
+    let again = run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    assert_eq!(again.done, 0);
+}
+
+#[test]
+fn results_are_the_same_bits_on_every_run() {
+    let (_a, a) = reference(&["mono.toml", "chain.toml"]);
+    let (_b, b) = reference(&["mono.toml", "chain.toml"]);
+    assert_eq!(a.len(), 22);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn two_runners_on_one_database_never_run_a_job_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
+    let slow = Toy { epoch_sleep: Duration::from_millis(5), ..toy() };
+    std::thread::scope(|s| {
+        for owner in ["p:1", "p:2"] {
+            let (path, slow) = (&path, &slow);
+            s.spawn(move || run_pending(path, slow, &opts(2, owner), &AtomicBool::new(false), &LogMonitor).unwrap());
+        }
+    });
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1"), 22);
+    let (_r, reference) = reference(&["mono.toml", "chain.toml"]);
+    assert_eq!(snapshot(&path), reference);
+}
+
+#[test]
+fn chain_steps_run_in_order_each_from_the_previous_final_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["chain.toml"]);
+    run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let db = Db::open(&path).unwrap();
+    let t = db
+        .table(
+            "SELECT j.chain_id, j.chain_pos, j.started_at, p.finished_at FROM jobs j JOIN jobs p ON p.id = j.prev_job_id",
+            &[],
+        )
+        .unwrap();
+    assert_eq!(t.rows.len(), 8);
+    for row in &t.rows {
+        let (rusqlite::types::Value::Real(started), rusqlite::types::Value::Real(prev_done)) = (&row[2], &row[3]) else {
+            panic!("{row:?}")
+        };
+        assert!(started >= prev_done, "a step starts after its predecessor finished");
+    }
+    // The hysteresis view lists each chain's r values down and back up.
+    let h = db.table("SELECT value FROM hysteresis WHERE chain_id = 1", &[]).unwrap();
+    let values: Vec<f64> = h.rows.iter().map(|r| if let rusqlite::types::Value::Real(v) = r[0] { v } else { panic!() }).collect();
+    assert_eq!(values, vec![0.99, 0.95, 0.9, 0.95, 0.99]);
+}
+
+#[test]
+fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let cancel = AtomicBool::new(false);
+    let stats = std::thread::scope(|s| {
+        let h = s.spawn(|| run_pending(&path, &slow, &opts(2, "a:1"), &cancel, &LogMonitor).unwrap());
+        while count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'") < 3 {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        cancel.store(true, Ordering::SeqCst);
+        h.join().unwrap()
+    });
+    // Each of the two running jobs was checkpointed, unless it reached its end first.
+    assert!(stats.interrupted >= 1 && stats.interrupted + stats.done >= 4, "{stats:?}");
+    let interrupted = count(&path, "SELECT count(*) FROM jobs WHERE status = 'interrupted' AND checkpoint_id IS NOT NULL");
+    assert_eq!(interrupted as usize, stats.interrupted);
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
+    let done_before = count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'");
+    // Resume: interrupted jobs go back to pending with their checkpoints.
+    let rep = Db::open(&path).unwrap().reclaim(false).unwrap();
+    assert_eq!(rep.interrupted, stats.interrupted);
+    let stats = run_pending(&path, &slow, &opts(2, "a:2"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    assert_eq!(stats.done as i64, 22 - done_before);
+    let reference = {
+        let d = tempfile::tempdir().unwrap();
+        let p = planned(d.path(), &["mono.toml", "chain.toml"]);
+        run_pending(&p, &slow, &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+        snapshot(&p)
+    };
+    assert_eq!(snapshot(&path), reference);
+}
+
+/// The child half of `kill_9_then_resume_gives_the_database_of_an_uninterrupted_run`: a no-op
+/// unless the parent starts this test binary with `SWEEP_TEST_CHILD_DB` set.
+#[test]
+fn child_worker() {
+    let Ok(db) = std::env::var("SWEEP_TEST_CHILD_DB") else { return };
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    run_pending(Path::new(&db), &slow, &opts(2, &sweep::db::this_owner()), &AtomicBool::new(false), &LogMonitor).unwrap();
+}
+
+#[test]
+fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
+    let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "child_worker", "--nocapture", "--test-threads=1"])
+        .env("SWEEP_TEST_CHILD_DB", &path)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let done = count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'");
+        let ckpt = count(&path, "SELECT count(*) FROM jobs WHERE status = 'running' AND checkpoint_id IS NOT NULL");
+        if done >= 3 && ckpt >= 1 {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the child made no progress");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done_before: Vec<(String, String, Vec<u8>)> =
+        snapshot(&path).into_iter().filter(|(_, s, _)| s.starts_with("done")).collect();
+    assert!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'") >= 1);
+    // `sweep resume`: the dead owner's jobs go back to pending with their checkpoints.
+    let rep = Db::open(&path).unwrap().reclaim(false).unwrap();
+    assert!(rep.dead_owner >= 1, "{rep:?}");
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    run_pending(&path, &slow, &opts(2, "resumer:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let reference = {
+        let d = tempfile::tempdir().unwrap();
+        let p = planned(d.path(), &["mono.toml", "chain.toml"]);
+        run_pending(&p, &slow, &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+        snapshot(&p)
+    };
+    let after = snapshot(&path);
+    assert_eq!(after, reference);
+    // Jobs finished before the kill were not run again.
+    for (key, _, _) in &done_before {
+        let attempts = count(&path, &format!("SELECT attempts FROM jobs WHERE job_key = '{key}'"));
+        assert_eq!(attempts, 1, "job {key} ran twice");
+    }
+    // At least one job continued from its checkpoint rather than from scratch.
+    assert!(count(&path, "SELECT count(*) FROM jobs WHERE attempts = 2") >= 1);
+}
+
+#[test]
+fn a_failed_job_keeps_its_message_until_retried() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml"]);
+    let failing = Toy { fail_seed: Some(2), ..toy() };
+    let stats = run_pending(&path, &failing, &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    assert_eq!((stats.done, stats.failed), (6, 6));
+    let db = Db::open(&path).unwrap();
+    let st = db.status().unwrap();
+    assert_eq!(st.failed.len(), 6);
+    assert!(st.failed[0].error.contains("inelastic collapse"), "{}", st.failed[0].error);
+    assert_eq!(count(&path, "SELECT count(*) FROM results"), 6);
+    // Without --retry-failed nothing happens; with it the jobs run again.
+    let mut db = Db::open(&path).unwrap();
+    assert_eq!(db.reclaim(false).unwrap().failed, 0);
+    assert_eq!(run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap().done, 0);
+    assert_eq!(db.reclaim(true).unwrap().failed, 6);
+    assert_eq!(run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap().done, 6);
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE error IS NOT NULL"), 0);
+}
+
+#[test]
+fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml"]);
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let one = RunOptions { max_jobs: Some(1), ..opts(1, "a:1") };
+    let cancel = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let h = s.spawn(|| run_pending(&path, &slow, &one, &cancel, &LogMonitor).unwrap());
+        while count(&path, "SELECT count(*) FROM states WHERE kind = 'checkpoint'") < 1 {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        cancel.store(true, Ordering::SeqCst);
+        h.join().unwrap();
+    });
+    let mut db = Db::open(&path).unwrap();
+    let ck: i64 = db.conn().query_row("SELECT checkpoint_id FROM jobs WHERE status = 'interrupted'", [], |r| r.get(0)).unwrap();
+    db.damage_state(ck).unwrap();
+    db.reclaim(false).unwrap();
+    run_pending(&path, &slow, &opts(2, "a:2"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let reference = {
+        let d = tempfile::tempdir().unwrap();
+        let p = planned(d.path(), &["mono.toml"]);
+        run_pending(&p, &slow, &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+        snapshot(&p)
+    };
+    assert_eq!(snapshot(&path), reference);
+}
+
+#[test]
+fn a_damaged_final_state_fails_the_next_chain_step_with_a_clear_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["chain.toml"]);
+    let one = RunOptions { max_jobs: Some(2), ..opts(2, "a:1") };
+    run_pending(&path, &toy(), &one, &AtomicBool::new(false), &LogMonitor).unwrap();
+    let db = Db::open(&path).unwrap();
+    let first: i64 = db.conn().query_row("SELECT id FROM states WHERE kind = 'final' ORDER BY id LIMIT 1", [], |r| r.get(0)).unwrap();
+    db.damage_state(first).unwrap();
+    run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let st = Db::open(&path).unwrap().status().unwrap();
+    assert_eq!(st.failed.len(), 1, "{:?}", st.failed);
+    assert!(st.failed[0].error.contains("is damaged: sha256 mismatch"), "{}", st.failed[0].error);
+    // The other chain ran to its end; this one stops at the failed step.
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'"), 6);
+    assert_eq!(st.stuck, 3, "the failed step's successors wait for a retry");
+}
+
+#[test]
+fn a_job_whose_lease_is_taken_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml"]);
+    let slow = Toy { epochs: 200, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let one = RunOptions { max_jobs: Some(1), checkpoint_every: None, ..opts(1, "a:1") };
+    let stats = std::thread::scope(|s| {
+        let h = s.spawn(|| run_pending(&path, &slow, &one, &AtomicBool::new(false), &LogMonitor).unwrap());
+        while count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'") < 1 {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        // Another process reclaimed it after an expired lease and now owns it.
+        Db::open(&path).unwrap().conn().execute("UPDATE jobs SET owner = 'thief:9' WHERE status = 'running'", []).unwrap();
+        h.join().unwrap()
+    });
+    assert_eq!(stats.lost, 1);
+    assert_eq!(count(&path, "SELECT count(*) FROM results"), 0);
+    assert_eq!(count(&path, "SELECT count(*) FROM states"), 0);
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running' AND owner = 'thief:9'"), 1);
+}

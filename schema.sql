@@ -198,3 +198,14 @@ SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
        r.dissipated, r.drift_rel, r.collisions, r.events, r.collisions_per_s, r.wall_s,
        r.max_overlap, r.code_version, r.host, r.finished_at
 FROM jobs j JOIN results r ON r.job_id = j.id;
+
+-- Where the wall time of each finished job went: in the engine (`wall_s`, measured by the run)
+-- and around it (claiming, loading, storing: `overhead_s`). `sweep export --what timings`.
+CREATE VIEW timings AS
+SELECT j.id AS job_id, j.job_key, j.n, j.t_end, j.attempts, r.wall_s,
+       j.finished_at - j.started_at AS job_s,
+       j.finished_at - j.started_at - r.wall_s AS overhead_s,
+       (j.finished_at - j.started_at - r.wall_s) / r.wall_s AS overhead_rel,
+       r.collisions_per_s, r.host
+FROM jobs j JOIN results r ON r.job_id = j.id
+ORDER BY j.id;

@@ -21,6 +21,8 @@ struct Toy {
     epoch_sleep: Duration,
     /// Jobs with this seed fail with an engine-like error.
     fail_seed: Option<u64>,
+    /// Jobs with this seed panic.
+    panic_seed: Option<u64>,
 }
 
 fn mix(mut z: u64) -> u64 {
@@ -59,6 +61,9 @@ fn physics(c: &RunConfig) -> u64 {
 
 impl Runner for Toy {
     fn run(&self, config: &RunConfig, start: JobStart, hooks: &mut Hooks<'_>) -> anyhow::Result<JobOutcome> {
+        if Some(config.seed) == self.panic_seed {
+            panic!("index out of bounds (toy)");
+        }
         if Some(config.seed) == self.fail_seed {
             anyhow::bail!("inelastic collapse: disks [3, 4] collided 1000 times (toy)");
         }
@@ -118,7 +123,7 @@ impl Runner for Toy {
 }
 
 fn toy() -> Toy {
-    Toy { epochs: 8, epoch_sleep: Duration::from_millis(2), fail_seed: None }
+    Toy { epochs: 8, epoch_sleep: Duration::from_millis(2), fail_seed: None, panic_seed: None }
 }
 
 fn data(name: &str) -> PathBuf {
@@ -255,7 +260,7 @@ fn chain_steps_run_in_order_each_from_the_previous_final_state() {
 fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
     let cancel = AtomicBool::new(false);
     let stats = std::thread::scope(|s| {
         let h = s.spawn(|| run_pending(&path, &slow, &opts(2, "a:1"), &cancel, &LogMonitor).unwrap());
@@ -290,7 +295,7 @@ fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
 #[test]
 fn child_worker() {
     let Ok(db) = std::env::var("SWEEP_TEST_CHILD_DB") else { return };
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
     run_pending(Path::new(&db), &slow, &opts(2, &sweep::db::this_owner()), &AtomicBool::new(false), &LogMonitor).unwrap();
 }
 
@@ -322,7 +327,7 @@ fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
     // `sweep resume`: the dead owner's jobs go back to pending with their checkpoints.
     let rep = Db::open(&path).unwrap().reclaim(false).unwrap();
     assert!(rep.dead_owner >= 1, "{rep:?}");
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
     run_pending(&path, &slow, &opts(2, "resumer:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
     let reference = {
         let d = tempfile::tempdir().unwrap();
@@ -366,7 +371,7 @@ fn a_failed_job_keeps_its_message_until_retried() {
 fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
     let one = RunOptions { max_jobs: Some(1), ..opts(1, "a:1") };
     let cancel = AtomicBool::new(false);
     std::thread::scope(|s| {
@@ -413,7 +418,7 @@ fn a_damaged_final_state_fails_the_next_chain_step_with_a_clear_message() {
 fn a_job_whose_lease_is_taken_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let slow = Toy { epochs: 200, epoch_sleep: Duration::from_millis(5), fail_seed: None };
+    let slow = Toy { epochs: 200, epoch_sleep: Duration::from_millis(5), ..toy() };
     let one = RunOptions { max_jobs: Some(1), checkpoint_every: None, ..opts(1, "a:1") };
     let stats = std::thread::scope(|s| {
         let h = s.spawn(|| run_pending(&path, &slow, &one, &AtomicBool::new(false), &LogMonitor).unwrap());
@@ -428,4 +433,16 @@ fn a_job_whose_lease_is_taken_writes_nothing() {
     assert_eq!(count(&path, "SELECT count(*) FROM results"), 0);
     assert_eq!(count(&path, "SELECT count(*) FROM states"), 0);
     assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running' AND owner = 'thief:9'"), 1);
+}
+
+#[test]
+fn a_panicking_run_fails_its_job_and_the_others_go_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = planned(dir.path(), &["mono.toml"]);
+    let panicky = Toy { panic_seed: Some(1), ..toy() };
+    let stats = run_pending(&path, &panicky, &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    assert_eq!((stats.done, stats.failed), (6, 6));
+    let st = Db::open(&path).unwrap().status().unwrap();
+    assert!(st.failed[0].error.contains("the run panicked: index out of bounds (toy)"), "{}", st.failed[0].error);
+    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
 }

@@ -335,7 +335,18 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
                 cancel: &local.cancel,
                 on_progress: &mut on_progress,
             };
-            execute_job(shared.runner, &job.scene, js, &mut hooks)
+            // A panic in the engine fails this job, not the whole run.
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                execute_job(shared.runner, &job.scene, js, &mut hooks)
+            }))
+            .unwrap_or_else(|p| {
+                let what = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "a panic".into());
+                Err(anyhow::anyhow!("the run panicked: {what}"))
+            })
         };
         if local.lost.load(Ordering::SeqCst) || matches!(ckpt_err, Some(DbError::NotOwner { .. })) {
             tracing::warn!(job = %short(&job.key), "lease lost: outcome discarded, the new owner runs the job");

@@ -1,0 +1,36 @@
+//! `sweep resume`: returns to pending the jobs whose owner died or whose lease expired (with
+//! their checkpoints) and the interrupted ones, then runs them like `sweep run`.
+
+use std::process::ExitCode;
+
+use clap::Args;
+
+use super::run::{DbArgs, ExecArgs};
+
+/// Take over jobs of dead owners, expired leases and interrupted runs, and run them.
+///
+/// A job's owner is dead when it is on this host and its pid is gone; a job of another host is
+/// taken only once its lease has expired. Jobs continue from their last checkpoint; a chain
+/// continues at its first unfinished step. Exit codes as for `sweep run`.
+#[derive(Args, Debug)]
+pub struct ResumeArgs {
+    #[command(flatten)]
+    pub db: DbArgs,
+    #[command(flatten)]
+    pub exec: ExecArgs,
+}
+
+pub fn run(args: ResumeArgs, verbose: bool) -> anyhow::Result<ExitCode> {
+    let mut db = args.db.open()?;
+    let rep = db.reclaim(args.exec.retry_failed)?;
+    drop(db);
+    eprintln!(
+        "resume: {} jobs of dead owners, {} with expired leases, {} interrupted{} returned to pending",
+        rep.dead_owner,
+        rep.expired,
+        rep.interrupted,
+        if args.exec.retry_failed { format!(", {} failed", rep.failed) } else { String::new() }
+    );
+    let exec = super::run::ExecArgs { retry_failed: false, ..args.exec };
+    super::run::execute(&args.db, &exec, verbose)
+}

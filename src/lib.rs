@@ -7,3 +7,5 @@ pub mod config;
 pub mod engine;
 pub mod observe;
 pub mod params;
+pub mod bench;
+pub mod cli;

@@ -40,6 +40,47 @@ pub fn effective_restitution(r11: f64, r22: f64, r12: f64, chi: f64) -> f64 {
     x1 * x1 * r11 + 2.0 * chi * x1 * r12 + chi * chi * r22
 }
 
+/// The dimensionless numbers of a scene, as the paper defines them (sigma: species 1's diameter;
+/// for mixtures R is computed with the effective restitution).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Dimensionless {
+    /// F_r (None without a vibrating base).
+    pub froude: Option<f64>,
+    pub n_layers: f64,
+    pub knudsen: f64,
+    /// R = pi (1 - r_eff) N_layers^2.
+    pub dissipation: f64,
+    /// chi = N_2 / N.
+    pub chi: f64,
+    /// Composition-weighted restitution (r11 for one species).
+    pub r_eff: f64,
+    /// Gamma = A omega^2 / g (None without a vibrating base or gravity).
+    pub gamma: Option<f64>,
+}
+
+impl Dimensionless {
+    pub fn of(scene: &crate::engine::Scene) -> Dimensionless {
+        use crate::engine::{Floor, Vertical};
+        let n = scene.n() as f64;
+        let sigma = scene.species[0].diameter;
+        let nl = layers(n, sigma, scene.lx);
+        let chi = if scene.species.len() == 2 { scene.counts[1] as f64 / n } else { 0.0 };
+        let r_eff = if scene.species.len() == 2 {
+            effective_restitution(scene.r(0, 0), scene.r(1, 1), scene.r(0, 1), chi)
+        } else {
+            scene.r(0, 0)
+        };
+        let (froude, gamma) = match &scene.vertical {
+            Vertical::Walled { floor: Floor::Vibrating { amplitude, omega, .. } } if *amplitude > 0.0 && *omega > 0.0 => (
+                Some(froude(scene.gravity, scene.lz, *amplitude, *omega)),
+                (scene.gravity > 0.0).then(|| amplitude * omega * omega / scene.gravity),
+            ),
+            _ => (None, None),
+        };
+        Dimensionless { froude, n_layers: nl, knudsen: knudsen(nl), dissipation: dissipation(r_eff, nl), chi, r_eff, gamma }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

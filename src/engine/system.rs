@@ -47,6 +47,8 @@ pub struct EngineOptions {
     pub collapse_window: f64,
     /// ... and this many in a row stop the run.
     pub collapse_count: u32,
+    /// Smallest cell width, in largest diameters (>= 1).
+    pub cell_width: f64,
 }
 
 impl Default for EngineOptions {
@@ -58,6 +60,7 @@ impl Default for EngineOptions {
             max_events_per_epoch: None,
             collapse_window: 1e-12,
             collapse_count: 1000,
+            cell_width: 1.0,
         }
     }
 }
@@ -266,7 +269,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             ),
         };
         let height = scene.lz - z0;
-        let cells = CellGrid::new(n, 0.0, scene.lx, z0, height, dmax, PX, PZ, 16 * n + 1024);
+        let cells = CellGrid::new(n, 0.0, scene.lx, z0, height, dmax * options.cell_width.max(1.0), PX, PZ, 16 * n + 1024);
         if (PX && cells.ncx < 3) || (PZ && cells.ncz < 3) {
             return Err(SceneError::Invalid(format!(
                 "a periodic box needs at least 3 cells of one diameter along each periodic axis (got {} x {})",

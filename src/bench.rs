@@ -1,0 +1,154 @@
+//! The engine benchmark behind `sweep bench`: collisions and events per second on fixed cases,
+//! as medians over repeats (this machine is shared and noisy; compare ratios within one run).
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::engine::queue::{EventQueue, LazyHeap, TournamentTree};
+use crate::engine::{self, Floor, Lateral, NoObserver, RestitutionLaw, Scene, Species, Vertical};
+
+/// One benchmark case.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub name: String,
+    pub scene: Scene,
+    pub temperature: f64,
+    /// Simulated time run before timing starts.
+    pub warmup: f64,
+    /// Simulated time timed.
+    pub timed: f64,
+    pub epoch: f64,
+}
+
+/// One measured row (the JSON keys are stable for scripts).
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub name: String,
+    pub queue: String,
+    pub n: usize,
+    pub area_fraction: f64,
+    pub periodic: bool,
+    pub collisions: u64,
+    pub events: u64,
+    pub wall_s: f64,
+    pub collisions_per_s: f64,
+    pub events_per_s: f64,
+    /// Wall seconds of every repeat (the figures above are from the median one).
+    pub repeats_wall_s: Vec<f64>,
+}
+
+/// Elastic disks in a fully periodic box, no gravity.
+pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case {
+    let l = (n as f64 * PI / 4.0 / phi).sqrt();
+    // At T = 1 the collision rate per disk is about 2 sqrt(pi) n sigma g(sigma) (Enskog);
+    // time enough for the requested number of collisions per disk.
+    let density = phi * 4.0 / PI;
+    let g_contact = (1.0 - 7.0 * phi / 16.0) / (1.0 - phi).powi(2);
+    let rate = 2.0 * PI.sqrt() * density * g_contact;
+    let timed = timed_collisions_per_disk * 2.0 / rate;
+    Case {
+        name: format!("periodic-elastic n={n} phi={phi}"),
+        scene: Scene {
+            lx: l,
+            lz: l,
+            gravity: 0.0,
+            species: vec![Species { diameter: 1.0, mass: 1.0 }],
+            counts: vec![n],
+            restitution: vec![1.0],
+            law: RestitutionLaw::Constant,
+            tc: None,
+            lateral: Lateral::Periodic,
+            vertical: Vertical::Periodic,
+        },
+        temperature: 1.0,
+        warmup: 0.2 * timed,
+        timed,
+        epoch: timed / 4.0,
+    }
+}
+
+/// The paper's driven scene: a box of side `l` on a base with A = 0.5, omega = 50.
+pub fn driven_case(name: &str, n: usize, lx: f64, lz: f64, g: f64, r: f64, timed: f64) -> Case {
+    Case {
+        name: name.to_string(),
+        scene: Scene {
+            lx,
+            lz,
+            gravity: g,
+            species: vec![Species { diameter: 1.0, mass: 1.0 }],
+            counts: vec![n],
+            restitution: vec![r],
+            law: RestitutionLaw::VelocityDependent { v0: None },
+            tc: None,
+            lateral: Lateral::Fixed,
+            vertical: Vertical::Walled { floor: Floor::Vibrating { amplitude: 0.5, omega: 50.0, phase: 0.0, restitution: 1.0 } },
+        },
+        temperature: 50.0,
+        warmup: 5.0,
+        timed,
+        epoch: 1.0,
+    }
+}
+
+/// The cases of `sweep bench` (`quick` shortens them for a smoke run).
+pub fn standard_cases(quick: bool, large: bool) -> Vec<Case> {
+    let k = if quick { 0.1 } else { 1.0 };
+    let mut cases = vec![
+        periodic_case(10_000, 0.3, 100.0 * k),
+        periodic_case(10_000, 0.6, 100.0 * k),
+        periodic_case(100_000, 0.3, 20.0 * k),
+        periodic_case(100_000, 0.6, 20.0 * k),
+    ];
+    if large {
+        cases.push(periodic_case(1_000_000, 0.3, 5.0 * k));
+    }
+    cases.push(driven_case("paper reference (N=1800, L=113, g=1, r=0.96)", 1800, 113.0, 113.0, 1.0, 0.96, 10.0 * k));
+    cases.push(driven_case("dense high gravity (N=18000, L=375x250, g=28, r=0.991)", 18_000, 375.0, 250.0, 28.0, 0.991, 2.0 * k));
+    cases
+}
+
+fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f64)> {
+    let state = engine::initial_state(&case.scene, 1, case.temperature)?;
+    let cell_width = std::env::var("SWEEP_CELL_WIDTH").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
+    let opts = engine::EngineOptions { epoch: case.epoch, cell_width, ..Default::default() };
+    let mut e = engine::build_with_queue::<Q>(&case.scene, state, opts)?;
+    e.advance_to(case.warmup, &mut NoObserver)?;
+    let (c0, ev0) = (e.accounts().collisions(), e.events());
+    let t = Instant::now();
+    e.advance_to(case.warmup + case.timed, &mut NoObserver)?;
+    let wall = t.elapsed().as_secs_f64();
+    Ok((e.accounts().collisions() - c0, e.events() - ev0, wall))
+}
+
+/// Runs `case` `repeats` times with queue `Q` and reports the median repeat.
+pub fn measure<Q: EventQueue + 'static>(case: &Case, queue: &str, repeats: usize) -> anyhow::Result<Row> {
+    let mut runs = (0..repeats.max(1)).map(|_| run_once::<Q>(case)).collect::<anyhow::Result<Vec<_>>>()?;
+    runs.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let walls: Vec<f64> = runs.iter().map(|r| r.2).collect();
+    let (collisions, events, wall_s) = runs[runs.len() / 2];
+    Ok(Row {
+        name: case.name.clone(),
+        queue: queue.to_string(),
+        n: case.scene.n(),
+        area_fraction: case.scene.area_fraction(),
+        periodic: case.scene.lateral == Lateral::Periodic,
+        collisions,
+        events,
+        wall_s,
+        collisions_per_s: collisions as f64 / wall_s,
+        events_per_s: events as f64 / wall_s,
+        repeats_wall_s: walls,
+    })
+}
+
+/// Measures with the default queue (the tournament tree).
+pub fn measure_default(case: &Case, repeats: usize) -> anyhow::Result<Row> {
+    measure::<TournamentTree>(case, "tournament-tree", repeats)
+}
+
+/// Measures with the lazy-deletion binary heap.
+pub fn measure_lazy_heap(case: &Case, repeats: usize) -> anyhow::Result<Row> {
+    measure::<LazyHeap>(case, "lazy-heap", repeats)
+}

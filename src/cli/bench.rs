@@ -1,0 +1,60 @@
+//! `sweep bench`: prints the engine benchmark as a table, or as JSON with `--json`.
+
+use std::process::ExitCode;
+
+use clap::Args;
+
+use crate::bench::{measure_default, measure_lazy_heap, standard_cases, Row};
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Print a JSON array (one object per case) instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Short runs (a smoke test of the benchmark, not figures to quote).
+    #[arg(long)]
+    quick: bool,
+    /// Add N = 10^6 (needs about 1 GB and a few minutes).
+    #[arg(long)]
+    large: bool,
+    /// Also run every case with the lazy-deletion binary heap, to compare queues.
+    #[arg(long)]
+    queues: bool,
+    /// Repeats per case; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Only cases whose name contains this text.
+    #[arg(long)]
+    only: Option<String>,
+}
+
+pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+    let mut rows: Vec<Row> = vec![];
+    if !args.json {
+        println!("{:<58} {:>15} {:>8} {:>6} {:>12} {:>12} {:>8}", "case", "queue", "N", "phi", "coll/s", "events/s", "wall s");
+    }
+    for case in standard_cases(args.quick, args.large) {
+        if let Some(f) = &args.only {
+            if !case.name.contains(f.as_str()) {
+                continue;
+            }
+        }
+        let mut measured = vec![measure_default(&case, args.repeats)?];
+        if args.queues {
+            measured.push(measure_lazy_heap(&case, args.repeats)?);
+        }
+        for r in measured {
+            if !args.json {
+                println!(
+                    "{:<58} {:>15} {:>8} {:>6.3} {:>12.3e} {:>12.3e} {:>8.2}",
+                    r.name, r.queue, r.n, r.area_fraction, r.collisions_per_s, r.events_per_s, r.wall_s
+                );
+            }
+            rows.push(r);
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,338 @@
+//! One run of one scene: engine plus measurements, epoch by epoch, with checkpoints, cancellation
+//! and progress; the summary that `sweep simulate` prints and the orchestrator stores.
+//!
+//! Determinism: the same `RunConfig` and `Start` give the same bits in `RunReport` (wall-clock
+//! fields excepted), and a run resumed from a `Checkpoint` gives the same bits as one that was
+//! never interrupted, because checkpoints are taken only at epoch boundaries and carry the
+//! measurement accumulators with the engine state.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+
+use crate::config::RunConfig;
+use crate::engine::{self, Accounts, Dynamics, EngineOptions, NoObserver, Observer, Scene, State, StateError};
+use crate::observe::{Measurement, MeasurementReport};
+use crate::params::Dimensionless;
+
+/// Where a run starts.
+pub enum Start {
+    /// From the scene's seeded initial state.
+    Fresh,
+    /// From another run's final state (a chain step); the clock restarts at 0.
+    FromState(State),
+    /// From a checkpoint of this same run.
+    Resume(Checkpoint),
+}
+
+/// Bookkeeping of a run that a checkpoint must carry besides the engine state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Ledger {
+    /// Accounts and total energy when the run started.
+    accounts0: Accounts,
+    energy0: f64,
+    /// Engine events of earlier legs (before the last resume).
+    events_before: u64,
+    /// Wall seconds of earlier legs.
+    wall_before: f64,
+    /// Largest overlap of earlier legs.
+    overlap_before: f64,
+}
+
+/// A run interrupted at an epoch boundary: enough to finish it exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    state: State,
+    ledger: Ledger,
+    measurement: Option<Measurement>,
+}
+
+const CHECKPOINT_MAGIC: &[u8; 4] = b"SWCK";
+
+impl Checkpoint {
+    /// Simulated time of the checkpoint.
+    pub fn time(&self) -> f64 {
+        self.state.time
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Layout: magic, u64 length of the state blob, the state blob (itself checksummed), then
+    /// the JSON of the ledger and measurement, then a CRC32 of everything before it.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let state = self.state.to_bytes();
+        let rest = serde_json::to_vec(&(&self.ledger, &self.measurement)).expect("checkpoint serialises");
+        let mut b = Vec::with_capacity(16 + state.len() + rest.len());
+        b.extend_from_slice(CHECKPOINT_MAGIC);
+        b.extend_from_slice(&(state.len() as u64).to_le_bytes());
+        b.extend_from_slice(&state);
+        b.extend_from_slice(&rest);
+        let crc = crc32fast::hash(&b);
+        b.extend_from_slice(&crc.to_le_bytes());
+        b
+    }
+
+    pub fn from_bytes(b: &[u8]) -> Result<Checkpoint, StateError> {
+        if b.len() < 16 || &b[..4] != CHECKPOINT_MAGIC {
+            return Err(StateError::BadMagic);
+        }
+        let (body, tail) = b.split_at(b.len() - 4);
+        let stored = u32::from_le_bytes(tail.try_into().unwrap());
+        let computed = crc32fast::hash(body);
+        if stored != computed {
+            return Err(StateError::Checksum { stored, computed });
+        }
+        let len = u64::from_le_bytes(body[4..12].try_into().unwrap()) as usize;
+        let state_bytes = body.get(12..12 + len).ok_or_else(|| StateError::Malformed("checkpoint truncated".into()))?;
+        let state = State::from_bytes(state_bytes)?;
+        let (ledger, measurement): (Ledger, Option<Measurement>) = serde_json::from_slice(&body[12 + len..])
+            .map_err(|e| StateError::Malformed(format!("checkpoint bookkeeping: {e}")))?;
+        Ok(Checkpoint { state, ledger, measurement })
+    }
+}
+
+/// What a running job reports now and then.
+#[derive(Clone, Debug)]
+pub struct Progress {
+    pub t: f64,
+    pub t_end: f64,
+    pub events: u64,
+    pub events_per_s: f64,
+}
+
+/// How the caller steers a run.
+pub struct RunControl<'a> {
+    /// Wall-clock interval between checkpoints (None: no checkpoints).
+    pub checkpoint_every: Option<Duration>,
+    pub on_checkpoint: &'a mut dyn FnMut(&Checkpoint) -> anyhow::Result<()>,
+    /// Checked at every epoch boundary; when set the run stops with a checkpoint.
+    pub cancel: &'a AtomicBool,
+    pub on_progress: &'a mut dyn FnMut(&Progress),
+}
+
+impl RunControl<'_> {
+    /// Runs to the end with no checkpoints, cancellation or progress.
+    pub fn unattended<T>(f: impl FnOnce(&mut RunControl<'_>) -> T) -> T {
+        let never = AtomicBool::new(false);
+        let mut ck = |_: &Checkpoint| Ok(());
+        let mut pr = |_: &Progress| {};
+        let mut c = RunControl { checkpoint_every: None, on_checkpoint: &mut ck, cancel: &never, on_progress: &mut pr };
+        f(&mut c)
+    }
+}
+
+pub enum RunOutcome {
+    Finished(Box<RunReport>),
+    Interrupted(Checkpoint),
+}
+
+/// Energies at the end of a run and what crossed the system's boundary during it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnergyAccount {
+    pub kinetic: f64,
+    pub potential: f64,
+    /// Energy given by the floor during the run.
+    pub injected: f64,
+    /// Energy lost in collisions during the run.
+    pub dissipated: f64,
+    /// (E_end - E_start - injected + dissipated) / (|E_start| + injected + dissipated): zero up to
+    /// round-off when every joule is accounted for.
+    pub drift_rel: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollisionCounts {
+    pub pair: u64,
+    pub floor: u64,
+    pub wall: u64,
+    pub lid: u64,
+    pub tc_elastic: u64,
+}
+
+/// The physical and dimensionless parameters of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Params {
+    pub name: String,
+    pub scene: Scene,
+    pub seed: u64,
+    pub t_end: f64,
+    pub epoch: f64,
+    #[serde(flatten)]
+    pub dimensionless: Dimensionless,
+}
+
+/// The JSON summary of a run. Keys are stable for scripts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub params: Params,
+    pub phi: Option<f64>,
+    pub phi_err: Option<f64>,
+    pub phi_abs: Option<f64>,
+    pub rolls: Option<u32>,
+    pub convergence: Vec<crate::observe::ConvergenceRow>,
+    pub energy: EnergyAccount,
+    /// Collisions of every kind during the run.
+    pub collisions: u64,
+    pub collisions_by_kind: CollisionCounts,
+    pub events: u64,
+    pub collisions_per_s: f64,
+    pub events_per_s: f64,
+    pub wall_s: f64,
+    pub max_overlap: f64,
+    /// Simulated time reached (t_end, or earlier when the stopping rule was met).
+    pub t_reached: f64,
+}
+
+pub struct RunReport {
+    pub summary: Summary,
+    pub final_state: State,
+    pub measurement: Option<MeasurementReport>,
+}
+
+fn engine_options(config: &RunConfig) -> EngineOptions {
+    EngineOptions { epoch: config.epoch, check: config.check, ..EngineOptions::default() }
+}
+
+fn total_energy(e: &dyn Dynamics) -> f64 {
+    let en = e.energies();
+    en.kinetic + en.potential
+}
+
+/// Runs `config` from `start` until its end, the stopping rule, or cancellation.
+pub fn run(config: &RunConfig, start: Start, control: &mut RunControl<'_>) -> anyhow::Result<RunOutcome> {
+    let (state, ledger, measurement) = match start {
+        Start::Fresh => {
+            let s = engine::initial_state(&config.scene, config.seed, config.temperature)
+                .with_context(|| format!("placing the disks of `{}`", config.name))?;
+            (s, None, None)
+        }
+        Start::FromState(mut s) => {
+            s.restart_clock();
+            (s, None, None)
+        }
+        Start::Resume(c) => (c.state, Some(c.ledger), c.measurement),
+    };
+    let mut engine = engine::build(&config.scene, state, engine_options(config))?;
+    let ledger = ledger.unwrap_or_else(|| Ledger {
+        accounts0: engine.accounts().clone(),
+        energy0: total_energy(engine.as_ref()),
+        events_before: 0,
+        wall_before: 0.0,
+        overlap_before: 0.0,
+    });
+    let mut measurement = match (measurement, &config.observe) {
+        (Some(m), _) => Some(m),
+        (None, Some(spec)) => Some(Measurement::new(spec, &config.scene)),
+        (None, None) => None,
+    };
+    let t_end = match &config.observe {
+        Some(spec) => spec.t_max.unwrap_or(config.t_end).max(config.t_end),
+        None => config.t_end,
+    };
+    let started = Instant::now();
+    let mut last_checkpoint = Instant::now();
+    let mut last_progress = Instant::now();
+    loop {
+        let t = engine.time();
+        if t >= t_end {
+            break;
+        }
+        if let Some(m) = &measurement {
+            if m.target_reached() {
+                break;
+            }
+        }
+        let next = (t + config.epoch).min(t_end);
+        match measurement.as_mut() {
+            Some(m) => engine.advance_to(next, m as &mut dyn Observer),
+            None => engine.advance_to(next, &mut NoObserver),
+        }
+        .with_context(|| format!("simulating `{}` near t = {}", config.name, engine.time()))?;
+        let checkpoint = |engine: &dyn Dynamics, measurement: &Option<Measurement>| Checkpoint {
+            state: engine.state(),
+            ledger: Ledger {
+                events_before: ledger.events_before + engine.events(),
+                wall_before: ledger.wall_before + started.elapsed().as_secs_f64(),
+                overlap_before: ledger.overlap_before.max(engine.max_overlap()),
+                ..ledger.clone()
+            },
+            measurement: measurement.clone(),
+        };
+        if engine.at_epoch_boundary() && engine.time() < t_end {
+            if control.cancel.load(Ordering::Relaxed) {
+                return Ok(RunOutcome::Interrupted(checkpoint(engine.as_ref(), &measurement)));
+            }
+            if let Some(every) = control.checkpoint_every {
+                if last_checkpoint.elapsed() >= every {
+                    (control.on_checkpoint)(&checkpoint(engine.as_ref(), &measurement))?;
+                    last_checkpoint = Instant::now();
+                }
+            }
+        }
+        if last_progress.elapsed() >= Duration::from_millis(200) || engine.time() >= t_end {
+            let wall = started.elapsed().as_secs_f64();
+            (control.on_progress)(&Progress {
+                t: engine.time(),
+                t_end,
+                events: ledger.events_before + engine.events(),
+                events_per_s: engine.events() as f64 / wall.max(1e-9),
+            });
+            last_progress = Instant::now();
+        }
+    }
+    let wall_s = ledger.wall_before + started.elapsed().as_secs_f64();
+    let report = measurement.map(|m| m.finish());
+    let summary = summarise(config, engine.as_ref(), &ledger, report.as_ref(), wall_s);
+    if !summary.energy.drift_rel.is_finite() {
+        bail!("the energy account of `{}` is not finite", config.name);
+    }
+    Ok(RunOutcome::Finished(Box::new(RunReport { summary, final_state: engine.state(), measurement: report })))
+}
+
+fn summarise(config: &RunConfig, engine: &dyn Dynamics, ledger: &Ledger, m: Option<&MeasurementReport>, wall_s: f64) -> Summary {
+    let a = engine.accounts();
+    let a0 = &ledger.accounts0;
+    let en = engine.energies();
+    let injected = a.injected - a0.injected;
+    let dissipated = a.dissipated - a0.dissipated;
+    let e_end = en.kinetic + en.potential;
+    let scale = ledger.energy0.abs() + injected.abs() + dissipated;
+    let drift_rel = if scale > 0.0 { (e_end - ledger.energy0 - injected + dissipated) / scale } else { 0.0 };
+    let by_kind = CollisionCounts {
+        pair: a.pair_collisions - a0.pair_collisions,
+        floor: a.floor_collisions - a0.floor_collisions,
+        wall: a.wall_collisions - a0.wall_collisions,
+        lid: a.lid_collisions - a0.lid_collisions,
+        tc_elastic: a.tc_elastic - a0.tc_elastic,
+    };
+    let collisions = by_kind.pair + by_kind.floor + by_kind.wall + by_kind.lid;
+    let events = ledger.events_before + engine.events();
+    Summary {
+        params: Params {
+            name: config.name.clone(),
+            scene: config.scene.clone(),
+            seed: config.seed,
+            t_end: config.t_end,
+            epoch: config.epoch,
+            dimensionless: Dimensionless::of(&config.scene),
+        },
+        phi: m.and_then(|m| m.phi.as_ref().map(|e| e.value)),
+        phi_err: m.and_then(|m| m.phi.as_ref().map(|e| e.error)),
+        phi_abs: m.and_then(|m| m.phi_abs.as_ref().map(|e| e.value)),
+        rolls: m.and_then(|m| m.rolls.as_ref().map(|r| r.count)),
+        convergence: m.map(|m| m.convergence.clone()).unwrap_or_default(),
+        energy: EnergyAccount { kinetic: en.kinetic, potential: en.potential, injected, dissipated, drift_rel },
+        collisions,
+        collisions_by_kind: by_kind,
+        events,
+        collisions_per_s: collisions as f64 / wall_s.max(1e-9),
+        events_per_s: events as f64 / wall_s.max(1e-9),
+        wall_s,
+        max_overlap: ledger.overlap_before.max(engine.max_overlap()),
+        t_reached: engine.time(),
+    }
+}

@@ -7,3 +7,4 @@ pub mod config;
 pub mod engine;
 pub mod observe;
 pub mod params;
+pub mod plot;

@@ -11,9 +11,10 @@ pub const TICK_SIZE: f64 = 12.0;
 const TICK_LENGTH: f64 = 5.0;
 const TITLE_LINE: f64 = 19.0;
 
-/// Width of `text` at `size` px, estimated at 0.58 em per character (Noto Sans averages ~0.55).
+/// Width of `text` at `size` px, estimated at 0.6 em per character (DejaVu Sans' lower case
+/// averages ~0.58 em, digits 0.64).
 pub fn text_width(text: &str, size: f64) -> f64 {
-    text.chars().count() as f64 * 0.58 * size
+    text.chars().count() as f64 * 0.6 * size
 }
 
 /// Title, axis labels (with units): the words every figure carries.

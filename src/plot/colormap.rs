@@ -16,23 +16,27 @@ impl Rgb {
     /// CIELAB lightness L* (0 black ..= 100 white, D65), the quantity a perceptually uniform
     /// sequential colormap makes increase steadily.
     pub fn lightness(self) -> f64 {
-        let linear = |c: u8| {
-            let c = c as f64 / 255.0;
-            if c <= 0.04045 {
-                c / 12.92
-            } else {
-                ((c + 0.055) / 1.055).powf(2.4)
-            }
-        };
-        // Relative luminance Y (Rec. 709 primaries), then L* from Y/Yn with Yn = 1.
-        let y = 0.2126 * linear(self.0) + 0.7152 * linear(self.1) + 0.0722 * linear(self.2);
-        let f = if y > (6.0f64 / 29.0).powi(3) {
-            y.cbrt()
-        } else {
-            y / (3.0 * (6.0f64 / 29.0).powi(2)) + 4.0 / 29.0
-        };
-        116.0 * f - 16.0
+        lightness([self.0, self.1, self.2].map(|c| c as f64 / 255.0))
     }
+}
+
+/// CIELAB lightness L* of an sRGB colour with components in [0, 1].
+pub fn lightness(rgb: [f64; 3]) -> f64 {
+    let linear = |c: f64| {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    // Relative luminance Y (Rec. 709 primaries), then L* from Y/Yn with Yn = 1.
+    let y = 0.2126 * linear(rgb[0]) + 0.7152 * linear(rgb[1]) + 0.0722 * linear(rgb[2]);
+    let f = if y > (6.0f64 / 29.0).powi(3) {
+        y.cbrt()
+    } else {
+        y / (3.0 * (6.0f64 / 29.0).powi(2)) + 4.0 / 29.0
+    };
+    116.0 * f - 16.0
 }
 
 impl fmt::Display for Rgb {
@@ -41,13 +45,22 @@ impl fmt::Display for Rgb {
     }
 }
 
-/// Viridis at `t` in [0, 1] (clamped; NaN maps to 0).
+/// Viridis at `t` in [0, 1] (clamped; NaN maps to 0), rounded to 8-bit sRGB.
+pub fn viridis(t: f64) -> Rgb {
+    let [r, g, b] = viridis_unit(t).map(|c| (c * 255.0).round() as u8);
+    Rgb(r, g, b)
+}
+
+/// Viridis at `t` in [0, 1] (clamped; NaN maps to 0) as sRGB components in [0, 1], before
+/// rounding to 8 bits.
 ///
 /// NOTE: a degree-6 polynomial least-squares fit per channel (Matt Zucker's public-domain fit of
-/// matplotlib's viridis) instead of the 256-entry table: seven coefficients per channel, and it
-/// stays within ~0.01 of the table (0.02 at the yellow end), below one 8-bit step on most of
-/// the range. Tests check the endpoints against the table and that L* increases monotonically.
-pub fn viridis(t: f64) -> Rgb {
+/// matplotlib's viridis) instead of the 256-entry table: seven coefficients per channel,
+/// within 4/255 of the table at the ends and the middle (tests check #440154, #21918c,
+/// #fde725) and with L* increasing monotonically. After 8-bit rounding, neighbouring
+/// samples 1/255 apart can differ by a few hundredths of L* either way, far below a visible
+/// step (~1 L*).
+pub fn viridis_unit(t: f64) -> [f64; 3] {
     const C: [[f64; 3]; 7] = [
         [
             0.277_727_327_223_417_7,
@@ -86,12 +99,13 @@ pub fn viridis(t: f64) -> Rgb {
         ],
     ];
     let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
-    let channel = |i: usize| {
-        // Horner's rule from the highest coefficient down.
-        let v = C.iter().rev().fold(0.0, |acc, c| acc * t + c[i]);
-        (v.clamp(0.0, 1.0) * 255.0).round() as u8
-    };
-    Rgb(channel(0), channel(1), channel(2))
+    // Horner's rule from the highest coefficient down.
+    [0, 1, 2].map(|i| {
+        C.iter()
+            .rev()
+            .fold(0.0, |acc, c| acc * t + c[i])
+            .clamp(0.0, 1.0)
+    })
 }
 
 /// The Okabe–Ito palette (colour-blind safe), without its black, for series, species and

@@ -149,7 +149,7 @@ impl Figure for DiskSnapshot {
             let (cx, cy, rr) = (Num(x.px(d.x)), Num(z.px(d.z)), Num(r));
             // Even species filled, odd species open rings: distinct in grey print too.
             let open = d.species % 2 == 1;
-            let stroke_width = Num((0.18 * r).clamp(0.3, 1.5));
+            let stroke_width = Num((0.25 * r).clamp(0.6, 1.5));
             let fill: &dyn std::fmt::Display = if open { &"none" } else { &colour };
             svg.element(
                 "circle",

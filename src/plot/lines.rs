@@ -1,7 +1,7 @@
 //! `LinePlot`: named series of (x, y ± error) with line styles and markers, a legend and
 //! horizontal reference lines (Φ versus t, Φ versus r on both branches of a hysteresis loop).
 
-use super::axes::{draw_frame, Labels, Layout, Range, TICK_SIZE};
+use super::axes::{draw_frame, text_width, Labels, Layout, Range, TICK_SIZE};
 use super::colormap::{category_color, Rgb};
 use super::error::{finite, PlotError};
 use super::style::{draw_legend, draw_marker, LegendEntry, LegendPosition, LineStyle, Marker};
@@ -63,7 +63,7 @@ impl Series {
         let name = name.into();
         if x.len() != y.len() {
             return Err(PlotError::LengthMismatch {
-                what: format!("series `{name}` y"),
+                what: format!("series \"{name}\" y"),
                 expected: x.len(),
                 got: y.len(),
             });
@@ -121,13 +121,13 @@ impl LinePlot {
         }
         for s in &series {
             for (i, p) in s.points.iter().enumerate() {
-                finite(|| format!("series `{}` x[{i}]", s.name), p.x)?;
-                finite(|| format!("series `{}` y[{i}]", s.name), p.y)?;
+                finite(|| format!("series \"{}\" x[{i}]", s.name), p.x)?;
+                finite(|| format!("series \"{}\" y[{i}]", s.name), p.y)?;
                 if let Some(e) = p.y_err {
-                    finite(|| format!("series `{}` y_err[{i}]", s.name), e)?;
+                    finite(|| format!("series \"{}\" y_err[{i}]", s.name), e)?;
                     if e < 0.0 {
                         return Err(PlotError::OutOfRange {
-                            what: format!("series `{}` y_err[{i}]", s.name),
+                            what: format!("series \"{}\" y_err[{i}]", s.name),
                             value: e,
                             allowed: "must be ≥ 0",
                         });
@@ -176,7 +176,7 @@ impl LinePlot {
         for s in &self.series {
             if let Some((i, p)) = s.points.iter().enumerate().find(|(_, p)| p.x <= 0.0) {
                 return Err(PlotError::OutOfRange {
-                    what: format!("series `{}` x[{i}]", s.name),
+                    what: format!("series \"{}\" x[{i}]", s.name),
                     value: p.x,
                     allowed: "a log x axis needs x > 0",
                 });
@@ -210,7 +210,14 @@ impl Figure for LinePlot {
             })
             .chain(self.references.iter().map(|r| r.y));
         let y_range = Range::covering(ys, false, 0.06);
-        let layout = Layout::around(&self.labels, &y_range, PLOT_W, PLOT_H, 0.0);
+        // Reference-line labels sit in the right margin, where they cannot cover data.
+        let label_room = self
+            .references
+            .iter()
+            .filter(|r| !r.label.is_empty())
+            .map(|r| text_width(&r.label, TICK_SIZE) + 6.0)
+            .fold(0.0, f64::max);
+        let layout = Layout::around(&self.labels, &y_range, PLOT_W, PLOT_H, label_room);
         let (x, y) = (layout.x_axis(x_range), layout.y_axis(y_range));
         let mut svg = Svg::new(layout.width, layout.height);
         svg.raw(&layout.clip_defs());
@@ -228,16 +235,6 @@ impl Figure for LinePlot {
                     ("stroke-dasharray", &"4 3"),
                 ],
             );
-            if !r.label.is_empty() {
-                svg.text_with(
-                    layout.right() - 4.0,
-                    py - 4.0,
-                    TICK_SIZE,
-                    Anchor::End,
-                    &r.label,
-                    &[("fill", &"#555555")],
-                );
-            }
         }
         for (i, s) in self.series.iter().enumerate() {
             let (color, line, marker) = (self.color(i), self.line(i), self.marker(i));
@@ -306,6 +303,19 @@ impl Figure for LinePlot {
         }
         svg.close_group();
         draw_frame(&mut svg, &layout, &x, &y, &self.labels);
+        for r in self.references.iter().filter(|r| !r.label.is_empty()) {
+            let py = y.px(r.y) + TICK_SIZE * 0.35;
+            let attrs: &[(&str, &dyn std::fmt::Display)] =
+                &[("class", &"reference-label"), ("fill", &"#555555")];
+            svg.text_with(
+                layout.right() + 6.0,
+                py,
+                TICK_SIZE,
+                Anchor::Start,
+                &r.label,
+                attrs,
+            );
+        }
         let entries: Vec<LegendEntry> = (0..self.series.len())
             .filter(|&i| !self.series[i].name.is_empty())
             .map(|i| LegendEntry {

@@ -23,12 +23,17 @@
 //!   features = ["text"]`: no system-font discovery (fontconfig), no memory-mapping and no
 //!   raster-image decoders. 0.45 is the newest release whose MSRV (1.67) fits this crate's
 //!   `rust-version = 1.80` (0.46+ need newer compilers).
-//! - `ttf-noto-sans` 0.1 (regular face only, ~200 KB, Apache-2.0 font in an MIT/Apache crate)
-//!   is the only font the rasteriser sees, through `include_bytes!`: a machine with no fonts
-//!   renders the same text, and Greek (Φ, σ, ω) is covered.
-//! - Not chosen: `plotters` (a full charting stack whose bitmap text needs system fonts or
-//!   extra font crates, and whose primitives would not let tests count arrows and markers in
-//!   the SVG), hand-rolled rasterisation (text without a shaping engine is not worth it).
+//! - `dejavu` 2.37 (DejaVu Sans Book via `include_bytes!`, ~740 KB in the binary; the unused
+//!   faces of the crate are not linked) is the only font the rasteriser sees, so a machine
+//!   with no fonts renders the same text. Chosen over `ttf-noto-sans` (200 KB, but its 2017
+//!   Noto Sans lacks subscript digits, ⟨ ⟩ and ∇, which labels such as r₁₁ and ⟨v⟩ need).
+//!   Licence: Bitstream Vera licence with public-domain DejaVu changes (permissive, kept in
+//!   the crate as `assets/dejavu-fonts-ttf-2.37/LICENSE`); the crate itself is MIT/Apache.
+//!   The crate is old (2019) but is pure data, and the font is the last DejaVu release.
+//! - Not chosen: `plotters` (a full charting stack: its bitmap backend finds fonts through the
+//!   system unless fonts are registered by hand, and its SVG output does not carry the
+//!   per-element classes that let tests count arrows and markers); hand-rolled rasterisation
+//!   (text without a shaping engine is not worth it).
 //!
 //! Tests parse the SVG with `roxmltree` and decode the PNG with `png` (dev-dependencies, both
 //! already in the tree through `usvg`/`tiny-skia`).

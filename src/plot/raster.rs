@@ -1,4 +1,4 @@
-//! SVG to PNG with resvg, using only the Noto Sans face compiled into the binary (no system fonts).
+//! SVG to PNG with resvg, using only the DejaVu Sans face compiled into the binary (no system fonts).
 
 use std::sync::Arc;
 
@@ -7,8 +7,8 @@ use resvg::usvg::{self, fontdb};
 
 use super::error::PlotError;
 
-/// Family name of the embedded face (the `ttf-noto-sans` crate's Noto Sans Regular).
-const EMBEDDED_FAMILY: &str = "Noto Sans";
+/// Family name of the embedded face (the `dejavu` crate's DejaVu Sans Book).
+pub const EMBEDDED_FAMILY: &str = "DejaVu Sans";
 
 /// Largest PNG side accepted, in pixels: a guard against `scale` typos allocating gigabytes.
 pub const MAX_SIDE: u32 = 16_384;
@@ -16,7 +16,7 @@ pub const MAX_SIDE: u32 = 16_384;
 /// A font database holding only the embedded face, which also answers the generic families.
 fn embedded_fonts() -> fontdb::Database {
     let mut db = fontdb::Database::new();
-    db.load_font_data(ttf_noto_sans::REGULAR.to_vec());
+    db.load_font_data(dejavu::sans::regular().to_vec());
     db.set_sans_serif_family(EMBEDDED_FAMILY);
     db.set_serif_family(EMBEDDED_FAMILY);
     db.set_monospace_family(EMBEDDED_FAMILY);

@@ -2,8 +2,9 @@
 
 use std::fmt::{self, Display, Write};
 
-/// The font stack every figure's text uses; the PNG rasteriser registers the embedded Noto Sans.
-pub const FONT_FAMILY: &str = "Noto Sans, DejaVu Sans, Arial, sans-serif";
+/// The font stack every figure's text uses; the PNG rasteriser registers the embedded DejaVu
+/// Sans, and a browser viewing the SVG falls back to its own sans-serif.
+pub const FONT_FAMILY: &str = "DejaVu Sans, Verdana, sans-serif";
 
 /// Escapes `text` for use in XML character data and attribute values.
 ///

@@ -11,25 +11,35 @@ pub struct Ticks {
     pub step: f64,
 }
 
-/// The smallest step of the form {1, 2, 5} × 10^k that splits `span` into at most `max_intervals`.
-fn nice_step(span: f64, max_intervals: usize) -> f64 {
-    let raw = span / max_intervals.max(1) as f64;
+/// The step of the form {1, 2, 5} × 10^k that splits `span` into the number of intervals
+/// nearest to `target` (ties go to the larger step, i.e. fewer labels).
+///
+/// With this rule the interval count stays within 4/7 × and 10/7 × `target` (0.57 to 1.43; the
+/// worst cases sit where two candidates miss equally, e.g. 2 and 5 at span = 20/7 × target).
+fn nice_step(span: f64, target: usize) -> f64 {
+    let raw = span / target.max(1) as f64;
     let magnitude = 10f64.powf(raw.log10().floor());
-    let normalised = raw / magnitude;
-    // NOTE: "at most" (ceil to the next nice number) rather than "closest" keeps the labels from
-    // crowding; the rounding guards against 0.2/0.1 = 2.0000000000000004.
-    let nice = [1.0, 2.0, 5.0, 10.0]
-        .into_iter()
-        .find(|&m| m >= normalised * (1.0 - 1e-9))
-        .unwrap_or(10.0);
-    nice * magnitude
+    let target = target.max(1) as f64;
+    let mut best = magnitude;
+    // Candidates bracketing `raw`: 1, 2, 5 × 10^k and 1 × 10^(k+1).
+    for m in [1.0, 2.0, 5.0, 10.0] {
+        let step = m * magnitude;
+        let miss = (span / step - target).abs();
+        // NOTE: the 1e-9 slack makes exact ties (span 3 → 2 or 5 intervals) pick the larger
+        // step reproducibly despite rounding in span / step.
+        if miss <= (span / best - target).abs() + 1e-9 {
+            best = step;
+        }
+    }
+    best
 }
 
-/// Ticks at multiples of a 1-2-5 step inside `[lo, hi]`, at most `max_intervals + 1` of them.
+/// Ticks at multiples of a 1-2-5 step inside `[lo, hi]`, the step chosen so that the range
+/// holds about `target` intervals (see [`nice_step`] for the bounds).
 ///
 /// Values are computed as integer multiples of the step and rounded to the step's decimals, so
 /// `0.1 + 0.2` artefacts never reach a label. A degenerate range (`lo == hi`) gives one tick.
-pub fn nice_ticks(lo: f64, hi: f64, max_intervals: usize) -> Result<Ticks, PlotError> {
+pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Result<Ticks, PlotError> {
     if !lo.is_finite() || !hi.is_finite() {
         let value = if lo.is_finite() { hi } else { lo };
         return Err(PlotError::NonFinite {
@@ -50,7 +60,7 @@ pub fn nice_ticks(lo: f64, hi: f64, max_intervals: usize) -> Result<Ticks, PlotE
             step: 0.0,
         });
     }
-    let step = nice_step(hi - lo, max_intervals);
+    let step = nice_step(hi - lo, target);
     let tolerance = step * 1e-9;
     let first = ((lo - tolerance) / step).ceil() as i64;
     let last = ((hi + tolerance) / step).floor() as i64;
@@ -199,12 +209,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn step_is_at_least_span_over_intervals() {
-        assert_eq!(nice_step(1.0, 5), 0.2);
+    fn step_gives_the_interval_count_nearest_the_target() {
+        assert_eq!(nice_step(1.0, 5), 0.2); // 5 intervals exactly
         assert_eq!(nice_step(10.0, 5), 2.0);
-        assert_eq!(nice_step(7.0, 5), 2.0);
-        assert_eq!(nice_step(11.0, 5), 5.0);
+        assert_eq!(nice_step(7.0, 5), 2.0); // 3.5 intervals beat 7
+        assert_eq!(nice_step(11.0, 5), 2.0); // 5.5 beats 2.2
+        assert_eq!(nice_step(1.22, 5), 0.2); // 6.1 beats 2.44
         assert_eq!(nice_step(0.003, 3), 0.001);
+        assert_eq!(nice_step(3.0, 2), 2.0); // 3, 1.5 or 0.6 intervals: 1.5 is nearest 2
     }
 
     #[test]

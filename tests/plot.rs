@@ -744,7 +744,7 @@ fn line_plot_counts_markers_error_bars_lines_and_legend() {
     let height = |n: &roxmltree::Node| {
         let d = n.attribute("d").unwrap();
         let nums: Vec<f64> = d
-            .split(|c: char| c == 'M' || c == 'L' || c == ' ')
+            .split(['M', 'L', ' '])
             .filter(|s| !s.is_empty())
             .map(|s| s.parse().unwrap())
             .collect();

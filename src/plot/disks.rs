@@ -105,6 +105,9 @@ impl Figure for DiskSnapshot {
             view.z0 = view.z0.min(base);
             view.z1 = view.z1.max(base);
         }
+        // A 2% margin keeps the box outline and the base off the axes frame.
+        let pad = 0.02 * view.width().max(view.height());
+        let view = Extent::new(view.x0 - pad, view.x1 + pad, view.z0 - pad, view.z1 + pad);
         let (pw, ph) = equal_aspect(view.width(), view.height(), MAP_SIDE);
         let (x_range, z_range) = (
             Range::exact(view.x0, view.x1),

@@ -162,7 +162,7 @@ fn round_sig(v: f64) -> f64 {
 /// ("1e-5", "2.5e6") when the magnitude is below 1e-4 or at least 1e6.
 pub fn format_tick(value: f64, step: f64) -> String {
     let magnitude = value.abs().max(step.abs());
-    if value != 0.0 && (magnitude >= 1e6 || magnitude < 1e-4) {
+    if value != 0.0 && !(1e-4..1e6).contains(&magnitude) {
         return format_scientific(value);
     }
     format!("{:.*}", decimals_for(step), value)

@@ -3,9 +3,10 @@
 //!
 //! See ARCHITECTURE.md for the code map and the invariants.
 
+pub mod bench;
+pub mod cli;
 pub mod config;
 pub mod engine;
 pub mod observe;
 pub mod params;
-pub mod bench;
-pub mod cli;
+pub mod plot;

@@ -1,10 +1,49 @@
 //! Measurements on a run: coarse-grained fields, circulation Phi, roll count, statistical errors.
+//!
+//! Everything here is pure computation on snapshots (no I/O, no clock except the wall-clock
+//! column of the convergence table). Code map:
+//! - `spec`: the `[observe]` table; `validate_spec` checks it.
+//! - `measurement`: [`Measurement`], the [`crate::engine::Observer`] that samples a run.
+//! - `grid`, `moments`: the coarse-graining grid and the binned per-cell sums.
+//! - `fields`, `temperature`: averaged fields and box temperatures.
+//! - `circulation`, `rolls`: Phi (eq. (1)) and the roll count.
+//! - `blocking`: standard errors by block averaging; `series`: time series.
+//! - `report`: [`MeasurementReport`] and its parts.
 
+mod blocking;
+mod circulation;
+mod fields;
+mod grid;
+mod measurement;
+mod moments;
+mod report;
+mod rolls;
+mod series;
 mod spec;
+mod temperature;
 
+pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
+pub use circulation::{circulation, CirclePaths, CirculationWeights};
+pub use fields::{Fields, SpeciesFields};
+pub use grid::Grid;
+pub use measurement::{BoxGeometry, Measurement};
+pub use report::{ConvergenceRow, Estimate, MeasurementReport, SubWindow};
+pub use rolls::{count_rolls, height_integrated_stream_function, RollProfile, ROLL_THRESHOLD};
+pub use series::{Series, SeriesSummary};
 pub use spec::ObservablesSpec;
 
 use crate::engine::SceneError;
+
+/// Why a measurement cannot be set up.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum ObserveError {
+    #[error(transparent)]
+    Spec(#[from] SceneError),
+    #[error("box geometry: {0}")]
+    Geometry(String),
+    #[error("species: {0}")]
+    Species(String),
+}
 
 /// Checks an `[observe]` table against the run length `t_end`.
 pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneError> {
@@ -46,6 +85,11 @@ pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneErro
     if let Some(e) = spec.target_phi_err {
         if !(e.is_finite() && e > 0.0) {
             return oor("target_phi_err", e, "a finite number > 0".into());
+        }
+        if !spec.circulation {
+            return Err(SceneError::Invalid(
+                "`observe.target_phi_err` needs `observe.circulation = true` (it is the error of Phi)".into(),
+            ));
         }
     }
     Ok(())

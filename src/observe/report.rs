@@ -1,0 +1,119 @@
+//! What a measurement returns: estimates with their errors, the convergence table, fields and
+//! series. Parts that were not requested are absent (None, and no JSON key), never zero-filled.
+
+use serde::{Deserialize, Serialize};
+
+use super::blocking::BlockAverage;
+use super::fields::Fields;
+use super::rolls::RollProfile;
+use super::series::{Series, SeriesSummary};
+
+/// A number with its standard error from block averaging.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    pub value: f64,
+    pub err: f64,
+    /// Statistical uncertainty of `err`.
+    pub err_err: f64,
+    /// Snapshots per block at the chosen block size.
+    pub block_samples: u64,
+    /// Whether the block-size criterion found a plateau (see `blocking`).
+    pub plateau: bool,
+}
+
+impl Estimate {
+    /// `value` with the error of a block average of per-block values, each block holding
+    /// `block_len` snapshots; `coverage` (<= 1) is the fraction of the snapshots that the full
+    /// blocks hold, the error of the whole window being smaller by `sqrt(coverage)`.
+    pub fn from_blocks(value: f64, blocks: &BlockAverage, block_len: u64, coverage: f64) -> Estimate {
+        let s = coverage.sqrt();
+        Estimate {
+            value,
+            err: blocks.std_err * s,
+            err_err: blocks.std_err_err * s,
+            block_samples: blocks.block_size as u64 * block_len,
+            plateau: blocks.plateau,
+        }
+    }
+}
+
+/// Phi of one sub-window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubWindow {
+    /// Times of its first and last snapshot (global simulated time).
+    pub t_start: f64,
+    pub t_end: f64,
+    pub samples: u64,
+    pub phi: f64,
+}
+
+/// Phi and its error after part of the window.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConvergenceRow {
+    /// Simulated time spanned by the snapshots so far.
+    pub t_avg: f64,
+    pub samples: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_err: Option<f64>,
+    /// `Snapshot::events` at the last snapshot.
+    pub events: u64,
+    /// Wall-clock seconds since the first snapshot (summed over resumed segments). The only
+    /// number in a report that is not reproducible.
+    pub wall_s: f64,
+}
+
+/// Everything a measurement found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementReport {
+    /// Times of the first and last snapshot (global simulated time).
+    pub t_start: f64,
+    pub t_end: f64,
+    /// Simulated time spanned, `t_end - t_start`.
+    pub t_avg: f64,
+    pub samples: u64,
+    /// Disk-samples outside the grid (not finite, or out of the box), left out of the fields.
+    pub outside: u64,
+    /// Circulation of the window-averaged velocity field, eq. (1), counter-clockwise positive.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_err: Option<f64>,
+    /// Phi with the details of its error estimate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_estimate: Option<Estimate>,
+    /// Mean of |Phi| over the sub-windows, and its error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_abs: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_abs_err: Option<f64>,
+    /// Phi of consecutive sub-windows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_series: Option<Vec<SubWindow>>,
+    /// Phi after 1/8, 1/4, 1/2 and all of the nominal window (and at the end, if later).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub convergence: Option<Vec<ConvergenceRow>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rolls: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub roll_profile: Option<RollProfile>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fields: Option<Fields>,
+    /// Box-averaged field temperature of each species (None for a species with no disk in an
+    /// unmasked cell).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature: Option<Vec<Option<Estimate>>>,
+    /// `T_1 / T_2` of the box-averaged temperatures (two species).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature_ratio: Option<Estimate>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub series: Option<Series>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub series_summary: Option<SeriesSummary>,
+    /// The stopping rule's target, and whether it was met.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_phi_err: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_reached: Option<bool>,
+}

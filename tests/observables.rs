@@ -6,7 +6,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sweep::engine::{Accounts, Observer, Snapshot, Species};
 use sweep::observe::{
-    block_average, circulation, BoxGeometry, CirclePaths, Grid, Measurement, MeasurementReport, ObservablesSpec,
+    block_average, circulation, BoxGeometry, CirclePaths, Grid, Measurement, MeasurementReport,
+    ObservablesSpec,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -62,7 +63,10 @@ fn feed(m: &mut Measurement, d: &Disks, masses: &[f64], accounts: &Accounts, eve
 }
 
 fn one_species() -> Vec<Species> {
-    vec![Species { diameter: 1.0, mass: 1.0 }]
+    vec![Species {
+        diameter: 1.0,
+        mass: 1.0,
+    }]
 }
 
 fn centres(grid: &Grid) -> impl Iterator<Item = (f64, f64)> + '_ {
@@ -71,7 +75,11 @@ fn centres(grid: &Grid) -> impl Iterator<Item = (f64, f64)> + '_ {
 
 /// The report of a measurement fed `samples` snapshots of one disk at each cell centre moving
 /// with the velocity field `v`.
-fn measure_field_at_centres(s: &ObservablesSpec, g: BoxGeometry, v: impl Fn(f64, f64) -> [f64; 2]) -> MeasurementReport {
+fn measure_field_at_centres(
+    s: &ObservablesSpec,
+    g: BoxGeometry,
+    v: impl Fn(f64, f64) -> [f64; 2],
+) -> MeasurementReport {
     let mut m = Measurement::new(s, g.clone(), &one_species(), 0.0).unwrap();
     let grid = Grid::new(s.grid[0], s.grid[1], g.lx, g.z_lo, g.lz);
     let mut d = Disks::default();
@@ -91,7 +99,12 @@ fn measure_field_at_centres(s: &ObservablesSpec, g: BoxGeometry, v: impl Fn(f64,
 #[test]
 fn solid_body_rotation_has_phi_omega_times_mean_radius() {
     let s = spec("window = [0, 1]\ndt_sample = 0.25\ncirculation = true\nmin_samples = 1");
-    let g = BoxGeometry { lx: 30.0, lz: 20.0, z_lo: 0.0, periodic: false };
+    let g = BoxGeometry {
+        lx: 30.0,
+        lz: 20.0,
+        z_lo: 0.0,
+        periodic: false,
+    };
     let omega = 0.37;
     let (xc, zc) = (15.0, 10.0);
     let report = measure_field_at_centres(&s, g, |x, z| [-omega * (z - zc), omega * (x - xc)]);
@@ -100,7 +113,10 @@ fn solid_body_rotation_has_phi_omega_times_mean_radius() {
     // Bilinear interpolation is exact for a linear field inside the lattice of centres (the
     // largest circle stays 1 length unit inside it); only round-off remains.
     let phi = report.phi.unwrap();
-    assert!((phi - exact).abs() < 1e-12 * exact, "phi = {phi}, exact = {exact}");
+    assert!(
+        (phi - exact).abs() < 1e-12 * exact,
+        "phi = {phi}, exact = {exact}"
+    );
     // Every snapshot is the same field: the error is round-off.
     assert!(report.phi_err.unwrap() < 1e-12 * exact);
 }
@@ -109,7 +125,10 @@ fn solid_body_rotation_has_phi_omega_times_mean_radius() {
 fn single_roll(l: f64) -> impl Fn(f64, f64) -> [f64; 2] {
     move |x, z| {
         let k = PI / l;
-        [k * (k * x).sin() * (k * z).cos(), -k * (k * x).cos() * (k * z).sin()]
+        [
+            k * (k * x).sin() * (k * z).cos(),
+            -k * (k * x).cos() * (k * z).sin(),
+        ]
     }
 }
 
@@ -145,7 +164,10 @@ fn single_roll_phi_matches_the_quadrature_of_the_analytic_field() {
     // analytic field adds only round-off.
     let bound = 2f64.sqrt() * (grid.dx.powi(2) + grid.dz.powi(2)) / 8.0 * (PI / l).powi(3) + 1e-12;
     assert!(exact > 0.1, "a counter-clockwise roll: exact = {exact}");
-    assert!((estimate - exact).abs() < bound, "estimate {estimate}, exact {exact}, bound {bound}");
+    assert!(
+        (estimate - exact).abs() < bound,
+        "estimate {estimate}, exact {exact}, bound {bound}"
+    );
 }
 
 #[test]
@@ -153,14 +175,37 @@ fn two_mirrored_rolls_have_zero_circulation() {
     // psi = sin(2 pi x / L) sin(pi z / L) is odd about x = L/2: the two rolls cancel exactly.
     let l = 1.0;
     let k = PI / l;
-    let v = |x: f64, z: f64| [k * (2.0 * k * x).sin() * (k * z).cos(), -2.0 * k * (2.0 * k * x).cos() * (k * z).sin()];
+    let v = |x: f64, z: f64| {
+        [
+            k * (2.0 * k * x).sin() * (k * z).cos(),
+            -2.0 * k * (2.0 * k * x).cos() * (k * z).sin(),
+        ]
+    };
     let s = spec("window = [0, 1]\ndt_sample = 0.5\ncirculation = true\nmin_samples = 1");
-    let report = measure_field_at_centres(&s, BoxGeometry { lx: l, lz: l, z_lo: 0.0, periodic: false }, v);
+    let report = measure_field_at_centres(
+        &s,
+        BoxGeometry {
+            lx: l,
+            lz: l,
+            z_lo: 0.0,
+            periodic: false,
+        },
+        v,
+    );
     let phi = report.phi.unwrap();
     // Round-off of sums of O(10) terms of size O(2 pi).
     assert!(phi.abs() < 1e-12, "phi = {phi}");
     // While one roll alone has Phi of order 1.
-    let one = measure_field_at_centres(&s, BoxGeometry { lx: l, lz: l, z_lo: 0.0, periodic: false }, single_roll(l));
+    let one = measure_field_at_centres(
+        &s,
+        BoxGeometry {
+            lx: l,
+            lz: l,
+            z_lo: 0.0,
+            periodic: false,
+        },
+        single_roll(l),
+    );
     assert!(one.phi.unwrap() > 0.1);
 }
 
@@ -175,7 +220,10 @@ fn rolls_field(k: f64, phase: f64, amp: f64) -> impl Fn(f64, f64) -> [f64; 2] {
     let (a, b) = (k * PI / ROLL_LX, PI / ROLL_LZ);
     let scale = if k == 0.0 { 0.0 } else { amp / a.max(b) };
     move |x, z| {
-        [scale * b * (a * x + phase).sin() * (b * z).cos(), -scale * a * (a * x + phase).cos() * (b * z).sin()]
+        [
+            scale * b * (a * x + phase).sin() * (b * z).cos(),
+            -scale * a * (a * x + phase).cos() * (b * z).sin(),
+        ]
     }
 }
 
@@ -184,16 +232,27 @@ fn rolls_field(k: f64, phase: f64, amp: f64) -> impl Fn(f64, f64) -> [f64; 2] {
 /// `amp`). Without noise the disks sit at fixed positions.
 fn count(k: f64, phase: f64, amp: f64, noise: bool, periodic: bool, seed: u64) -> usize {
     let s = spec("window = [0, 102.3]\ngrid = [24, 12]\nrolls = true");
-    let g = BoxGeometry { lx: ROLL_LX, lz: ROLL_LZ, z_lo: 0.0, periodic };
+    let g = BoxGeometry {
+        lx: ROLL_LX,
+        lz: ROLL_LZ,
+        z_lo: 0.0,
+        periodic,
+    };
     let mut m = Measurement::new(&s, g, &one_species(), 0.0).unwrap();
     let v = rolls_field(k, phase, amp);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n = 2 * 24 * 12;
-    let fixed: Vec<(f64, f64)> = (0..n).map(|i| ((i % 48) as f64 * 0.5 + 0.25, (i / 48) as f64 * 2.0 + 0.7)).collect();
+    let fixed: Vec<(f64, f64)> = (0..n)
+        .map(|i| ((i % 48) as f64 * 0.5 + 0.25, (i / 48) as f64 * 2.0 + 0.7))
+        .collect();
     while m.next_sample().is_finite() {
         let mut d = Disks::default();
         for &(fx, fz) in &fixed {
-            let (x, z) = if noise { (rng.gen::<f64>() * ROLL_LX, rng.gen::<f64>() * ROLL_LZ) } else { (fx, fz) };
+            let (x, z) = if noise {
+                (rng.gen::<f64>() * ROLL_LX, rng.gen::<f64>() * ROLL_LZ)
+            } else {
+                (fx, fz)
+            };
             let mut w = v(x, z);
             if noise {
                 w[0] += gauss(&mut rng);
@@ -221,15 +280,27 @@ fn roll_count_of_clean_fields_is_the_number_of_rolls() {
 fn roll_count_of_noisy_fields_is_the_number_of_rolls() {
     // Mean flow 0.3 against thermal noise 1: the roll lobes are many standard errors strong.
     for k in 0..=6 {
-        assert_eq!(count(k as f64, 0.0, 0.3, true, false, 10 + k), k as usize, "k = {k}");
+        assert_eq!(
+            count(k as f64, 0.0, 0.3, true, false, 10 + k),
+            k as usize,
+            "k = {k}"
+        );
     }
 }
 
 #[test]
 fn pure_noise_has_no_rolls() {
     for seed in 0..8 {
-        assert_eq!(count(0.0, 0.0, 0.0, true, false, 100 + seed), 0, "seed {seed}");
-        assert_eq!(count(0.0, 0.0, 0.0, true, true, 200 + seed), 0, "periodic, seed {seed}");
+        assert_eq!(
+            count(0.0, 0.0, 0.0, true, false, 100 + seed),
+            0,
+            "seed {seed}"
+        );
+        assert_eq!(
+            count(0.0, 0.0, 0.0, true, true, 200 + seed),
+            0,
+            "periodic, seed {seed}"
+        );
     }
 }
 
@@ -239,8 +310,16 @@ fn periodic_walls_give_even_counts() {
     for m in 1..=3 {
         for (i, phase) in [0.0, 0.7, 2.1].into_iter().enumerate() {
             let k = 2.0 * m as f64;
-            assert_eq!(count(k, phase, 0.3, false, true, 0), 2 * m, "m = {m}, phase = {phase}");
-            assert_eq!(count(k, phase, 0.3, true, true, 300 + i as u64), 2 * m, "noisy, m = {m}, phase = {phase}");
+            assert_eq!(
+                count(k, phase, 0.3, false, true, 0),
+                2 * m,
+                "m = {m}, phase = {phase}"
+            );
+            assert_eq!(
+                count(k, phase, 0.3, true, true, 300 + i as u64),
+                2 * m,
+                "noisy, m = {m}, phase = {phase}"
+            );
         }
     }
 }
@@ -271,12 +350,16 @@ fn block_average_of_ar1_matches_the_analytic_standard_error() {
         // Systematic part: blocks of B samples underestimate the variance of the mean by the
         // factor 1 - 2a(1 - a^B) / (B (1 - a)^2) / ((1 + a) / (1 - a)).
         let bs = b.block_size as f64;
-        let shrink = 1.0 - 2.0 * a * (1.0 - a.powf(bs)) / (bs * (1.0 - a).powi(2)) * (1.0 - a) / (1.0 + a);
+        let shrink =
+            1.0 - 2.0 * a * (1.0 - a.powf(bs)) / (bs * (1.0 - a).powi(2)) * (1.0 - a) / (1.0 + a);
         let bias = analytic * (1.0 - shrink.sqrt());
         // Statistical part: three standard errors of the error estimate.
         let tol = 3.0 * b.std_err_err + bias;
         assert!(b.plateau, "a = {a}: {b:?}");
-        assert!((b.std_err - analytic).abs() < tol, "a = {a}: {b:?}, analytic {analytic}, tol {tol}");
+        assert!(
+            (b.std_err - analytic).abs() < tol,
+            "a = {a}: {b:?}, analytic {analytic}, tol {tol}"
+        );
         // And the mean is zero within its error.
         assert!(b.mean.abs() < 4.0 * analytic, "a = {a}: mean {}", b.mean);
     }
@@ -295,11 +378,25 @@ fn block_average_of_a_too_short_correlated_series_has_no_plateau() {
 #[test]
 fn maxwellian_temperatures_and_their_ratio_are_recovered() {
     // Species 0: m = 1, T = 1; species 1: m = 4, T = 0.5 (so T_1 / T_2 = 2).
-    let species = vec![Species { diameter: 1.0, mass: 1.0 }, Species { diameter: 1.5, mass: 4.0 }];
+    let species = vec![
+        Species {
+            diameter: 1.0,
+            mass: 1.0,
+        },
+        Species {
+            diameter: 1.5,
+            mass: 4.0,
+        },
+    ];
     let masses: [f64; 2] = [1.0, 4.0];
     let temps: [f64; 2] = [1.0, 0.5];
     let s = spec("window = [0, 39.9]\ngrid = [4, 4]\nfields = true");
-    let g = BoxGeometry { lx: 8.0, lz: 8.0, z_lo: 0.0, periodic: false };
+    let g = BoxGeometry {
+        lx: 8.0,
+        lz: 8.0,
+        z_lo: 0.0,
+        periodic: false,
+    };
     let mut m = Measurement::new(&s, g, &species, 0.0).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let per_species = 100;
@@ -326,28 +423,57 @@ fn maxwellian_temperatures_and_their_ratio_are_recovered() {
         // `total` independent disk-samples has standard error T / sqrt(total). Subtracting the
         // cell mean velocity biases by a factor 1 - 1/n_c (n_c ~ 2500 per cell), below 0.1 sigma.
         let analytic_err = exact / total.sqrt();
-        assert!((t.value - exact).abs() < 4.0 * analytic_err, "species {sp}: {t:?}");
-        assert!((t.err - analytic_err).abs() < 3.0 * t.err_err, "species {sp}: {t:?} vs {analytic_err}");
+        assert!(
+            (t.value - exact).abs() < 4.0 * analytic_err,
+            "species {sp}: {t:?}"
+        );
+        assert!(
+            (t.err - analytic_err).abs() < 3.0 * t.err_err,
+            "species {sp}: {t:?} vs {analytic_err}"
+        );
         // Every cell within 5 standard errors of T.
         for (c, tc) in fields.species[sp].temperature.iter().enumerate() {
             let n = fields.species[sp].disk_samples[c] as f64;
-            assert!((tc.unwrap() - exact).abs() < 5.0 * exact / n.sqrt(), "species {sp} cell {c}: {tc:?}");
+            assert!(
+                (tc.unwrap() - exact).abs() < 5.0 * exact / n.sqrt(),
+                "species {sp} cell {c}: {tc:?}"
+            );
         }
     }
     let ratio = r.temperature_ratio.as_ref().unwrap();
     // Relative errors of independent species add in quadrature.
     let analytic_ratio_err = 2.0 * (2.0 / total).sqrt();
-    assert!((ratio.value - 2.0).abs() < 4.0 * analytic_ratio_err, "{ratio:?}");
-    assert!((ratio.err - analytic_ratio_err).abs() < 3.0 * ratio.err_err, "{ratio:?} vs {analytic_ratio_err}");
+    assert!(
+        (ratio.value - 2.0).abs() < 4.0 * analytic_ratio_err,
+        "{ratio:?}"
+    );
+    assert!(
+        (ratio.err - analytic_ratio_err).abs() < 3.0 * ratio.err_err,
+        "{ratio:?} vs {analytic_ratio_err}"
+    );
 }
 
 #[test]
 fn uniform_placement_gives_the_exact_count_per_cell_area() {
     // 5 x 4 cells of 2 x 2 over [0, 10] x [-0.5, 7.5]; 3 disks of species 0 and 1 of species 1
     // in every cell in every snapshot, at random positions inside the cell.
-    let species = vec![Species { diameter: 1.0, mass: 1.0 }, Species { diameter: 0.5, mass: 2.0 }];
+    let species = vec![
+        Species {
+            diameter: 1.0,
+            mass: 1.0,
+        },
+        Species {
+            diameter: 0.5,
+            mass: 2.0,
+        },
+    ];
     let s = spec("window = [0, 0.9]\ngrid = [5, 4]\nfields = true\nmin_samples = 20");
-    let g = BoxGeometry { lx: 10.0, lz: 7.5, z_lo: -0.5, periodic: false };
+    let g = BoxGeometry {
+        lx: 10.0,
+        lz: 7.5,
+        z_lo: -0.5,
+        periodic: false,
+    };
     let mut m = Measurement::new(&s, g.clone(), &species, 0.0).unwrap();
     let grid = Grid::new(5, 4, 10.0, -0.5, 7.5);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -355,7 +481,10 @@ fn uniform_placement_gives_the_exact_count_per_cell_area() {
         let mut d = Disks::default();
         for (x, z) in centres(&grid) {
             for sp in [0, 0, 0, 1] {
-                let (ox, oz) = (rng.gen::<f64>() * 1.98 - 0.99, rng.gen::<f64>() * 1.98 - 0.99);
+                let (ox, oz) = (
+                    rng.gen::<f64>() * 1.98 - 0.99,
+                    rng.gen::<f64>() * 1.98 - 0.99,
+                );
                 d.push(x + ox, z + oz, [gauss(&mut rng), gauss(&mut rng)], sp);
             }
         }
@@ -395,9 +524,17 @@ impl Synthetic {
         let v = rolls_field(1.0, 0.0, 0.2);
         let mut d = Disks::default();
         for i in 0..200 {
-            let (x, z) = (self.rng.gen::<f64>() * ROLL_LX, self.rng.gen::<f64>() * ROLL_LZ);
+            let (x, z) = (
+                self.rng.gen::<f64>() * ROLL_LX,
+                self.rng.gen::<f64>() * ROLL_LZ,
+            );
             let w = v(x, z);
-            d.push(x, z, [w[0] + gauss(&mut self.rng), w[1] + gauss(&mut self.rng)], (i % 2) as u8);
+            d.push(
+                x,
+                z,
+                [w[0] + gauss(&mut self.rng), w[1] + gauss(&mut self.rng)],
+                (i % 2) as u8,
+            );
         }
         let accounts = Accounts {
             injected: 3.0 * t,
@@ -419,25 +556,48 @@ fn synthetic_spec() -> ObservablesSpec {
 }
 
 fn synthetic_measurement() -> Measurement {
-    let species = vec![Species { diameter: 1.0, mass: 1.0 }, Species { diameter: 1.0, mass: 2.0 }];
-    let g = BoxGeometry { lx: ROLL_LX, lz: ROLL_LZ, z_lo: -0.5, periodic: false };
+    let species = vec![
+        Species {
+            diameter: 1.0,
+            mass: 1.0,
+        },
+        Species {
+            diameter: 1.0,
+            mass: 2.0,
+        },
+    ];
+    let g = BoxGeometry {
+        lx: ROLL_LX,
+        lz: ROLL_LZ,
+        z_lo: -0.5,
+        periodic: false,
+    };
     Measurement::new(&synthetic_spec(), g, &species, 100.0).unwrap()
 }
 
 fn deterministic_json(mut r: MeasurementReport) -> String {
-    r.convergence.iter_mut().flatten().for_each(|row| row.wall_s = 0.0);
+    r.convergence
+        .iter_mut()
+        .flatten()
+        .for_each(|row| row.wall_s = 0.0);
     serde_json::to_string(&r).unwrap()
 }
 
 #[test]
 fn checkpoint_and_resume_give_a_bit_identical_report() {
     let mut straight = synthetic_measurement();
-    let mut run = Synthetic { rng: ChaCha8Rng::seed_from_u64(11), events: 0 };
+    let mut run = Synthetic {
+        rng: ChaCha8Rng::seed_from_u64(11),
+        events: 0,
+    };
     while straight.next_sample().is_finite() {
         run.step(&mut straight);
     }
     let mut first = synthetic_measurement();
-    let mut run = Synthetic { rng: ChaCha8Rng::seed_from_u64(11), events: 0 };
+    let mut run = Synthetic {
+        rng: ChaCha8Rng::seed_from_u64(11),
+        events: 0,
+    };
     // Stop at an odd point (mid-block, between convergence checkpoints).
     for _ in 0..333 {
         run.step(&mut first);
@@ -448,11 +608,17 @@ fn checkpoint_and_resume_give_a_bit_identical_report() {
     while resumed.next_sample().is_finite() {
         run.step(&mut resumed);
     }
-    let (a, b) = (deterministic_json(straight.finish()), deterministic_json(resumed.finish()));
+    let (a, b) = (
+        deterministic_json(straight.finish()),
+        deterministic_json(resumed.finish()),
+    );
     assert!(a == b, "reports differ after resume");
     // A real difference would show: a different seed changes the report.
     let mut other = synthetic_measurement();
-    let mut run = Synthetic { rng: ChaCha8Rng::seed_from_u64(12), events: 0 };
+    let mut run = Synthetic {
+        rng: ChaCha8Rng::seed_from_u64(12),
+        events: 0,
+    };
     while other.next_sample().is_finite() {
         run.step(&mut other);
     }
@@ -462,7 +628,10 @@ fn checkpoint_and_resume_give_a_bit_identical_report() {
 #[test]
 fn report_has_the_documented_keys_and_convergence_rows() {
     let mut m = synthetic_measurement();
-    let mut run = Synthetic { rng: ChaCha8Rng::seed_from_u64(5), events: 0 };
+    let mut run = Synthetic {
+        rng: ChaCha8Rng::seed_from_u64(5),
+        events: 0,
+    };
     while m.next_sample().is_finite() {
         run.step(&mut m);
     }
@@ -471,12 +640,24 @@ fn report_has_the_documented_keys_and_convergence_rows() {
     assert_eq!(m.samples(), 591);
     let r = m.finish();
     let json = serde_json::to_value(&r).unwrap();
-    for key in ["phi", "phi_err", "phi_abs", "rolls", "convergence", "phi_series", "temperature", "series"] {
+    for key in [
+        "phi",
+        "phi_err",
+        "phi_abs",
+        "rolls",
+        "convergence",
+        "phi_series",
+        "temperature",
+        "series",
+    ] {
         assert!(json.get(key).is_some(), "missing `{key}`");
     }
     let rows = json["convergence"].as_array().unwrap();
     // 1/8, 1/4, 1/2 and all of the nominal 512 snapshots, then the extended end.
-    let samples: Vec<u64> = rows.iter().map(|r| r["samples"].as_u64().unwrap()).collect();
+    let samples: Vec<u64> = rows
+        .iter()
+        .map(|r| r["samples"].as_u64().unwrap())
+        .collect();
     assert_eq!(samples, vec![64, 128, 256, 512, 591]);
     for (row, &n) in rows.iter().zip(&samples) {
         for key in ["t_avg", "phi", "phi_err", "events", "wall_s"] {
@@ -487,7 +668,12 @@ fn report_has_the_documented_keys_and_convergence_rows() {
     }
     // The synthetic single roll (counter-clockwise) is seen by Phi and the roll count.
     assert_eq!(r.rolls, Some(1));
-    assert!(r.phi.unwrap() > 5.0 * r.phi_err.unwrap(), "{:?} {:?}", r.phi, r.phi_err);
+    assert!(
+        r.phi.unwrap() > 5.0 * r.phi_err.unwrap(),
+        "{:?} {:?}",
+        r.phi,
+        r.phi_err
+    );
     // Sub-window Phi's, weighted by their snapshots, average to the window's Phi.
     let sub = r.phi_series.as_ref().unwrap();
     assert_eq!(sub.len(), 8);
@@ -507,15 +693,33 @@ fn report_has_the_documented_keys_and_convergence_rows() {
 #[test]
 fn unrequested_parts_are_absent() {
     let s = spec("window = [0, 1]\nseries = true");
-    let mut m = Measurement::new(&s, BoxGeometry { lx: 1.0, lz: 1.0, z_lo: 0.0, periodic: false }, &one_species(), 0.0)
-        .unwrap();
+    let mut m = Measurement::new(
+        &s,
+        BoxGeometry {
+            lx: 1.0,
+            lz: 1.0,
+            z_lo: 0.0,
+            periodic: false,
+        },
+        &one_species(),
+        0.0,
+    )
+    .unwrap();
     let mut d = Disks::default();
     d.push(0.5, 0.5, [1.0, 0.0], 0);
     while m.next_sample().is_finite() {
         feed(&mut m, &d, &[1.0], &Accounts::default(), 0);
     }
     let json = serde_json::to_value(m.finish()).unwrap();
-    for key in ["phi", "phi_err", "phi_abs", "rolls", "convergence", "fields", "temperature"] {
+    for key in [
+        "phi",
+        "phi_err",
+        "phi_abs",
+        "rolls",
+        "convergence",
+        "fields",
+        "temperature",
+    ] {
         assert!(json.get(key).is_none(), "unexpected `{key}`");
     }
     assert!(json.get("series").is_some());
@@ -525,10 +729,27 @@ fn unrequested_parts_are_absent() {
 fn stopping_rule_stops_after_the_nominal_window_once_the_target_is_met() {
     let mut s = synthetic_spec();
     s.target_phi_err = Some(10.0);
-    let species = vec![Species { diameter: 1.0, mass: 1.0 }, Species { diameter: 1.0, mass: 2.0 }];
-    let g = BoxGeometry { lx: ROLL_LX, lz: ROLL_LZ, z_lo: -0.5, periodic: false };
+    let species = vec![
+        Species {
+            diameter: 1.0,
+            mass: 1.0,
+        },
+        Species {
+            diameter: 1.0,
+            mass: 2.0,
+        },
+    ];
+    let g = BoxGeometry {
+        lx: ROLL_LX,
+        lz: ROLL_LZ,
+        z_lo: -0.5,
+        periodic: false,
+    };
     let mut m = Measurement::new(&s, g, &species, 100.0).unwrap();
-    let mut run = Synthetic { rng: ChaCha8Rng::seed_from_u64(5), events: 0 };
+    let mut run = Synthetic {
+        rng: ChaCha8Rng::seed_from_u64(5),
+        events: 0,
+    };
     while m.next_sample().is_finite() {
         run.step(&mut m);
     }

@@ -55,7 +55,11 @@ pub fn block_levels(series: &[f64]) -> Vec<BlockLevel> {
         let n = x.len() as f64;
         let mean = x.iter().sum::<f64>() / n;
         let ss: f64 = x.iter().map(|v| (v - mean) * (v - mean)).sum();
-        levels.push(BlockLevel { block_size, blocks: x.len(), std_err: (ss / (n * (n - 1.0))).sqrt() });
+        levels.push(BlockLevel {
+            block_size,
+            blocks: x.len(),
+            std_err: (ss / (n * (n - 1.0))).sqrt(),
+        });
         x = x.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
         block_size *= 2;
     }
@@ -107,7 +111,9 @@ mod tests {
     #[test]
     fn uncorrelated_pairs_give_the_textbook_error() {
         // Alternating +-1: mean 0, unbiased variance n/(n-1), so e_0 = sqrt(1/(n-1)) exactly.
-        let x: Vec<f64> = (0..64).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let x: Vec<f64> = (0..64)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         let levels = block_levels(&x);
         assert!((levels[0].std_err - (1.0f64 / 63.0).sqrt()).abs() < 1e-15);
         // Pair averages are all 0: the anticorrelation is removed at level 1.
@@ -119,7 +125,10 @@ mod tests {
     #[test]
     fn constant_series_has_zero_error_and_a_plateau() {
         let b = block_average(&[2.5; 100]).unwrap();
-        assert_eq!((b.mean, b.std_err, b.block_size, b.plateau), (2.5, 0.0, 1, true));
+        assert_eq!(
+            (b.mean, b.std_err, b.block_size, b.plateau),
+            (2.5, 0.0, 1, true)
+        );
     }
 
     #[test]

@@ -31,7 +31,13 @@ pub struct CirclePaths {
 
 impl CirclePaths {
     /// `paths` circles with radii spaced from `radii[0]` to `radii[1]` times `min(lx, lz) / 2`.
-    pub fn new(lx: f64, lz: f64, radii: [f64; 2], paths: usize, points_per_circle: usize) -> CirclePaths {
+    pub fn new(
+        lx: f64,
+        lz: f64,
+        radii: [f64; 2],
+        paths: usize,
+        points_per_circle: usize,
+    ) -> CirclePaths {
         let half = 0.5 * lx.min(lz);
         let radii = if paths == 1 {
             vec![0.5 * (radii[0] + radii[1]) * half]
@@ -40,7 +46,11 @@ impl CirclePaths {
                 .map(|i| (radii[0] + (radii[1] - radii[0]) * i as f64 / (paths - 1) as f64) * half)
                 .collect()
         };
-        CirclePaths { centre: [0.5 * lx, 0.5 * lz], radii, points_per_circle }
+        CirclePaths {
+            centre: [0.5 * lx, 0.5 * lz],
+            radii,
+            points_per_circle,
+        }
     }
 
     /// Mean radius, `Omega * mean_radius()` being Phi of a solid-body rotation.
@@ -73,7 +83,11 @@ impl CirculationWeights {
                 let (s, c) = theta.sin_cos();
                 let (x, z) = (paths.centre[0] + r * c, paths.centre[1] + r * s);
                 let stencil = grid.bilinear(x, z);
-                let total: f64 = stencil.iter().filter(|(c, _)| valid[*c]).map(|(_, w)| w).sum();
+                let total: f64 = stencil
+                    .iter()
+                    .filter(|(c, _)| valid[*c])
+                    .map(|(_, w)| w)
+                    .sum();
                 if total <= 0.0 {
                     continue;
                 }
@@ -105,8 +119,20 @@ impl CirculationWeights {
 
     /// Phi of the field `(vx, vz)` (values of masked cells are ignored: their weight is 0).
     pub fn apply(&self, vx: &[f64], vz: &[f64]) -> f64 {
-        let sx: f64 = self.wx.iter().zip(vx).filter(|(w, _)| **w != 0.0).map(|(w, v)| w * v).sum();
-        let sz: f64 = self.wz.iter().zip(vz).filter(|(w, _)| **w != 0.0).map(|(w, v)| w * v).sum();
+        let sx: f64 = self
+            .wx
+            .iter()
+            .zip(vx)
+            .filter(|(w, _)| **w != 0.0)
+            .map(|(w, v)| w * v)
+            .sum();
+        let sz: f64 = self
+            .wz
+            .iter()
+            .zip(vz)
+            .filter(|(w, _)| **w != 0.0)
+            .map(|(w, v)| w * v)
+            .sum();
         sx + sz
     }
 }
@@ -126,7 +152,10 @@ mod tests {
     use super::*;
 
     fn field(grid: &Grid, f: impl Fn(f64, f64) -> [f64; 2]) -> Vec<Option<[f64; 2]>> {
-        (0..grid.cells()).map(|c| grid.centre(c)).map(|(x, z)| Some(f(x, z))).collect()
+        (0..grid.cells())
+            .map(|c| grid.centre(c))
+            .map(|(x, z)| Some(f(x, z)))
+            .collect()
     }
 
     #[test]

@@ -58,7 +58,12 @@ pub struct Fields {
 
 /// Mass-weighted cell velocities from summed moments, masked below `min_samples`; also the
 /// summed mass of each cell.
-pub fn mixture_velocity(totals: &[f64], masses: &[f64], cells: usize, min_samples: u64) -> (Vec<Option<[f64; 2]>>, Vec<f64>) {
+pub fn mixture_velocity(
+    totals: &[f64],
+    masses: &[f64],
+    cells: usize,
+    min_samples: u64,
+) -> (Vec<Option<[f64; 2]>>, Vec<f64>) {
     let ns = masses.len();
     let mut velocity = Vec::with_capacity(cells);
     let mut mass = Vec::with_capacity(cells);
@@ -86,7 +91,13 @@ pub fn squared_deviation(moments: &[f64], u: [f64; 2]) -> f64 {
 
 impl Fields {
     /// The fields from moments summed over `samples` snapshots.
-    pub fn from_totals(grid: &Grid, species: &[Species], totals: &[f64], samples: u64, min_samples: u64) -> Fields {
+    pub fn from_totals(
+        grid: &Grid,
+        species: &[Species],
+        totals: &[f64],
+        samples: u64,
+        min_samples: u64,
+    ) -> Fields {
         let ns = species.len();
         let cells = grid.cells();
         let masses: Vec<f64> = species.iter().map(|s| s.mass).collect();
@@ -107,7 +118,8 @@ impl Fields {
                     velocity: (0..cells)
                         .map(|c| {
                             let t = m(c);
-                            (t[COUNT] >= min && t[COUNT] > 0.0).then(|| [t[SUM_VX] / t[COUNT], t[SUM_VZ] / t[COUNT]])
+                            (t[COUNT] >= min && t[COUNT] > 0.0)
+                                .then(|| [t[SUM_VX] / t[COUNT], t[SUM_VZ] / t[COUNT]])
                         })
                         .collect(),
                     temperature: (0..cells)
@@ -143,7 +155,13 @@ impl Fields {
             grid: grid.clone(),
             samples,
             min_samples,
-            disk_samples: (0..cells).map(|c| (0..ns).map(|s| totals[(c * ns + s) * MOMENTS + COUNT] as u64).sum()).collect(),
+            disk_samples: (0..cells)
+                .map(|c| {
+                    (0..ns)
+                        .map(|s| totals[(c * ns + s) * MOMENTS + COUNT] as u64)
+                        .sum()
+                })
+                .collect(),
             mass_density: mass.iter().map(|m| m * per_area).collect(),
             velocity,
             species: species_fields,

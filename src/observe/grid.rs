@@ -27,8 +27,17 @@ impl Grid {
     /// A grid of `nx` x `nz` cells over `[0, lx] x [z_lo, z_hi]`. Panics unless `nx, nz >= 1` and
     /// the extents are positive (callers validate first).
     pub fn new(nx: usize, nz: usize, lx: f64, z_lo: f64, z_hi: f64) -> Grid {
-        assert!(nx >= 1 && nz >= 1 && lx > 0.0 && z_hi > z_lo, "invalid grid");
-        Grid { nx, nz, z_lo, dx: lx / nx as f64, dz: (z_hi - z_lo) / nz as f64 }
+        assert!(
+            nx >= 1 && nz >= 1 && lx > 0.0 && z_hi > z_lo,
+            "invalid grid"
+        );
+        Grid {
+            nx,
+            nz,
+            z_lo,
+            dx: lx / nx as f64,
+            dz: (z_hi - z_lo) / nz as f64,
+        }
     }
 
     /// Number of cells.
@@ -49,7 +58,10 @@ impl Grid {
     /// Centre `(x, z)` of the cell with flat index `c`.
     pub fn centre(&self, c: usize) -> (f64, f64) {
         let (ix, iz) = (c % self.nx, c / self.nx);
-        ((ix as f64 + 0.5) * self.dx, self.z_lo + (iz as f64 + 0.5) * self.dz)
+        (
+            (ix as f64 + 0.5) * self.dx,
+            self.z_lo + (iz as f64 + 0.5) * self.dz,
+        )
     }
 
     /// The cell containing `(x, z)`, or None when the point is outside the grid or not finite.

@@ -72,7 +72,9 @@ struct WallClock {
 
 impl WallClock {
     fn tick(&mut self) -> f64 {
-        let (start, base) = *self.segment.get_or_insert((std::time::Instant::now(), self.elapsed));
+        let (start, base) = *self
+            .segment
+            .get_or_insert((std::time::Instant::now(), self.elapsed));
         self.elapsed = base + start.elapsed().as_secs_f64();
         self.elapsed
     }
@@ -123,19 +125,35 @@ impl Measurement {
     ) -> Result<Measurement, ObserveError> {
         validate_spec(spec, f64::INFINITY)?;
         let BoxGeometry { lx, lz, z_lo, .. } = geometry;
-        if !(lx.is_finite() && lx > 0.0 && lz.is_finite() && lz > 0.0 && z_lo.is_finite() && z_lo <= 0.0) {
+        if !(lx.is_finite()
+            && lx > 0.0
+            && lz.is_finite()
+            && lz > 0.0
+            && z_lo.is_finite()
+            && z_lo <= 0.0)
+        {
             return Err(ObserveError::Geometry(format!(
                 "need finite L_x > 0, L_z > 0 and z_lo <= 0, got L_x = {lx}, L_z = {lz}, z_lo = {z_lo}"
             )));
         }
         if species.is_empty() || species.len() > 256 {
-            return Err(ObserveError::Species(format!("{} species (allowed 1 to 256)", species.len())));
+            return Err(ObserveError::Species(format!(
+                "{} species (allowed 1 to 256)",
+                species.len()
+            )));
         }
-        if let Some(s) = species.iter().find(|s| !(s.mass > 0.0 && s.mass.is_finite() && s.diameter >= 0.0 && s.diameter.is_finite())) {
-            return Err(ObserveError::Species(format!("mass `{}` and diameter `{}`", s.mass, s.diameter)));
+        if let Some(s) = species.iter().find(|s| {
+            !(s.mass > 0.0 && s.mass.is_finite() && s.diameter >= 0.0 && s.diameter.is_finite())
+        }) {
+            return Err(ObserveError::Species(format!(
+                "mass `{}` and diameter `{}`",
+                s.mass, s.diameter
+            )));
         }
         if !t_start.is_finite() {
-            return Err(ObserveError::Geometry(format!("start time `{t_start}` is not finite")));
+            return Err(ObserveError::Geometry(format!(
+                "start time `{t_start}` is not finite"
+            )));
         }
         let [w0, w1] = spec.window;
         let end = match spec.target_phi_err {
@@ -202,16 +220,28 @@ impl Measurement {
     fn phi_state(&self, moments: &MomentBlocks) -> Option<PhiState> {
         let totals = moments.totals();
         let k = moments.samples() as f64;
-        let (velocity, mass) = mixture_velocity(&totals, &self.masses(), self.grid.cells(), self.spec.min_samples);
+        let (velocity, mass) = mixture_velocity(
+            &totals,
+            &self.masses(),
+            self.grid.cells(),
+            self.spec.min_samples,
+        );
         let valid: Vec<bool> = velocity.iter().map(Option::is_some).collect();
         let weights = CirculationWeights::new(&self.grid, &self.paths, &valid)?;
         let vx: Vec<f64> = velocity.iter().map(|v| v.map_or(0.0, |v| v[0])).collect();
         let vz: Vec<f64> = velocity.iter().map(|v| v.map_or(0.0, |v| v[1])).collect();
         let phi = weights.apply(&vx, &vz);
         let scale = |w: &[f64]| -> Vec<f64> {
-            w.iter().zip(&mass).map(|(w, m)| if *w != 0.0 { w * k / m } else { 0.0 }).collect()
+            w.iter()
+                .zip(&mass)
+                .map(|(w, m)| if *w != 0.0 { w * k / m } else { 0.0 })
+                .collect()
         };
-        Some(PhiState { phi, wx: scale(&weights.wx), wz: scale(&weights.wz) })
+        Some(PhiState {
+            phi,
+            wx: scale(&weights.wx),
+            wz: scale(&weights.wz),
+        })
     }
 
     /// `Phi_j` of a block of `samples` snapshots.
@@ -230,10 +260,14 @@ impl Measurement {
     fn phi_estimate(&self) -> Option<(f64, Option<Estimate>)> {
         let moments = self.moments.as_ref()?;
         let state = self.phi_state(moments)?;
-        let series: Vec<f64> =
-            moments.full_blocks().iter().map(|b| self.block_phi(&state, b, moments.block_len())).collect();
+        let series: Vec<f64> = moments
+            .full_blocks()
+            .iter()
+            .map(|b| self.block_phi(&state, b, moments.block_len()))
+            .collect();
         let coverage = moments.full_samples() as f64 / moments.samples() as f64;
-        let estimate = block_average(&series).map(|ba| Estimate::from_blocks(state.phi, &ba, moments.block_len(), coverage));
+        let estimate = block_average(&series)
+            .map(|ba| Estimate::from_blocks(state.phi, &ba, moments.block_len(), coverage));
         Some((state.phi, estimate))
     }
 
@@ -273,7 +307,9 @@ impl Measurement {
         let (nx, nz) = (self.grid.nx, self.grid.nz);
         let flux: Vec<f64> = (0..nx)
             .map(|ix| {
-                let pz: f64 = (0..nz).map(|iz| self.momentum(block, self.grid.index(ix, iz)).1).sum();
+                let pz: f64 = (0..nz)
+                    .map(|iz| self.momentum(block, self.grid.index(ix, iz)).1)
+                    .sum();
                 pz / (samples as f64 * self.grid.dx)
             })
             .collect();
@@ -286,8 +322,11 @@ impl Measurement {
             return None;
         }
         let psi = self.block_psi(&moments.totals(), moments.samples());
-        let blocks: Vec<Vec<f64>> =
-            moments.full_blocks().iter().map(|b| self.block_psi(b, moments.block_len())).collect();
+        let blocks: Vec<Vec<f64>> = moments
+            .full_blocks()
+            .iter()
+            .map(|b| self.block_psi(b, moments.block_len()))
+            .collect();
         let coverage = (moments.full_samples() as f64 / moments.samples() as f64).sqrt();
         let psi_err: Vec<f64> = (0..psi.len())
             .map(|i| {
@@ -364,9 +403,15 @@ impl Measurement {
             }
             if self.spec.fields {
                 let totals = moments.totals();
-                let fields =
-                    Fields::from_totals(&self.grid, &self.species, &totals, moments.samples(), self.spec.min_samples);
-                let (temperature, ratio) = box_temperatures(moments, &self.masses(), &fields.velocity);
+                let fields = Fields::from_totals(
+                    &self.grid,
+                    &self.species,
+                    &totals,
+                    moments.samples(),
+                    self.spec.min_samples,
+                );
+                let (temperature, ratio) =
+                    box_temperatures(moments, &self.masses(), &fields.velocity);
                 report.fields = Some(fields);
                 report.temperature = Some(temperature);
                 report.temperature_ratio = ratio;
@@ -418,7 +463,9 @@ impl Observer for Measurement {
         if self.spec.circulation {
             let n = self.nominal;
             let checkpoints = [n.div_ceil(8), n.div_ceil(4), n.div_ceil(2), n];
-            if checkpoints.contains(&self.taken) && self.convergence.last().map(|r| r.samples) != Some(self.taken) {
+            if checkpoints.contains(&self.taken)
+                && self.convergence.last().map(|r| r.samples) != Some(self.taken)
+            {
                 let row = self.convergence_row(wall);
                 self.convergence.push(row);
             }
@@ -437,17 +484,26 @@ mod tests {
     use super::*;
 
     fn spec(window: [f64; 2], dt: f64) -> ObservablesSpec {
-        let mut s: ObservablesSpec = toml::from_str(&format!("window = [{}, {}]", window[0], window[1])).unwrap();
+        let mut s: ObservablesSpec =
+            toml::from_str(&format!("window = [{}, {}]", window[0], window[1])).unwrap();
         s.dt_sample = dt;
         s
     }
 
     fn geometry() -> BoxGeometry {
-        BoxGeometry { lx: 10.0, lz: 10.0, z_lo: 0.0, periodic: false }
+        BoxGeometry {
+            lx: 10.0,
+            lz: 10.0,
+            z_lo: 0.0,
+            periodic: false,
+        }
     }
 
     fn species() -> Vec<Species> {
-        vec![Species { diameter: 1.0, mass: 1.0 }]
+        vec![Species {
+            diameter: 1.0,
+            mass: 1.0,
+        }]
     }
 
     #[test]
@@ -473,7 +529,10 @@ mod tests {
 
     #[test]
     fn invalid_geometry_is_rejected_with_its_values() {
-        let g = BoxGeometry { z_lo: 0.5, ..geometry() };
+        let g = BoxGeometry {
+            z_lo: 0.5,
+            ..geometry()
+        };
         let e = Measurement::new(&spec([0.0, 1.0], 0.1), g, &species(), 0.0).unwrap_err();
         assert!(e.to_string().contains("z_lo = 0.5"), "{e}");
     }

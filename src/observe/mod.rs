@@ -48,7 +48,11 @@ pub enum ObserveError {
 /// Checks an `[observe]` table against the run length `t_end`.
 pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneError> {
     let oor = |key: &str, value: f64, allowed: String| {
-        Err(SceneError::OutOfRange { key: format!("observe.{key}"), value, allowed })
+        Err(SceneError::OutOfRange {
+            key: format!("observe.{key}"),
+            value,
+            allowed,
+        })
     };
     let [t1, t2] = spec.window;
     if !(t1.is_finite() && t1 >= 0.0) {
@@ -59,10 +63,18 @@ pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneErro
     }
     let t_last = spec.t_max.unwrap_or(t_end);
     if t2 > t_last {
-        return oor("window[1]", t2, format!("<= run.t_end (or observe.t_max) = {t_last}"));
+        return oor(
+            "window[1]",
+            t2,
+            format!("<= run.t_end (or observe.t_max) = {t_last}"),
+        );
     }
     if !(spec.dt_sample.is_finite() && spec.dt_sample > 0.0 && spec.dt_sample <= t2 - t1) {
-        return oor("dt_sample", spec.dt_sample, format!("> 0 and <= the window length {}", t2 - t1));
+        return oor(
+            "dt_sample",
+            spec.dt_sample,
+            format!("> 0 and <= the window length {}", t2 - t1),
+        );
     }
     for (k, &n) in spec.grid.iter().enumerate() {
         if n == 0 || n > 4096 {
@@ -76,11 +88,19 @@ pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneErro
         return oor("paths", 0.0, ">= 1".into());
     }
     if spec.points_per_circle < 8 {
-        return oor("points_per_circle", spec.points_per_circle as f64, ">= 8".into());
+        return oor(
+            "points_per_circle",
+            spec.points_per_circle as f64,
+            ">= 8".into(),
+        );
     }
     let [a, b] = spec.radii;
     if !(a > 0.0 && b >= a && b <= 1.0) {
-        return oor("radii", a, "0 < radii[0] <= radii[1] <= 1 (fractions of min(L_x, L_z)/2)".into());
+        return oor(
+            "radii",
+            a,
+            "0 < radii[0] <= radii[1] <= 1 (fractions of min(L_x, L_z)/2)".into(),
+        );
     }
     if let Some(e) = spec.target_phi_err {
         if !(e.is_finite() && e > 0.0) {

@@ -76,7 +76,8 @@ impl MomentBlocks {
             return false;
         }
         let width = self.partial.len();
-        self.full.push(std::mem::replace(&mut self.partial, vec![0.0; width]));
+        self.full
+            .push(std::mem::replace(&mut self.partial, vec![0.0; width]));
         self.partial_samples = 0;
         if self.full.len() == self.max_blocks {
             let merged = self
@@ -121,7 +122,11 @@ impl MomentBlocks {
 
     /// Every block with its sample count, oldest first, the unfinished one last (if not empty).
     pub fn all_blocks(&self) -> Vec<(&[f64], u64)> {
-        let mut v: Vec<(&[f64], u64)> = self.full.iter().map(|b| (b.as_slice(), self.block_len)).collect();
+        let mut v: Vec<(&[f64], u64)> = self
+            .full
+            .iter()
+            .map(|b| (b.as_slice(), self.block_len))
+            .collect();
         if self.partial_samples > 0 {
             v.push((&self.partial, self.partial_samples));
         }

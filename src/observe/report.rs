@@ -25,7 +25,12 @@ impl Estimate {
     /// `value` with the error of a block average of per-block values, each block holding
     /// `block_len` snapshots; `coverage` (<= 1) is the fraction of the snapshots that the full
     /// blocks hold, the error of the whole window being smaller by `sqrt(coverage)`.
-    pub fn from_blocks(value: f64, blocks: &BlockAverage, block_len: u64, coverage: f64) -> Estimate {
+    pub fn from_blocks(
+        value: f64,
+        blocks: &BlockAverage,
+        block_len: u64,
+        coverage: f64,
+    ) -> Estimate {
         let s = coverage.sqrt();
         Estimate {
             value,

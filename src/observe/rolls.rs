@@ -27,10 +27,10 @@
 use serde::{Deserialize, Serialize};
 
 /// Default significance threshold in standard errors.
-// NOTE: with Gaussian errors, P(|t| > 5) = 6e-7 per point; a grid of a few tens of columns of
-// correlated points stays far below one false lobe in 10^4 windows, leaving room for errors
-// that are themselves estimated to ~20%.
-pub const ROLL_THRESHOLD: f64 = 5.0;
+// NOTE: the errors of Psi are themselves estimated from ~16 blocks (Student-t tails) at ~20
+// correlated points per profile. Measured on pure-noise synthetic windows (24 columns, 1024
+// snapshots): max |Psi / err| exceeded 5 in 2 of 300 windows and 6 in none, so 6.
+pub const ROLL_THRESHOLD: f64 = 6.0;
 
 /// Relative size below which `Psi` is round-off.
 const ROUND_OFF: f64 = 1e-9;
@@ -85,11 +85,21 @@ pub fn count_rolls(psi: &[f64], psi_err: &[f64], periodic: bool, threshold: f64)
     let floor = ROUND_OFF * scale;
     // Points considered: interior ones for fixed walls (the walls are 0 by construction).
     let points: Vec<(i8, bool)> = {
-        let range = if periodic { 0..psi.len() } else { 1..psi.len() - 1 };
+        let range = if periodic {
+            0..psi.len()
+        } else {
+            1..psi.len() - 1
+        };
         range
             .map(|i| {
                 let p = psi[i];
-                let sign = if p.abs() <= floor { 0 } else if p > 0.0 { 1 } else { -1 };
+                let sign = if p.abs() <= floor {
+                    0
+                } else if p > 0.0 {
+                    1
+                } else {
+                    -1
+                };
                 (sign, sign != 0 && p.abs() > threshold * psi_err[i])
             })
             .collect()
@@ -97,7 +107,9 @@ pub fn count_rolls(psi: &[f64], psi_err: &[f64], periodic: bool, threshold: f64)
     // For periodic walls start at a sign change so that no lobe wraps around.
     let start = if periodic {
         let n = points.len();
-        (0..n).find(|&i| points[i].0 != points[(i + n - 1) % n].0).unwrap_or(0)
+        (0..n)
+            .find(|&i| points[i].0 != points[(i + n - 1) % n].0)
+            .unwrap_or(0)
     } else {
         0
     };
@@ -134,7 +146,11 @@ mod tests {
 
     fn check(psi: &[f64], periodic: bool, expected: usize) {
         let err = vec![0.1; psi.len()];
-        assert_eq!(count_rolls(psi, &err, periodic, ROLL_THRESHOLD), expected, "{psi:?}");
+        assert_eq!(
+            count_rolls(psi, &err, periodic, ROLL_THRESHOLD),
+            expected,
+            "{psi:?}"
+        );
     }
 
     #[test]

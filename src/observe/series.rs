@@ -55,9 +55,15 @@ pub struct SeriesAccumulator {
 
 impl SeriesAccumulator {
     pub fn new(species: usize) -> SeriesAccumulator {
-        let series =
-            Series { kinetic: vec![Vec::new(); species], temperature: vec![Vec::new(); species], ..Series::default() };
-        SeriesAccumulator { series, previous: None }
+        let series = Series {
+            kinetic: vec![Vec::new(); species],
+            temperature: vec![Vec::new(); species],
+            ..Series::default()
+        };
+        SeriesAccumulator {
+            series,
+            previous: None,
+        }
     }
 
     /// Adds one snapshot; `masses[s]` is the mass of species `s`.
@@ -93,10 +99,14 @@ impl SeriesAccumulator {
             let rate = |now: u64, then: u64| (now as f64 - then as f64) / dt;
             s.injected_rate.push((a.injected - a0.injected) / dt);
             s.dissipated_rate.push((a.dissipated - a0.dissipated) / dt);
-            s.pair_collision_rate.push(rate(a.pair_collisions, a0.pair_collisions));
-            s.floor_collision_rate.push(rate(a.floor_collisions, a0.floor_collisions));
-            s.wall_collision_rate.push(rate(a.wall_collisions, a0.wall_collisions));
-            s.lid_collision_rate.push(rate(a.lid_collisions, a0.lid_collisions));
+            s.pair_collision_rate
+                .push(rate(a.pair_collisions, a0.pair_collisions));
+            s.floor_collision_rate
+                .push(rate(a.floor_collisions, a0.floor_collisions));
+            s.wall_collision_rate
+                .push(rate(a.wall_collisions, a0.wall_collisions));
+            s.lid_collision_rate
+                .push(rate(a.lid_collisions, a0.lid_collisions));
             s.event_rate.push(rate(snap.events, *e0));
         }
         self.previous = Some((snap.time, snap.accounts.clone(), snap.events));

@@ -15,7 +15,13 @@ use super::moments::{MomentBlocks, COUNT, MOMENTS};
 use super::report::Estimate;
 
 /// Numerator `A` and denominator `B` of species `s` for one block of moments.
-fn ratio_terms(moments: &[f64], s: usize, ns: usize, mass: f64, velocity: &[Option<[f64; 2]>]) -> (f64, f64) {
+fn ratio_terms(
+    moments: &[f64],
+    s: usize,
+    ns: usize,
+    mass: f64,
+    velocity: &[Option<[f64; 2]>],
+) -> (f64, f64) {
     let (mut a, mut b) = (0.0, 0.0);
     for (c, u) in velocity.iter().enumerate() {
         if let Some(u) = u {
@@ -45,21 +51,35 @@ pub fn box_temperatures(
                 return None;
             }
             let t = a / b;
-            let terms: Vec<(f64, f64)> =
-                blocks.full_blocks().iter().map(|blk| ratio_terms(blk, s, ns, masses[s], velocity)).collect();
+            let terms: Vec<(f64, f64)> = blocks
+                .full_blocks()
+                .iter()
+                .map(|blk| ratio_terms(blk, s, ns, masses[s], velocity))
+                .collect();
             let mean_b = terms.iter().map(|(_, b)| b).sum::<f64>() / terms.len().max(1) as f64;
-            let y = if mean_b > 0.0 { terms.iter().map(|(a, b)| (a - t * b) / mean_b).collect() } else { Vec::new() };
+            let y = if mean_b > 0.0 {
+                terms.iter().map(|(a, b)| (a - t * b) / mean_b).collect()
+            } else {
+                Vec::new()
+            };
             Some((t, y))
         })
         .collect();
     let estimate = |value: f64, y: &[f64]| {
         block_average(y).map(|ba| Estimate::from_blocks(value, &ba, blocks.block_len(), coverage))
     };
-    let temperatures = per_species.iter().map(|p| p.as_ref().and_then(|(t, y)| estimate(*t, y))).collect();
+    let temperatures = per_species
+        .iter()
+        .map(|p| p.as_ref().and_then(|(t, y)| estimate(*t, y)))
+        .collect();
     let ratio = match (ns, per_species.first(), per_species.get(1)) {
         (2, Some(Some((t1, y1))), Some(Some((t2, y2)))) if *t1 > 0.0 && *t2 > 0.0 => {
             let r = t1 / t2;
-            let y: Vec<f64> = y1.iter().zip(y2).map(|(a, b)| r * (a / t1 - b / t2)).collect();
+            let y: Vec<f64> = y1
+                .iter()
+                .zip(y2)
+                .map(|(a, b)| r * (a / t1 - b / t2))
+                .collect();
             estimate(r, &y)
         }
         _ => None,

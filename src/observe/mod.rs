@@ -114,3 +114,18 @@ pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneErro
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stopping_rule_needs_the_circulation() {
+        let mut spec: ObservablesSpec =
+            toml::from_str("window = [0, 10]\ntarget_phi_err = 0.01").unwrap();
+        let e = validate_spec(&spec, 10.0).unwrap_err();
+        assert!(e.to_string().contains("`observe.target_phi_err`"), "{e}");
+        spec.circulation = true;
+        assert_eq!(validate_spec(&spec, 10.0), Ok(()));
+    }
+}

@@ -93,12 +93,14 @@ pub struct MeasurementReport {
     pub phi_abs: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi_abs_err: Option<f64>,
-    /// Phi of consecutive sub-windows.
+    /// Phi of `subwindows` consecutive sub-windows (fewer when fewer blocks of snapshots exist).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi_series: Option<Vec<SubWindow>>,
     /// Phi after 1/8, 1/4, 1/2 and all of the nominal window (and at the end, if later).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub convergence: Option<Vec<ConvergenceRow>>,
+    /// Number of rolls side by side (None before two blocks of snapshots are complete: no
+    /// error, so no significance).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rolls: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -106,7 +108,7 @@ pub struct MeasurementReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fields: Option<Fields>,
     /// Box-averaged field temperature of each species (None for a species with no disk in an
-    /// unmasked cell).
+    /// unmasked cell, or before two blocks of snapshots are complete).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub temperature: Option<Vec<Option<Estimate>>>,
     /// `T_1 / T_2` of the box-averaged temperatures (two species).

@@ -440,6 +440,33 @@ fn maxwellian_temperatures_and_their_ratio_are_recovered() {
             );
         }
     }
+    // Per-cell errors against their analytic values, averaged over the 16 cells: each estimate
+    // is good to 1/sqrt(2 (blocks - 1)) <= 27% (>= 8 blocks), so the mean of 16 to ~7%; 20% is
+    // three of those.
+    for (sp, t) in temps.iter().enumerate() {
+        let f = &fields.species[sp];
+        let ratios = |err: &dyn Fn(usize) -> f64, analytic: &dyn Fn(usize) -> f64| {
+            (0..16).map(|c| err(c) / analytic(c)).sum::<f64>() / 16.0
+        };
+        let n = |c: usize| f.disk_samples[c] as f64;
+        let t_ratio = ratios(&|c| f.temperature_err[c].unwrap(), &|c| t / n(c).sqrt());
+        let sd = (t / masses[sp]).sqrt();
+        let v_ratio = ratios(&|c| f.velocity_err[c].unwrap()[0], &|c| sd / n(c).sqrt());
+        // Count per cell per snapshot is binomial(100, 1/16); cell area 4.
+        let p = 1.0 / 16.0;
+        let rho_err = (per_species as f64 * p * (1.0 - p) / samples).sqrt() / 4.0;
+        let rho_ratio = ratios(&|c| f.number_density_err[c].unwrap(), &|_| rho_err);
+        for (what, ratio) in [
+            ("temperature", t_ratio),
+            ("velocity", v_ratio),
+            ("density", rho_ratio),
+        ] {
+            assert!(
+                (ratio - 1.0).abs() < 0.2,
+                "species {sp}: {what} error / analytic = {ratio}"
+            );
+        }
+    }
     let ratio = r.temperature_ratio.as_ref().unwrap();
     // Relative errors of independent species add in quadrature.
     let analytic_ratio_err = 2.0 * (2.0 / total).sqrt();

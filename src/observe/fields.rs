@@ -14,11 +14,16 @@
 //!   `s` is `T_s = (m_s / 2) <|v - u|^2>_s` (2D, so a Maxwellian at temperature T gives T);
 //!   for one species `u` is its own mean velocity, as in the paper. It needs `u`, so it is
 //!   masked where `u` is.
+//! - Every field has a standard error per cell (`*_err`), from block averaging of per-block
+//!   values (`rho_j`) or of linearised ratio estimators (`(A_j - R B_j) / mean(B)` for a ratio
+//!   `R = sum A / sum B`, with `u` held fixed for temperatures); None where the value is masked or
+//!   before two blocks of snapshots are complete. Per-cell plateau flags are not kept.
 
 use serde::{Deserialize, Serialize};
 
+use super::blocking::block_average;
 use super::grid::Grid;
-use super::moments::{COUNT, MOMENTS, SUM_V2, SUM_VX, SUM_VZ};
+use super::moments::{MomentBlocks, COUNT, MOMENTS, SUM_V2, SUM_VX, SUM_VZ};
 use crate::engine::Species;
 
 /// Fields of one species.
@@ -34,6 +39,9 @@ pub struct SpeciesFields {
     pub velocity: Vec<Option<[f64; 2]>>,
     /// Granular temperature `(m/2) <|v - u|^2>`.
     pub temperature: Vec<Option<f64>>,
+    pub number_density_err: Vec<Option<f64>>,
+    pub velocity_err: Vec<Option<[f64; 2]>>,
+    pub temperature_err: Vec<Option<f64>>,
 }
 
 /// The time-averaged fields of a window.
@@ -49,6 +57,7 @@ pub struct Fields {
     pub mass_density: Vec<f64>,
     /// Mass-weighted mean velocity [v_x, v_z].
     pub velocity: Vec<Option<[f64; 2]>>,
+    pub velocity_err: Vec<Option<[f64; 2]>>,
     pub species: Vec<SpeciesFields>,
     /// `T_1 / T_2` (two species only; None where either temperature is masked or `T_2 = 0`).
     pub temperature_ratio: Option<Vec<Option<f64>>>,
@@ -90,8 +99,26 @@ pub fn squared_deviation(moments: &[f64], u: [f64; 2]) -> f64 {
 }
 
 impl Fields {
-    /// The fields from moments summed over `samples` snapshots.
-    pub fn from_totals(
+    /// The fields of the snapshots in `blocks`, with their errors.
+    pub(crate) fn from_blocks(
+        grid: &Grid,
+        species: &[Species],
+        blocks: &MomentBlocks,
+        min_samples: u64,
+    ) -> Fields {
+        let mut fields = Fields::from_totals(
+            grid,
+            species,
+            &blocks.totals(),
+            blocks.samples(),
+            min_samples,
+        );
+        fields.add_errors(species, blocks);
+        fields
+    }
+
+    /// The fields from moments summed over `samples` snapshots, without errors.
+    fn from_totals(
         grid: &Grid,
         species: &[Species],
         totals: &[f64],
@@ -130,6 +157,9 @@ impl Fields {
                                 .then(|| 0.5 * sp.mass * squared_deviation(t, u) / t[COUNT])
                         })
                         .collect(),
+                    number_density_err: vec![None; cells],
+                    velocity_err: vec![None; cells],
+                    temperature_err: vec![None; cells],
                 }
             })
             .collect();
@@ -164,9 +194,80 @@ impl Fields {
                 .collect(),
             mass_density: mass.iter().map(|m| m * per_area).collect(),
             velocity,
+            velocity_err: vec![None; cells],
             species: species_fields,
             temperature_ratio,
             density_ratio,
+        }
+    }
+
+    /// Fills the `*_err` vectors from the full blocks (see the module doc).
+    fn add_errors(&mut self, species: &[Species], blocks: &MomentBlocks) {
+        let full = blocks.full_blocks();
+        let ns = species.len();
+        let scale = (blocks.full_samples() as f64 / blocks.samples().max(1) as f64).sqrt();
+        let per_area = 1.0 / (blocks.block_len() as f64 * self.grid.cell_area());
+        let err = |y: Vec<f64>| block_average(&y).map(|b| b.std_err * scale);
+        let ratio_err = |a: &[f64], b: &[f64], r: f64| {
+            let mean_b = b.iter().sum::<f64>() / b.len().max(1) as f64;
+            if mean_b > 0.0 {
+                err(a.iter().zip(b).map(|(a, b)| (a - r * b) / mean_b).collect())
+            } else {
+                None
+            }
+        };
+        let both = |x: Option<f64>, z: Option<f64>| Some([x?, z?]);
+        for c in 0..self.grid.cells() {
+            let m = |blk: &[f64], s: usize, q: usize| blk[(c * ns + s) * MOMENTS + q];
+            let mass: Vec<f64> = full
+                .iter()
+                .map(|b| {
+                    species
+                        .iter()
+                        .enumerate()
+                        .map(|(s, sp)| sp.mass * m(b, s, COUNT))
+                        .sum()
+                })
+                .collect();
+            let momentum = |q: usize| -> Vec<f64> {
+                full.iter()
+                    .map(|b| {
+                        species
+                            .iter()
+                            .enumerate()
+                            .map(|(s, sp)| sp.mass * m(b, s, q))
+                            .sum()
+                    })
+                    .collect()
+            };
+            if let Some(u) = self.velocity[c] {
+                self.velocity_err[c] = both(
+                    ratio_err(&momentum(SUM_VX), &mass, u[0]),
+                    ratio_err(&momentum(SUM_VZ), &mass, u[1]),
+                );
+            }
+            for (s, sp) in species.iter().enumerate() {
+                let f = &mut self.species[s];
+                let count: Vec<f64> = full.iter().map(|b| m(b, s, COUNT)).collect();
+                f.number_density_err[c] = err(count.iter().map(|n| n * per_area).collect());
+                if let Some(v) = f.velocity[c] {
+                    let sum = |q: usize| -> Vec<f64> { full.iter().map(|b| m(b, s, q)).collect() };
+                    f.velocity_err[c] = both(
+                        ratio_err(&sum(SUM_VX), &count, v[0]),
+                        ratio_err(&sum(SUM_VZ), &count, v[1]),
+                    );
+                }
+                if let (Some(t), Some(u)) = (f.temperature[c], self.velocity[c]) {
+                    let a: Vec<f64> = full
+                        .iter()
+                        .map(|b| {
+                            0.5 * sp.mass
+                                * squared_deviation(&b[(c * ns + s) * MOMENTS..][..MOMENTS], u)
+                        })
+                        .collect();
+                    f.temperature_err[c] = ratio_err(&a, &count, t);
+                }
+            }
         }
     }
 }

@@ -402,14 +402,8 @@ impl Measurement {
                 }
             }
             if self.spec.fields {
-                let totals = moments.totals();
-                let fields = Fields::from_totals(
-                    &self.grid,
-                    &self.species,
-                    &totals,
-                    moments.samples(),
-                    self.spec.min_samples,
-                );
+                let fields =
+                    Fields::from_blocks(&self.grid, &self.species, moments, self.spec.min_samples);
                 let (temperature, ratio) =
                     box_temperatures(moments, &self.masses(), &fields.velocity);
                 report.fields = Some(fields);

@@ -54,7 +54,10 @@ pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case
             lx: l,
             lz: l,
             gravity: 0.0,
-            species: vec![Species { diameter: 1.0, mass: 1.0 }],
+            species: vec![Species {
+                diameter: 1.0,
+                mass: 1.0,
+            }],
             counts: vec![n],
             restitution: vec![1.0],
             law: RestitutionLaw::Constant,
@@ -77,13 +80,23 @@ pub fn driven_case(name: &str, n: usize, lx: f64, lz: f64, g: f64, r: f64, timed
             lx,
             lz,
             gravity: g,
-            species: vec![Species { diameter: 1.0, mass: 1.0 }],
+            species: vec![Species {
+                diameter: 1.0,
+                mass: 1.0,
+            }],
             counts: vec![n],
             restitution: vec![r],
             law: RestitutionLaw::VelocityDependent { v0: None },
             tc: None,
             lateral: Lateral::Fixed,
-            vertical: Vertical::Walled { floor: Floor::Vibrating { amplitude: 0.5, omega: 50.0, phase: 0.0, restitution: 1.0 } },
+            vertical: Vertical::Walled {
+                floor: Floor::Vibrating {
+                    amplitude: 0.5,
+                    omega: 50.0,
+                    phase: 0.0,
+                    restitution: 1.0,
+                },
+            },
         },
         temperature: 50.0,
         warmup: 5.0,
@@ -104,15 +117,38 @@ pub fn standard_cases(quick: bool, large: bool) -> Vec<Case> {
     if large {
         cases.push(periodic_case(1_000_000, 0.3, 5.0 * k));
     }
-    cases.push(driven_case("paper reference (N=1800, L=113, g=1, r=0.96)", 1800, 113.0, 113.0, 1.0, 0.96, 10.0 * k));
-    cases.push(driven_case("dense high gravity (N=18000, L=375x250, g=28, r=0.991)", 18_000, 375.0, 250.0, 28.0, 0.991, 2.0 * k));
+    cases.push(driven_case(
+        "paper reference (N=1800, L=113, g=1, r=0.96)",
+        1800,
+        113.0,
+        113.0,
+        1.0,
+        0.96,
+        10.0 * k,
+    ));
+    cases.push(driven_case(
+        "dense high gravity (N=18000, L=375x250, g=28, r=0.991)",
+        18_000,
+        375.0,
+        250.0,
+        28.0,
+        0.991,
+        2.0 * k,
+    ));
     cases
 }
 
 fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f64)> {
     let state = engine::initial_state(&case.scene, 1, case.temperature)?;
-    let cell_width = std::env::var("SWEEP_CELL_WIDTH").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);
-    let opts = engine::EngineOptions { epoch: case.epoch, cell_width, ..Default::default() };
+    let cell_width = std::env::var("SWEEP_CELL_WIDTH")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1.0);
+    let opts = engine::EngineOptions {
+        epoch: case.epoch,
+        cell_width,
+        ..Default::default()
+    };
     let mut e = engine::build_with_queue::<Q>(&case.scene, state, opts)?;
     e.advance_to(case.warmup, &mut NoObserver)?;
     let (c0, ev0) = (e.accounts().collisions(), e.events());
@@ -123,8 +159,14 @@ fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f
 }
 
 /// Runs `case` `repeats` times with queue `Q` and reports the median repeat.
-pub fn measure<Q: EventQueue + 'static>(case: &Case, queue: &str, repeats: usize) -> anyhow::Result<Row> {
-    let mut runs = (0..repeats.max(1)).map(|_| run_once::<Q>(case)).collect::<anyhow::Result<Vec<_>>>()?;
+pub fn measure<Q: EventQueue + 'static>(
+    case: &Case,
+    queue: &str,
+    repeats: usize,
+) -> anyhow::Result<Row> {
+    let mut runs = (0..repeats.max(1))
+        .map(|_| run_once::<Q>(case))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     runs.sort_by(|a, b| a.2.total_cmp(&b.2));
     let walls: Vec<f64> = runs.iter().map(|r| r.2).collect();
     let (collisions, events, wall_s) = runs[runs.len() / 2];

@@ -10,3 +10,4 @@ pub mod engine;
 pub mod observe;
 pub mod params;
 pub mod plot;
+pub mod run;

@@ -64,20 +64,36 @@ impl Dimensionless {
         let n = scene.n() as f64;
         let sigma = scene.species[0].diameter;
         let nl = layers(n, sigma, scene.lx);
-        let chi = if scene.species.len() == 2 { scene.counts[1] as f64 / n } else { 0.0 };
+        let chi = if scene.species.len() == 2 {
+            scene.counts[1] as f64 / n
+        } else {
+            0.0
+        };
         let r_eff = if scene.species.len() == 2 {
             effective_restitution(scene.r(0, 0), scene.r(1, 1), scene.r(0, 1), chi)
         } else {
             scene.r(0, 0)
         };
         let (froude, gamma) = match &scene.vertical {
-            Vertical::Walled { floor: Floor::Vibrating { amplitude, omega, .. } } if *amplitude > 0.0 && *omega > 0.0 => (
+            Vertical::Walled {
+                floor: Floor::Vibrating {
+                    amplitude, omega, ..
+                },
+            } if *amplitude > 0.0 && *omega > 0.0 => (
                 Some(froude(scene.gravity, scene.lz, *amplitude, *omega)),
                 (scene.gravity > 0.0).then(|| amplitude * omega * omega / scene.gravity),
             ),
             _ => (None, None),
         };
-        Dimensionless { froude, n_layers: nl, knudsen: knudsen(nl), dissipation: dissipation(r_eff, nl), chi, r_eff, gamma }
+        Dimensionless {
+            froude,
+            n_layers: nl,
+            knudsen: knudsen(nl),
+            dissipation: dissipation(r_eff, nl),
+            chi,
+            r_eff,
+            gamma,
+        }
     }
 }
 

@@ -13,8 +13,10 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 use crate::config::RunConfig;
-use crate::engine::{self, Accounts, Dynamics, EngineOptions, NoObserver, Observer, Scene, State, StateError};
-use crate::observe::{Measurement, MeasurementReport};
+use crate::engine::{
+    self, Accounts, Dynamics, EngineOptions, NoObserver, Observer, Scene, State, StateError,
+};
+use crate::observe::{BoxGeometry, Measurement, MeasurementReport};
 use crate::params::Dimensionless;
 
 /// Where a run starts.
@@ -42,7 +44,7 @@ struct Ledger {
 }
 
 /// A run interrupted at an epoch boundary: enough to finish it exactly.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Checkpoint {
     state: State,
     ledger: Ledger,
@@ -65,7 +67,8 @@ impl Checkpoint {
     /// the JSON of the ledger and measurement, then a CRC32 of everything before it.
     pub fn to_bytes(&self) -> Vec<u8> {
         let state = self.state.to_bytes();
-        let rest = serde_json::to_vec(&(&self.ledger, &self.measurement)).expect("checkpoint serialises");
+        let rest =
+            serde_json::to_vec(&(&self.ledger, &self.measurement)).expect("checkpoint serialises");
         let mut b = Vec::with_capacity(16 + state.len() + rest.len());
         b.extend_from_slice(CHECKPOINT_MAGIC);
         b.extend_from_slice(&(state.len() as u64).to_le_bytes());
@@ -87,11 +90,18 @@ impl Checkpoint {
             return Err(StateError::Checksum { stored, computed });
         }
         let len = u64::from_le_bytes(body[4..12].try_into().unwrap()) as usize;
-        let state_bytes = body.get(12..12 + len).ok_or_else(|| StateError::Malformed("checkpoint truncated".into()))?;
+        let state_bytes = body
+            .get(12..12 + len)
+            .ok_or_else(|| StateError::Malformed("checkpoint truncated".into()))?;
         let state = State::from_bytes(state_bytes)?;
-        let (ledger, measurement): (Ledger, Option<Measurement>) = serde_json::from_slice(&body[12 + len..])
-            .map_err(|e| StateError::Malformed(format!("checkpoint bookkeeping: {e}")))?;
-        Ok(Checkpoint { state, ledger, measurement })
+        let (ledger, measurement): (Ledger, Option<Measurement>) =
+            serde_json::from_slice(&body[12 + len..])
+                .map_err(|e| StateError::Malformed(format!("checkpoint bookkeeping: {e}")))?;
+        Ok(Checkpoint {
+            state,
+            ledger,
+            measurement,
+        })
     }
 }
 
@@ -120,7 +130,12 @@ impl RunControl<'_> {
         let never = AtomicBool::new(false);
         let mut ck = |_: &Checkpoint| Ok(());
         let mut pr = |_: &Progress| {};
-        let mut c = RunControl { checkpoint_every: None, on_checkpoint: &mut ck, cancel: &never, on_progress: &mut pr };
+        let mut c = RunControl {
+            checkpoint_every: None,
+            on_checkpoint: &mut ck,
+            cancel: &never,
+            on_progress: &mut pr,
+        };
         f(&mut c)
     }
 }
@@ -172,7 +187,7 @@ pub struct Summary {
     pub phi: Option<f64>,
     pub phi_err: Option<f64>,
     pub phi_abs: Option<f64>,
-    pub rolls: Option<u32>,
+    pub rolls: Option<usize>,
     pub convergence: Vec<crate::observe::ConvergenceRow>,
     pub energy: EnergyAccount,
     /// Collisions of every kind during the run.
@@ -194,7 +209,11 @@ pub struct RunReport {
 }
 
 fn engine_options(config: &RunConfig) -> EngineOptions {
-    EngineOptions { epoch: config.epoch, check: config.check, ..EngineOptions::default() }
+    EngineOptions {
+        epoch: config.epoch,
+        check: config.check,
+        ..EngineOptions::default()
+    }
 }
 
 fn total_energy(e: &dyn Dynamics) -> f64 {
@@ -203,7 +222,11 @@ fn total_energy(e: &dyn Dynamics) -> f64 {
 }
 
 /// Runs `config` from `start` until its end, the stopping rule, or cancellation.
-pub fn run(config: &RunConfig, start: Start, control: &mut RunControl<'_>) -> anyhow::Result<RunOutcome> {
+pub fn run(
+    config: &RunConfig,
+    start: Start,
+    control: &mut RunControl<'_>,
+) -> anyhow::Result<RunOutcome> {
     let (state, ledger, measurement) = match start {
         Start::Fresh => {
             let s = engine::initial_state(&config.scene, config.seed, config.temperature)
@@ -226,7 +249,15 @@ pub fn run(config: &RunConfig, start: Start, control: &mut RunControl<'_>) -> an
     });
     let mut measurement = match (measurement, &config.observe) {
         (Some(m), _) => Some(m),
-        (None, Some(spec)) => Some(Measurement::new(spec, &config.scene)),
+        (None, Some(spec)) => Some(
+            Measurement::new(
+                spec,
+                BoxGeometry::of_scene(&config.scene),
+                &config.scene.species,
+                0.0,
+            )
+            .with_context(|| format!("setting up the measurements of `{}`", config.name))?,
+        ),
         (None, None) => None,
     };
     let t_end = match &config.observe {
@@ -264,7 +295,10 @@ pub fn run(config: &RunConfig, start: Start, control: &mut RunControl<'_>) -> an
         };
         if engine.at_epoch_boundary() && engine.time() < t_end {
             if control.cancel.load(Ordering::Relaxed) {
-                return Ok(RunOutcome::Interrupted(checkpoint(engine.as_ref(), &measurement)));
+                return Ok(RunOutcome::Interrupted(checkpoint(
+                    engine.as_ref(),
+                    &measurement,
+                )));
             }
             if let Some(every) = control.checkpoint_every {
                 if last_checkpoint.elapsed() >= every {
@@ -290,10 +324,20 @@ pub fn run(config: &RunConfig, start: Start, control: &mut RunControl<'_>) -> an
     if !summary.energy.drift_rel.is_finite() {
         bail!("the energy account of `{}` is not finite", config.name);
     }
-    Ok(RunOutcome::Finished(Box::new(RunReport { summary, final_state: engine.state(), measurement: report })))
+    Ok(RunOutcome::Finished(Box::new(RunReport {
+        summary,
+        final_state: engine.state(),
+        measurement: report,
+    })))
 }
 
-fn summarise(config: &RunConfig, engine: &dyn Dynamics, ledger: &Ledger, m: Option<&MeasurementReport>, wall_s: f64) -> Summary {
+fn summarise(
+    config: &RunConfig,
+    engine: &dyn Dynamics,
+    ledger: &Ledger,
+    m: Option<&MeasurementReport>,
+    wall_s: f64,
+) -> Summary {
     let a = engine.accounts();
     let a0 = &ledger.accounts0;
     let en = engine.energies();
@@ -301,7 +345,11 @@ fn summarise(config: &RunConfig, engine: &dyn Dynamics, ledger: &Ledger, m: Opti
     let dissipated = a.dissipated - a0.dissipated;
     let e_end = en.kinetic + en.potential;
     let scale = ledger.energy0.abs() + injected.abs() + dissipated;
-    let drift_rel = if scale > 0.0 { (e_end - ledger.energy0 - injected + dissipated) / scale } else { 0.0 };
+    let drift_rel = if scale > 0.0 {
+        (e_end - ledger.energy0 - injected + dissipated) / scale
+    } else {
+        0.0
+    };
     let by_kind = CollisionCounts {
         pair: a.pair_collisions - a0.pair_collisions,
         floor: a.floor_collisions - a0.floor_collisions,
@@ -320,12 +368,18 @@ fn summarise(config: &RunConfig, engine: &dyn Dynamics, ledger: &Ledger, m: Opti
             epoch: config.epoch,
             dimensionless: Dimensionless::of(&config.scene),
         },
-        phi: m.and_then(|m| m.phi.as_ref().map(|e| e.value)),
-        phi_err: m.and_then(|m| m.phi.as_ref().map(|e| e.error)),
-        phi_abs: m.and_then(|m| m.phi_abs.as_ref().map(|e| e.value)),
-        rolls: m.and_then(|m| m.rolls.as_ref().map(|r| r.count)),
-        convergence: m.map(|m| m.convergence.clone()).unwrap_or_default(),
-        energy: EnergyAccount { kinetic: en.kinetic, potential: en.potential, injected, dissipated, drift_rel },
+        phi: m.and_then(|m| m.phi),
+        phi_err: m.and_then(|m| m.phi_err),
+        phi_abs: m.and_then(|m| m.phi_abs),
+        rolls: m.and_then(|m| m.rolls),
+        convergence: m.and_then(|m| m.convergence.clone()).unwrap_or_default(),
+        energy: EnergyAccount {
+            kinetic: en.kinetic,
+            potential: en.potential,
+            injected,
+            dissipated,
+            drift_rel,
+        },
         collisions,
         collisions_by_kind: by_kind,
         events,

@@ -31,7 +31,10 @@ pub struct BenchArgs {
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let mut rows: Vec<Row> = vec![];
     if !args.json {
-        println!("{:<58} {:>15} {:>8} {:>6} {:>12} {:>12} {:>8}", "case", "queue", "N", "phi", "coll/s", "events/s", "wall s");
+        println!(
+            "{:<58} {:>15} {:>8} {:>6} {:>12} {:>12} {:>8}",
+            "case", "queue", "N", "phi", "coll/s", "events/s", "wall s"
+        );
     }
     for case in standard_cases(args.quick, args.large) {
         if let Some(f) = &args.only {
@@ -47,7 +50,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             if !args.json {
                 println!(
                     "{:<58} {:>15} {:>8} {:>6.3} {:>12.3e} {:>12.3e} {:>8.2}",
-                    r.name, r.queue, r.n, r.area_fraction, r.collisions_per_s, r.events_per_s, r.wall_s
+                    r.name,
+                    r.queue,
+                    r.n,
+                    r.area_fraction,
+                    r.collisions_per_s,
+                    r.events_per_s,
+                    r.wall_s
                 );
             }
             rows.push(r);

@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 1 failure (the error is printed to stderr), 2 bad usage (clap).
 
 mod bench;
+pub mod simulate;
 
 use std::process::ExitCode;
 
@@ -25,6 +26,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Run one scene and print a JSON summary (Phi, rolls, energy accounts, ...) on stdout.
+    Simulate(simulate::SimulateArgs),
     /// Benchmark the engine: collisions/s and events/s on fixed cases.
     Bench(bench::BenchArgs),
 }
@@ -40,8 +43,13 @@ fn init_logging(verbose: u8, quiet: bool) {
             _ => "trace",
         }
     };
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
 }
 
 /// Entry point of the binary.
@@ -50,6 +58,7 @@ pub fn main() -> ExitCode {
     init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Bench(a) => bench::run(a),
+        Command::Simulate(a) => simulate::run_cmd(a),
     };
     match result {
         Ok(code) => code,

@@ -269,7 +269,17 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             ),
         };
         let height = scene.lz - z0;
-        let cells = CellGrid::new(n, 0.0, scene.lx, z0, height, dmax * options.cell_width.max(1.0), PX, PZ, 16 * n + 1024);
+        let cells = CellGrid::new(
+            n,
+            0.0,
+            scene.lx,
+            z0,
+            height,
+            dmax * options.cell_width.max(1.0),
+            PX,
+            PZ,
+            16 * n + 1024,
+        );
         if (PX && cells.ncx < 3) || (PZ && cells.ncz < 3) {
             return Err(SceneError::Invalid(format!(
                 "a periodic box needs at least 3 cells of one diameter along each periodic axis (got {} x {})",

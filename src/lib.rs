@@ -3,10 +3,14 @@
 //!
 //! See ARCHITECTURE.md for the code map and the invariants.
 
+pub mod bench;
+pub mod cli;
 pub mod config;
+pub mod db;
 pub mod engine;
 pub mod observe;
+pub mod orchestrate;
 pub mod params;
 pub mod plan;
-pub mod db;
-pub mod orchestrate;
+pub mod plot;
+pub mod run;

@@ -3,10 +3,12 @@
 //! Exit codes: 0 success, 1 failure (the error is printed to stderr), 2 bad usage (clap),
 //! 3 some jobs failed (`run`, `resume`), 130 interrupted by SIGINT/SIGTERM (`run`, `resume`).
 
+mod bench;
 mod export;
 mod plan;
 mod resume;
 mod run;
+pub mod simulate;
 mod status;
 
 use std::process::ExitCode;
@@ -30,6 +32,10 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Run one scene and print a JSON summary (Phi, rolls, energy accounts, ...) on stdout.
+    Simulate(simulate::SimulateArgs),
+    /// Benchmark the engine: collisions/s and events/s on fixed cases.
+    Bench(bench::BenchArgs),
     Plan(plan::PlanArgs),
     Run(run::RunArgs),
     Resume(resume::ResumeArgs),
@@ -50,7 +56,11 @@ fn init_logging(verbose: u8, quiet: bool) {
     };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
 }
 
 /// Entry point of the binary.
@@ -59,6 +69,8 @@ pub fn main() -> ExitCode {
     init_logging(cli.verbose, cli.quiet);
     let verbose = cli.verbose > 0;
     let result = match cli.command {
+        Command::Bench(a) => bench::run(a),
+        Command::Simulate(a) => simulate::run_cmd(a),
         Command::Plan(a) => plan::run(a),
         Command::Run(a) => run::run(a, verbose),
         Command::Resume(a) => resume::run(a, verbose),

@@ -5,6 +5,7 @@
 //! leases (every `heartbeat`) and passes a cancel request on to the running jobs. A job whose
 //! lease is lost is cancelled and its outcome dropped: only the current owner writes.
 
+mod engine;
 mod runner;
 
 use std::collections::HashMap;
@@ -15,6 +16,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 
+pub use engine::EngineRunner;
 pub use runner::{execute_job, finished_from_json, Hooks, JobOutcome, JobStart, Progress, Runner};
 
 use crate::db::{Claimed, Db, DbError, StartBlob};

@@ -203,6 +203,19 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
     snap: [Vec<f64>; 4],
 }
 
+/// The nearest periodic image of a separation `d` in a period `l` (|d| < 1.5 l).
+#[inline(always)]
+fn nearest_image(d: f64, l: f64) -> f64 {
+    let h = 0.5 * l;
+    if d > h {
+        d - l
+    } else if d < -h {
+        d + l
+    } else {
+        d
+    }
+}
+
 impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     pub fn new(scene: &Scene, state: State, options: EngineOptions) -> Result<Self, SceneError> {
         scene.validate()?;
@@ -413,28 +426,14 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                 let d = &self.disks[ju];
                 let dt = self.now - d.t;
                 let mut dx = x - (d.x + d.vx * dt);
-                let dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
+                let mut dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
                 let dvz = vz - (d.vz - self.g * dt);
                 if PX {
-                    let h = 0.5 * self.lx;
-                    if dx > h {
-                        dx -= self.lx
-                    } else if dx < -h {
-                        dx += self.lx
-                    }
+                    dx = nearest_image(dx, self.lx);
                 }
-                let dz = if PZ {
-                    let h = 0.5 * self.lz;
-                    if dz > h {
-                        dz - self.lz
-                    } else if dz < -h {
-                        dz + self.lz
-                    } else {
-                        dz
-                    }
-                } else {
-                    dz
-                };
+                if PZ {
+                    dz = nearest_image(dz, self.lz);
+                }
                 if let Some(tau) = predict_disk_disk(dx, dz, vx - d.vx, dvz, ri + d.radius) {
                     let t = self.now + tau;
                     if t < best.0 {
@@ -450,7 +449,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     fn predict_crossing(&self, i: usize, p: (f64, f64, f64, f64)) -> (f64, u8) {
         let (x, z, vx, vz) = p;
         let c = &self.cells;
-        let (cx, cz) = c.coords(c.cell[i] as usize);
+        let (cx, cz) = c.of(i);
         let x_lo = c.x0 + cx as f64 * c.wx;
         let z_lo = c.z0 + cz as f64 * c.wz;
         let mut best = (f64::INFINITY, 0u8);
@@ -482,7 +481,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     fn predict_walls(&self, i: usize, p: (f64, f64, f64, f64), best: &mut (f64, Kind)) {
         let (x, z, vx, vz) = p;
         let a = self.disks[i].radius;
-        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        let (cx, cz) = self.cells.of(i);
         if !PX {
             if cx == 0 && vx < 0.0 {
                 let t = self.now + ((x - a) / -vx).max(0.0);
@@ -516,7 +515,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         horizon: f64,
         best: &mut (f64, Kind),
     ) {
-        let cz = self.cells.cell[i] as usize / self.cells.ncx;
+        let cz = self.cells.row[i] as usize;
         if cz >= self.floor_rows {
             return;
         }
@@ -545,7 +544,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     /// Predicts everything for disk `i` from scratch and schedules it.
     fn predict(&mut self, i: usize) {
         let p = self.at(i, self.now);
-        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        let (cx, cz) = self.cells.of(i);
         let mut pair = (f64::INFINITY, NONE);
         for dz in -1..=1isize {
             let Some(row) = self.cells.row(cz, dz) else {
@@ -649,7 +648,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
 
     fn cross(&mut self, i: usize, dir: u8) {
         self.accounts.cell_crossings += 1;
-        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        let (cx, cz) = self.cells.of(i);
         let (dx, dz): (isize, isize) = match dir {
             0 => (-1, 0),
             1 => (1, 0),
@@ -670,11 +669,19 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         } else if PZ && nczi >= ncz as isize {
             self.disks[i].z -= self.lz;
         }
-        let ncx_new = ncxi.rem_euclid(ncx as isize) as usize;
-        let ncz_new = nczi.rem_euclid(ncz as isize) as usize;
+        let wrap = |k: isize, n: usize| {
+            if k < 0 {
+                n - 1
+            } else if k as usize >= n {
+                0
+            } else {
+                k as usize
+            }
+        };
+        let ncx_new = wrap(ncxi, ncx);
+        let ncz_new = wrap(nczi, ncz);
         self.cells.remove(i);
-        let c = self.cells.index(ncx_new, ncz_new);
-        self.cells.insert(i, c);
+        self.cells.insert(i, ncx_new, ncz_new);
         let p = self.at(i, self.now);
         let (t_cross, cross_dir) = self.predict_crossing(i, p);
         // The cells that just became adjacent: one row or column further in the direction of motion.
@@ -728,10 +735,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let mut dx = di.x - dj.x;
         let mut dz = di.z - dj.z;
         if PX {
-            dx -= self.lx * (dx / self.lx).round();
+            dx = nearest_image(dx, self.lx);
         }
         if PZ {
-            dz -= self.lz * (dz / self.lz).round();
+            dz = nearest_image(dz, self.lz);
         }
         let dist = (dx * dx + dz * dz).sqrt();
         let (nx, nz) = (dx / dist, dz / dist);
@@ -848,8 +855,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         self.cells.clear();
         for i in 0..self.disks.len() {
             let (x, z) = (self.disks[i].x, self.disks[i].z);
-            let c = self.cells.locate(x, z);
-            self.cells.insert(i, c);
+            let (cx, cz) = self.cells.locate(x, z);
+            self.cells.insert(i, cx, cz);
         }
         self.count.iter_mut().for_each(|c| *c = 0);
         self.rapid.iter_mut().for_each(|c| *c = 0);
@@ -911,7 +918,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let (x, z, _, _) = self.at(i, self.now);
         let a = self.disks[i].radius;
         let mut worst = (0.0f64, String::new());
-        let (cx, cz) = self.cells.coords(self.cells.cell[i] as usize);
+        let (cx, cz) = self.cells.of(i);
         for dzc in -1..=1isize {
             let Some(row) = self.cells.row(cz, dzc) else {
                 continue;
@@ -928,10 +935,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                         let mut dx = x - xj;
                         let mut dz = z - zj;
                         if PX {
-                            dx -= self.lx * (dx / self.lx).round();
+                            dx = nearest_image(dx, self.lx);
                         }
                         if PZ {
-                            dz -= self.lz * (dz / self.lz).round();
+                            dz = nearest_image(dz, self.lz);
                         }
                         let o = a + self.disks[ju].radius - (dx * dx + dz * dz).sqrt();
                         if o > worst.0 {

@@ -644,7 +644,7 @@ mod cli {
         child.wait().unwrap();
         let done_before: Vec<String> = snapshot(&db).into_iter().filter(|r| r.1.starts_with("done")).map(|r| r.0).collect();
         assert!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'") >= 1);
-        let out = sweep().args(["resume", "--jobs", "2", "-q", "--db"]).arg(&db).output().unwrap();
+        let out = sweep().args(["resume", "--jobs", "2", "--db"]).arg(&db).output().unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr).to_string();
         ok(out);
         assert!(stderr.contains("jobs of dead owners"), "{stderr}");
@@ -662,8 +662,8 @@ mod cli {
         let db = db_in(dir.path());
         plan(&db, &SWEEPS);
         let mut child = start_and_wait_for_the_middle(&db);
-        // SAFETY: sends SIGINT to the child we spawned.
-        assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+        let sent = Command::new("kill").arg("-INT").arg(child.id().to_string()).status().unwrap();
+        assert!(sent.success());
         let status = child.wait().unwrap();
         assert_eq!(status.code(), Some(130));
         assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
@@ -689,7 +689,7 @@ mod cli {
     fn run_then_status_and_export() {
         let dir = tempfile::tempdir().unwrap();
         let db = db_in(dir.path());
-        let out = sweep().args(["run", "-q", "--jobs", "2", "--db"]).arg(&db).arg(data("tiny.toml")).output().unwrap();
+        let out = sweep().args(["run", "--jobs", "2", "--db"]).arg(&db).arg(data("tiny.toml")).output().unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr).to_string();
         let table = ok(out);
         assert!(stderr.contains("4 jobs, 4 new, 0 already planned"), "{stderr}");

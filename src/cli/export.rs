@@ -46,7 +46,7 @@ pub struct ExportArgs {
     pub db: DbArgs,
 }
 
-pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: ExportArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let db = args.db.open()?;
     let sql = match args.what {
         What::Results => "SELECT * FROM results_full ORDER BY job_id",
@@ -71,7 +71,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    eprintln!("exported {} rows", table.rows.len());
+    if !quiet {
+        eprintln!("exported {} rows", table.rows.len());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -67,15 +67,15 @@ fn init_logging(verbose: u8, quiet: bool) {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose, cli.quiet);
-    let verbose = cli.verbose > 0;
+    let (verbose, quiet) = (cli.verbose > 0, cli.quiet);
     let result = match cli.command {
         Command::Bench(a) => bench::run(a),
         Command::Simulate(a) => simulate::run_cmd(a),
-        Command::Plan(a) => plan::run(a),
-        Command::Run(a) => run::run(a, verbose),
-        Command::Resume(a) => resume::run(a, verbose),
+        Command::Plan(a) => plan::run(a, quiet),
+        Command::Run(a) => run::run(a, verbose, quiet),
+        Command::Resume(a) => resume::run(a, verbose, quiet),
         Command::Status(a) => status::run(a),
-        Command::Export(a) => export::run(a),
+        Command::Export(a) => export::run(a, quiet),
     };
     match result {
         Ok(code) => code,

@@ -25,7 +25,7 @@ pub struct PlanArgs {
     pub db: DbArgs,
 }
 
-pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
+pub fn run(args: PlanArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     // Plan everything first: one bad file means nothing is written.
     let plans: Vec<Plan> = args.files.iter().map(|f| plan_file(f)).collect::<Result<_, _>>()?;
     if args.dry_run {
@@ -37,14 +37,17 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     }
     let mut db = Db::open_with(&args.db.db, true, args.db.busy())?;
     for p in &plans {
-        record(&mut db, p)?;
+        record(&mut db, p, quiet)?;
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Inserts a plan and says what was added.
-pub fn record(db: &mut Db, plan: &Plan) -> anyhow::Result<()> {
+/// Inserts a plan and says what was added (on stderr, unless `quiet`).
+pub fn record(db: &mut Db, plan: &Plan, quiet: bool) -> anyhow::Result<()> {
     let rep = db.insert_plan(plan)?;
+    if quiet {
+        return Ok(());
+    }
     eprintln!(
         "sweep `{}` (`{}`): {} jobs, {} new, {} already planned{}",
         plan.name,

@@ -20,17 +20,19 @@ pub struct ResumeArgs {
     pub exec: ExecArgs,
 }
 
-pub fn run(args: ResumeArgs, verbose: bool) -> anyhow::Result<ExitCode> {
+pub fn run(args: ResumeArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
     let mut db = args.db.open()?;
     let rep = db.reclaim(args.exec.retry_failed)?;
     drop(db);
-    eprintln!(
+    if !quiet {
+        eprintln!(
         "resume: {} jobs of dead owners, {} with expired leases, {} interrupted{} returned to pending",
         rep.dead_owner,
         rep.expired,
         rep.interrupted,
         if args.exec.retry_failed { format!(", {} failed", rep.failed) } else { String::new() }
     );
+    }
     let exec = super::run::ExecArgs { retry_failed: false, ..args.exec };
-    super::run::execute(&args.db, &exec, verbose)
+    super::run::execute(&args.db, &exec, verbose, quiet)
 }

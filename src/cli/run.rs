@@ -96,22 +96,22 @@ pub struct RunArgs {
     pub exec: ExecArgs,
 }
 
-pub fn run(args: RunArgs, verbose: bool) -> anyhow::Result<ExitCode> {
+pub fn run(args: RunArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
     let mut sweeps = Vec::new();
     if args.demo || !args.files.is_empty() {
         let mut db = Db::open_with(&args.db.db, true, args.db.busy())?;
         if args.demo {
             let plan = crate::plan::plan_text(DEMO_SWEEP, Path::new("sweeps/demo.toml"))?;
-            super::plan::record(&mut db, &plan)?;
+            super::plan::record(&mut db, &plan, quiet)?;
             sweeps.push(plan.name.clone());
         }
         for f in &args.files {
             let plan = crate::plan::plan_file(f)?;
-            super::plan::record(&mut db, &plan)?;
+            super::plan::record(&mut db, &plan, quiet)?;
             sweeps.push(plan.name.clone());
         }
     }
-    let code = execute(&args.db, &args.exec, verbose)?;
+    let code = execute(&args.db, &args.exec, verbose, quiet)?;
     if !sweeps.is_empty() {
         let db = args.db.open()?;
         for name in &sweeps {
@@ -122,7 +122,7 @@ pub fn run(args: RunArgs, verbose: bool) -> anyhow::Result<ExitCode> {
 }
 
 /// Runs the pending jobs with the engine, bars and signal handling; shared with `resume`.
-pub fn execute(db: &DbArgs, exec: &ExecArgs, verbose: bool) -> anyhow::Result<ExitCode> {
+pub fn execute(db: &DbArgs, exec: &ExecArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
     let mut handle = db.open()?;
     if exec.retry_failed {
         let n = handle.reclaim(true)?.failed;
@@ -138,11 +138,13 @@ pub fn execute(db: &DbArgs, exec: &ExecArgs, verbose: bool) -> anyhow::Result<Ex
         signal_hook::flag::register(sig, Arc::clone(&cancel))?;
     }
     let opts = exec.options(db.busy());
-    let bars = Bars::new(verbose);
+    let bars = Bars::new(verbose || quiet);
     tracing::info!(jobs = opts.jobs, owner = %opts.owner, "running pending jobs of `{}`", db.db.display());
     let stats = orchestrate::run_pending(&db.db, &EngineRunner, &opts, &cancel, &bars)?;
     bars.finish();
-    report(&stats);
+    if !quiet {
+        report(&stats);
+    }
     Ok(if cancel.load(std::sync::atomic::Ordering::SeqCst) {
         ExitCode::from(EXIT_INTERRUPTED)
     } else if stats.failed > 0 {

@@ -172,14 +172,12 @@ pub fn now() -> f64 {
 
 /// This machine's host name.
 pub fn hostname() -> String {
-    let mut buf = [0u8; 256];
-    // SAFETY: gethostname writes at most `len` bytes into the buffer we own.
-    let rc = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) };
-    if rc != 0 {
-        return "localhost".into();
-    }
-    let end = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
-    String::from_utf8_lossy(&buf[..end]).into_owned()
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "localhost".into())
 }
 
 /// The owner string of this process: `host:pid`.
@@ -187,16 +185,15 @@ pub fn this_owner() -> String {
     format!("{}:{}", hostname(), std::process::id())
 }
 
-/// Whether the owner `host:pid` is certainly dead: same host and no such process.
+/// Whether the owner `host:pid` is certainly dead: same host and no such process. Where
+/// `/proc` is missing nobody is declared dead; their leases still expire.
 pub fn owner_is_dead(owner: &str, host: &str) -> bool {
     let Some((h, pid)) = owner.rsplit_once(':') else { return false };
-    let Ok(pid) = pid.parse::<i32>() else { return false };
-    if h != host || pid <= 0 {
+    let Ok(pid) = pid.parse::<u32>() else { return false };
+    if h != host || pid == 0 || !Path::new("/proc/self").exists() {
         return false;
     }
-    // SAFETY: kill with signal 0 only checks whether the process exists.
-    let rc = unsafe { libc::kill(pid, 0) };
-    rc != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
+    !Path::new(&format!("/proc/{pid}")).exists()
 }
 
 /// The version of this code, recorded with every result.

@@ -9,7 +9,9 @@ use sweep::db::{schema, Db, DbError, Finished, StartBlob};
 use sweep::plan::{plan_file, plan_text, Plan};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn mono() -> Plan {
@@ -44,12 +46,26 @@ fn finished(phi: f64, state: Vec<u8>) -> Finished {
 fn a_new_database_has_the_current_schema_version() {
     let dir = tempfile::tempdir().unwrap();
     let (_, db) = fresh(&dir);
-    let v: i64 = db.conn().query_row("PRAGMA user_version", [], |r| r.get(0)).unwrap();
+    let v: i64 = db
+        .conn()
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .unwrap();
     assert_eq!(v, schema::VERSION);
-    let mode: String = db.conn().query_row("PRAGMA journal_mode", [], |r| r.get(0)).unwrap();
+    let mode: String = db
+        .conn()
+        .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+        .unwrap();
     assert_eq!(mode, "wal");
     for view in ["points", "phase_diagram", "hysteresis", "results_full"] {
-        assert_eq!(count(&db, &format!("SELECT count(*) FROM sqlite_schema WHERE type = 'view' AND name = '{view}'")), 1);
+        assert_eq!(
+            count(
+                &db,
+                &format!(
+                    "SELECT count(*) FROM sqlite_schema WHERE type = 'view' AND name = '{view}'"
+                )
+            ),
+            1
+        );
     }
 }
 
@@ -57,12 +73,17 @@ fn a_new_database_has_the_current_schema_version() {
 fn a_database_from_a_newer_sweep_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let (path, db) = fresh(&dir);
-    db.conn().pragma_update(None, "user_version", schema::VERSION + 1).unwrap();
+    db.conn()
+        .pragma_update(None, "user_version", schema::VERSION + 1)
+        .unwrap();
     drop(db);
     let err = Db::open(&path).err().unwrap();
     assert!(matches!(err, DbError::Newer { .. }), "{err}");
     let msg = err.to_string();
-    assert!(msg.contains(&format!("`{}`", path.display())) && msg.contains("use a newer `sweep`"), "{msg}");
+    assert!(
+        msg.contains(&format!("`{}`", path.display())) && msg.contains("use a newer `sweep`"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -73,11 +94,18 @@ fn an_older_database_is_migrated_forward() {
     let v1 = "CREATE TABLE t (a INTEGER);";
     schema::migrate_with(&mut conn, &path, v1, &[]).unwrap();
     conn.execute("INSERT INTO t VALUES (7)", []).unwrap();
-    let steps = ["ALTER TABLE t ADD COLUMN b TEXT DEFAULT 'x';", "CREATE VIEW tv AS SELECT a, b FROM t;"];
+    let steps = [
+        "ALTER TABLE t ADD COLUMN b TEXT DEFAULT 'x';",
+        "CREATE VIEW tv AS SELECT a, b FROM t;",
+    ];
     schema::migrate_with(&mut conn, &path, "unused", &steps).unwrap();
-    let v: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0)).unwrap();
+    let v: i64 = conn
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .unwrap();
     assert_eq!(v, 3);
-    let (a, b): (i64, String) = conn.query_row("SELECT a, b FROM tv", [], |r| Ok((r.get(0)?, r.get(1)?))).unwrap();
+    let (a, b): (i64, String) = conn
+        .query_row("SELECT a, b FROM tv", [], |r| Ok((r.get(0)?, r.get(1)?)))
+        .unwrap();
     assert_eq!((a, b.as_str()), (7, "x"));
 }
 
@@ -85,13 +113,23 @@ fn an_older_database_is_migrated_forward() {
 fn a_foreign_database_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("other.db");
-    rusqlite::Connection::open(&path).unwrap().execute_batch("CREATE TABLE stuff (x);").unwrap();
+    rusqlite::Connection::open(&path)
+        .unwrap()
+        .execute_batch("CREATE TABLE stuff (x);")
+        .unwrap();
     let err = Db::open(&path).err().unwrap().to_string();
     assert!(err.contains("is not a sweep database"), "{err}");
     let text = dir.path().join("notes.db");
-    std::fs::write(&text, "this is not a database, just some text that is long enough ".repeat(20)).unwrap();
+    std::fs::write(
+        &text,
+        "this is not a database, just some text that is long enough ".repeat(20),
+    )
+    .unwrap();
     let err = Db::open(&text).err().unwrap().to_string();
-    assert!(err.contains("not a sweep database") || err.contains("not an SQLite database"), "{err}");
+    assert!(
+        err.contains("not a sweep database") || err.contains("not an SQLite database"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -110,14 +148,27 @@ fn replanning_adds_only_new_points() {
     let (_, mut db) = fresh(&dir);
     let plan = mono();
     let first = db.insert_plan(&plan).unwrap();
-    assert_eq!((first.new_jobs, first.existing_jobs, first.new_sweep), (12, 0, true));
+    assert_eq!(
+        (first.new_jobs, first.existing_jobs, first.new_sweep),
+        (12, 0, true)
+    );
     let again = db.insert_plan(&mono()).unwrap();
-    assert_eq!((again.new_jobs, again.existing_jobs, again.new_sweep), (0, 12, false));
+    assert_eq!(
+        (again.new_jobs, again.existing_jobs, again.new_sweep),
+        (0, 12, false)
+    );
     assert_eq!(count(&db, "SELECT count(*) FROM jobs"), 12);
     // One more R value: 3 F_r x 1 R x 2 seeds = 6 new points.
-    let text = std::fs::read_to_string(data("mono.toml")).unwrap().replace("R = [1.0, 10.0]", "R = [1.0, 10.0, 30.0]");
-    let changed = db.insert_plan(&plan_text(&text, &data("mono.toml")).unwrap()).unwrap();
-    assert_eq!((changed.new_jobs, changed.existing_jobs, changed.new_sweep), (6, 12, true));
+    let text = std::fs::read_to_string(data("mono.toml"))
+        .unwrap()
+        .replace("R = [1.0, 10.0]", "R = [1.0, 10.0, 30.0]");
+    let changed = db
+        .insert_plan(&plan_text(&text, &data("mono.toml")).unwrap())
+        .unwrap();
+    assert_eq!(
+        (changed.new_jobs, changed.existing_jobs, changed.new_sweep),
+        (6, 12, true)
+    );
     assert_eq!(count(&db, "SELECT count(*) FROM jobs"), 18);
     assert_eq!(count(&db, "SELECT count(*) FROM sweeps"), 2);
     let points = db.points("mono").unwrap();
@@ -132,9 +183,21 @@ fn planned_jobs_record_physical_and_dimensionless_columns() {
     db.insert_plan(&mono()).unwrap();
     let (n, g, r11, req_k, k, req_r, big_r): (i64, f64, f64, f64, f64, f64, f64) = db
         .conn()
-        .query_row("SELECT n, gravity, r11, req_K, K, req_R, R FROM jobs ORDER BY id LIMIT 1", [], |r| {
-            Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?, r.get(6)?))
-        })
+        .query_row(
+            "SELECT n, gravity, r11, req_K, K, req_R, R FROM jobs ORDER BY id LIMIT 1",
+            [],
+            |r| {
+                Ok((
+                    r.get(0)?,
+                    r.get(1)?,
+                    r.get(2)?,
+                    r.get(3)?,
+                    r.get(4)?,
+                    r.get(5)?,
+                    r.get(6)?,
+                ))
+            },
+        )
         .unwrap();
     assert_eq!(n, 451);
     assert!((g - 0.1 * 100.0 / 80.0).abs() < 1e-12);
@@ -157,7 +220,10 @@ fn two_connections_never_claim_the_same_job() {
                 s.spawn(move || {
                     let mut db = Db::open(&path).unwrap();
                     let mut mine = Vec::new();
-                    while let Some(job) = db.claim(&format!("host:{k}"), Duration::from_secs(60)).unwrap() {
+                    while let Some(job) = db
+                        .claim(&format!("host:{k}"), Duration::from_secs(60))
+                        .unwrap()
+                    {
                         mine.push(job.id);
                     }
                     mine
@@ -169,7 +235,13 @@ fn two_connections_never_claim_the_same_job() {
     let mut all: Vec<i64> = claimed.concat();
     all.sort();
     assert_eq!(all, (1..=12).collect::<Vec<_>>());
-    assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running' AND attempts = 1"), 12);
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM jobs WHERE status = 'running' AND attempts = 1"
+        ),
+        12
+    );
 }
 
 #[test]
@@ -178,18 +250,30 @@ fn only_the_current_owner_writes_a_result() {
     let (_, mut db) = fresh(&dir);
     db.insert_plan(&mono()).unwrap();
     let job = db.claim("a:1", Duration::from_secs(60)).unwrap().unwrap();
-    let err = db.finish(job.id, "b:2", &finished(0.5, vec![1, 2, 3])).unwrap_err();
+    let err = db
+        .finish(job.id, "b:2", &finished(0.5, vec![1, 2, 3]))
+        .unwrap_err();
     assert!(matches!(err, DbError::NotOwner { .. }), "{err}");
     assert_eq!(count(&db, "SELECT count(*) FROM results"), 0);
     assert_eq!(count(&db, "SELECT count(*) FROM states"), 0);
     assert!(db.fail(job.id, "b:2", "no").is_err());
-    db.finish(job.id, "a:1", &finished(0.5, vec![1, 2, 3])).unwrap();
+    db.finish(job.id, "a:1", &finished(0.5, vec![1, 2, 3]))
+        .unwrap();
     assert_eq!(count(&db, "SELECT count(*) FROM results"), 1);
     assert_eq!(count(&db, "SELECT count(*) FROM measurements"), 1);
-    assert_eq!(count(&db, "SELECT count(*) FROM states WHERE kind = 'final'"), 1);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM states WHERE kind = 'final'"),
+        1
+    );
     // A finished job cannot be written again, even by its last owner.
-    assert!(matches!(db.finish(job.id, "a:1", &finished(0.7, vec![4])), Err(DbError::NotOwner { .. })));
-    let phi: f64 = db.conn().query_row("SELECT phi FROM results", [], |r| r.get(0)).unwrap();
+    assert!(matches!(
+        db.finish(job.id, "a:1", &finished(0.7, vec![4])),
+        Err(DbError::NotOwner { .. })
+    ));
+    let phi: f64 = db
+        .conn()
+        .query_row("SELECT phi FROM results", [], |r| r.get(0))
+        .unwrap();
     assert_eq!(phi, 0.5);
 }
 
@@ -199,22 +283,52 @@ fn a_full_disk_leaves_no_partial_row_and_loses_no_result() {
     let (_, mut db) = fresh(&dir);
     db.insert_plan(&mono()).unwrap();
     let a = db.claim("a:1", Duration::from_secs(60)).unwrap().unwrap();
-    db.finish(a.id, "a:1", &finished(0.25, vec![7; 1000])).unwrap();
+    db.finish(a.id, "a:1", &finished(0.25, vec![7; 1000]))
+        .unwrap();
     let b = db.claim("a:1", Duration::from_secs(60)).unwrap().unwrap();
-    let pages: i64 = db.conn().query_row("PRAGMA page_count", [], |r| r.get(0)).unwrap();
+    let pages: i64 = db
+        .conn()
+        .query_row("PRAGMA page_count", [], |r| r.get(0))
+        .unwrap();
     db.limit_pages(pages as u64).unwrap();
     // A final state much larger than the free space: the transaction cannot complete.
-    let err = db.finish(b.id, "a:1", &finished(0.5, vec![9; 1 << 20])).unwrap_err();
+    let err = db
+        .finish(b.id, "a:1", &finished(0.5, vec![9; 1 << 20]))
+        .unwrap_err();
     assert!(matches!(err, DbError::Full { .. }), "{err}");
-    assert!(err.to_string().contains("disk full") && err.to_string().contains("nothing was written"), "{err}");
+    assert!(
+        err.to_string().contains("disk full") && err.to_string().contains("nothing was written"),
+        "{err}"
+    );
     db.limit_pages(1 << 30).unwrap();
     assert_eq!(count(&db, "SELECT count(*) FROM results"), 1);
-    assert_eq!(count(&db, &format!("SELECT count(*) FROM states WHERE job_id = {}", b.id)), 0);
-    assert_eq!(count(&db, &format!("SELECT count(*) FROM measurements WHERE job_id = {}", b.id)), 0);
-    let status: String = db.conn().query_row("SELECT status FROM jobs WHERE id = ?1", [b.id], |r| r.get(0)).unwrap();
-    assert_eq!(status, "running", "still ours: it can be stored once there is room, or resumed");
+    assert_eq!(
+        count(
+            &db,
+            &format!("SELECT count(*) FROM states WHERE job_id = {}", b.id)
+        ),
+        0
+    );
+    assert_eq!(
+        count(
+            &db,
+            &format!("SELECT count(*) FROM measurements WHERE job_id = {}", b.id)
+        ),
+        0
+    );
+    let status: String = db
+        .conn()
+        .query_row("SELECT status FROM jobs WHERE id = ?1", [b.id], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert_eq!(
+        status, "running",
+        "still ours: it can be stored once there is room, or resumed"
+    );
     // The earlier result is intact, and the retry succeeds.
-    db.finish(b.id, "a:1", &finished(0.5, vec![9; 1 << 20])).unwrap();
+    db.finish(b.id, "a:1", &finished(0.5, vec![9; 1 << 20]))
+        .unwrap();
     assert_eq!(count(&db, "SELECT count(*) FROM results"), 2);
 }
 
@@ -225,28 +339,49 @@ fn a_locked_database_waits_for_the_busy_timeout_then_says_so() {
     db.insert_plan(&mono()).unwrap();
     let mut db2 = Db::open_with(&path, false, Duration::from_millis(300)).unwrap();
     let blocker = rusqlite::Connection::open(&path).unwrap();
-    blocker.execute_batch("BEGIN EXCLUSIVE; UPDATE jobs SET attempts = attempts;").unwrap();
+    blocker
+        .execute_batch("BEGIN EXCLUSIVE; UPDATE jobs SET attempts = attempts;")
+        .unwrap();
     let started = std::time::Instant::now();
     let err = db2.claim("a:1", Duration::from_secs(60)).unwrap_err();
-    assert!(started.elapsed() >= Duration::from_millis(250), "it waited before giving up");
-    assert!(matches!(err, DbError::Locked { waited_ms: 300, .. }), "{err}");
-    assert!(err.to_string().contains("is locked by another process"), "{err}");
+    assert!(
+        started.elapsed() >= Duration::from_millis(250),
+        "it waited before giving up"
+    );
+    assert!(
+        matches!(err, DbError::Locked { waited_ms: 300, .. }),
+        "{err}"
+    );
+    assert!(
+        err.to_string().contains("is locked by another process"),
+        "{err}"
+    );
     blocker.execute_batch("ROLLBACK").unwrap();
     assert!(db2.claim("a:1", Duration::from_secs(60)).unwrap().is_some());
-    assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"), 1);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"),
+        1
+    );
 }
 
 /// Makes a file immutable (so even root cannot write it) for the guard's lifetime.
 struct Immutable(PathBuf);
 impl Immutable {
     fn new(p: &Path) -> Option<Immutable> {
-        let ok = std::process::Command::new("chattr").arg("+i").arg(p).status().is_ok_and(|s| s.success());
+        let ok = std::process::Command::new("chattr")
+            .arg("+i")
+            .arg(p)
+            .status()
+            .is_ok_and(|s| s.success());
         ok.then(|| Immutable(p.into()))
     }
 }
 impl Drop for Immutable {
     fn drop(&mut self) {
-        let _ = std::process::Command::new("chattr").arg("-i").arg(&self.0).status();
+        let _ = std::process::Command::new("chattr")
+            .arg("-i")
+            .arg(&self.0)
+            .status();
     }
 }
 
@@ -265,7 +400,10 @@ fn a_read_only_database_is_refused_with_a_clear_error() {
         match Immutable::new(&path) {
             Some(g) => Some(g),
             None => {
-                eprintln!("skipped: cannot make `{}` read-only for this user", path.display());
+                eprintln!(
+                    "skipped: cannot make `{}` read-only for this user",
+                    path.display()
+                );
                 return;
             }
         }
@@ -283,7 +421,8 @@ fn a_damaged_state_is_detected_on_read() {
     let (_, mut db) = fresh(&dir);
     db.insert_plan(&mono()).unwrap();
     let job = db.claim("a:1", Duration::from_secs(60)).unwrap().unwrap();
-    db.finish(job.id, "a:1", &finished(0.5, (0..200u8).collect())).unwrap();
+    db.finish(job.id, "a:1", &finished(0.5, (0..200u8).collect()))
+        .unwrap();
     let id = db.final_state_id(job.id).unwrap().unwrap();
     assert_eq!(db.get_state(id).unwrap(), (0..200u8).collect::<Vec<_>>());
     db.damage_state(id).unwrap();
@@ -298,11 +437,16 @@ fn large_states_live_in_files_beside_the_database() {
     let (_, mut db) = fresh(&dir);
     db.insert_plan(&mono()).unwrap();
     let job = db.claim("a:1", Duration::from_secs(60)).unwrap().unwrap();
-    let big: Vec<u8> = (0..sweep::db::INLINE_LIMIT + 10).map(|i| (i % 251) as u8).collect();
+    let big: Vec<u8> = (0..sweep::db::INLINE_LIMIT + 10)
+        .map(|i| (i % 251) as u8)
+        .collect();
     db.save_checkpoint(job.id, "a:1", 3.0, &big).unwrap();
     let files: Vec<_> = std::fs::read_dir(db.blob_dir()).unwrap().collect();
     assert_eq!(files.len(), 1);
-    let claimed = sweep::db::Claimed { checkpoint_id: Some(1), ..job.clone() };
+    let claimed = sweep::db::Claimed {
+        checkpoint_id: Some(1),
+        ..job.clone()
+    };
     match db.start_of(&claimed).unwrap() {
         StartBlob::Resume { checkpoint, .. } => assert_eq!(checkpoint, big),
         other => panic!("{other:?}"),
@@ -310,7 +454,10 @@ fn large_states_live_in_files_beside_the_database() {
     // Finishing drops the checkpoint and its file.
     db.finish(job.id, "a:1", &finished(0.1, vec![1])).unwrap();
     assert_eq!(std::fs::read_dir(db.blob_dir()).unwrap().count(), 0);
-    assert_eq!(count(&db, "SELECT count(*) FROM states WHERE kind = 'checkpoint'"), 0);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM states WHERE kind = 'checkpoint'"),
+        0
+    );
 }
 
 #[test]
@@ -324,8 +471,14 @@ fn checkpoints_replace_each_other_and_interrupt_keeps_the_last() {
     assert_eq!(count(&db, "SELECT count(*) FROM states"), 1);
     db.interrupt(job.id, "a:1", Some((3.0, b"three"))).unwrap();
     assert_eq!(count(&db, "SELECT count(*) FROM states"), 1);
-    let (status, owner): (String, Option<String>) =
-        db.conn().query_row("SELECT status, owner FROM jobs WHERE id = ?1", [job.id], |r| Ok((r.get(0)?, r.get(1)?))).unwrap();
+    let (status, owner): (String, Option<String>) = db
+        .conn()
+        .query_row(
+            "SELECT status, owner FROM jobs WHERE id = ?1",
+            [job.id],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
     assert_eq!((status.as_str(), owner), ("interrupted", None));
     // Resume returns it to pending with its checkpoint, and the next claim starts from it.
     let rep = db.reclaim(false).unwrap();
@@ -349,17 +502,35 @@ fn reclaim_takes_dead_owners_and_expired_leases_and_retries_failures() {
     let mut child = std::process::Command::new("true").spawn().unwrap();
     let dead_pid = child.id();
     child.wait().unwrap();
-    let dead = db.claim(&format!("{host}:{dead_pid}"), Duration::from_secs(600)).unwrap().unwrap();
-    let alive = db.claim(&sweep::db::this_owner(), Duration::from_secs(600)).unwrap().unwrap();
-    let elsewhere = db.claim("other-host:1", Duration::from_secs(600)).unwrap().unwrap();
-    let expired = db.claim("other-host:2", Duration::from_millis(1)).unwrap().unwrap();
-    let failed = db.claim("other-host:3", Duration::from_secs(600)).unwrap().unwrap();
-    db.fail(failed.id, "other-host:3", "inelastic collapse").unwrap();
+    let dead = db
+        .claim(&format!("{host}:{dead_pid}"), Duration::from_secs(600))
+        .unwrap()
+        .unwrap();
+    let alive = db
+        .claim(&sweep::db::this_owner(), Duration::from_secs(600))
+        .unwrap()
+        .unwrap();
+    let elsewhere = db
+        .claim("other-host:1", Duration::from_secs(600))
+        .unwrap()
+        .unwrap();
+    let expired = db
+        .claim("other-host:2", Duration::from_millis(1))
+        .unwrap()
+        .unwrap();
+    let failed = db
+        .claim("other-host:3", Duration::from_secs(600))
+        .unwrap()
+        .unwrap();
+    db.fail(failed.id, "other-host:3", "inelastic collapse")
+        .unwrap();
     std::thread::sleep(Duration::from_millis(20));
     let rep = db.reclaim(false).unwrap();
     assert_eq!((rep.dead_owner, rep.expired, rep.failed), (1, 1, 0));
     fn status_of(db: &Db, id: i64) -> String {
-        db.conn().query_row("SELECT status FROM jobs WHERE id = ?1", [id], |r| r.get(0)).unwrap()
+        db.conn()
+            .query_row("SELECT status FROM jobs WHERE id = ?1", [id], |r| r.get(0))
+            .unwrap()
     }
     let status = |id: i64| status_of(&db, id);
     assert_eq!(status(dead.id), "pending");
@@ -372,15 +543,24 @@ fn reclaim_takes_dead_owners_and_expired_leases_and_retries_failures() {
     assert_eq!(st.failed[0].error, "inelastic collapse");
     assert_eq!(db.reclaim(true).unwrap().failed, 1);
     assert_eq!(status_of(&db, failed.id), "pending");
-    let error: String = db.conn().query_row("SELECT error FROM jobs WHERE id = ?1", [failed.id], |r| r.get(0)).unwrap();
-    assert_eq!(error, "inelastic collapse", "the message stays until the retry succeeds");
+    let error: String = db
+        .conn()
+        .query_row("SELECT error FROM jobs WHERE id = ?1", [failed.id], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert_eq!(
+        error, "inelastic collapse",
+        "the message stays until the retry succeeds"
+    );
 }
 
 #[test]
 fn a_chain_step_is_claimable_only_after_its_predecessor_is_done() {
     let dir = tempfile::tempdir().unwrap();
     let (_, mut db) = fresh(&dir);
-    db.insert_plan(&plan_file(&data("chain.toml")).unwrap()).unwrap();
+    db.insert_plan(&plan_file(&data("chain.toml")).unwrap())
+        .unwrap();
     let lease = Duration::from_secs(60);
     // Two chains: their first steps are claimable, nothing else.
     let a = db.claim("a:1", lease).unwrap().unwrap();
@@ -388,7 +568,8 @@ fn a_chain_step_is_claimable_only_after_its_predecessor_is_done() {
     assert!(db.claim("a:1", lease).unwrap().is_none());
     assert_eq!(db.blocked_jobs().unwrap(), 8, "4 more steps in each chain");
     assert_eq!(a.prev_job_id, None);
-    db.finish(a.id, "a:1", &finished(0.1, b"state-a".to_vec())).unwrap();
+    db.finish(a.id, "a:1", &finished(0.1, b"state-a".to_vec()))
+        .unwrap();
     let a2 = db.claim("a:1", lease).unwrap().unwrap();
     assert_eq!(a2.prev_job_id, Some(a.id));
     match db.start_of(&a2).unwrap() {
@@ -410,7 +591,12 @@ fn the_phase_diagram_view_averages_seeds() {
         let phi = job.seed as f64; // seeds 1 and 2
         db.finish(job.id, "a:1", &finished(phi, vec![1])).unwrap();
     }
-    let t = db.table("SELECT R, F_r, K, chi, runs, phi, phi_err, rolls FROM phase_diagram ORDER BY F_r, R", &[]).unwrap();
+    let t = db
+        .table(
+            "SELECT R, F_r, K, chi, runs, phi, phi_err, rolls FROM phase_diagram ORDER BY F_r, R",
+            &[],
+        )
+        .unwrap();
     assert_eq!(t.rows.len(), 6);
     use rusqlite::types::Value;
     for row in &t.rows {
@@ -420,5 +606,11 @@ fn the_phase_diagram_view_averages_seeds() {
         let Value::Real(e) = row[6] else { panic!() };
         assert!((e - 0.01 / 2f64.sqrt()).abs() < 1e-12);
     }
-    assert_eq!(db.table("SELECT * FROM results_full", &[]).unwrap().rows.len(), 12);
+    assert_eq!(
+        db.table("SELECT * FROM results_full", &[])
+            .unwrap()
+            .rows
+            .len(),
+        12
+    );
 }

@@ -11,7 +11,9 @@ use serde_json::json;
 use sweep::config::RunConfig;
 use sweep::db::Db;
 use sweep::engine::StateError;
-use sweep::orchestrate::{finished_from_json, run_pending, Hooks, JobOutcome, JobStart, LogMonitor, RunOptions, Runner};
+use sweep::orchestrate::{
+    finished_from_json, run_pending, Hooks, JobOutcome, JobStart, LogMonitor, RunOptions, Runner,
+};
 use sweep::plan::plan_file;
 
 /// A deterministic stand-in for the engine, for these tests only: its state is (epoch, word),
@@ -50,7 +52,10 @@ fn decode(b: &[u8]) -> Result<(u64, u64), StateError> {
     if stored != computed {
         return Err(StateError::Checksum { stored, computed });
     }
-    Ok((u64::from_le_bytes(b[..8].try_into().unwrap()), u64::from_le_bytes(b[8..16].try_into().unwrap())))
+    Ok((
+        u64::from_le_bytes(b[..8].try_into().unwrap()),
+        u64::from_le_bytes(b[8..16].try_into().unwrap()),
+    ))
 }
 
 /// What distinguishes one job's physics from another's, as a word.
@@ -60,7 +65,12 @@ fn physics(c: &RunConfig) -> u64 {
 }
 
 impl Runner for Toy {
-    fn run(&self, config: &RunConfig, start: JobStart, hooks: &mut Hooks<'_>) -> anyhow::Result<JobOutcome> {
+    fn run(
+        &self,
+        config: &RunConfig,
+        start: JobStart,
+        hooks: &mut Hooks<'_>,
+    ) -> anyhow::Result<JobOutcome> {
         if Some(config.seed) == self.panic_seed {
             panic!("index out of bounds (toy)");
         }
@@ -89,7 +99,10 @@ impl Runner for Toy {
                 events_per_s: 1.0,
             });
             if hooks.cancel.load(Ordering::SeqCst) && k < self.epochs {
-                return Ok(JobOutcome::Interrupted { time: k as f64 * dt, checkpoint: encode(k, x) });
+                return Ok(JobOutcome::Interrupted {
+                    time: k as f64 * dt,
+                    checkpoint: encode(k, x),
+                });
             }
             if let Some(every) = hooks.checkpoint_every {
                 if last.elapsed() >= every {
@@ -111,7 +124,8 @@ impl Runner for Toy {
             "collisions_per_s": k as f64 * 10.0 / wall_s,
             "wall_s": wall_s,
         });
-        let measurement = json!({"fields": {"rho": [x % 7]}, "phi_series": [x % 11], "series": {"E": [1, 2]}});
+        let measurement =
+            json!({"fields": {"rho": [x % 7]}, "phi_series": [x % 11], "series": {"E": [1, 2]}});
         Ok(JobOutcome::Finished(Box::new(finished_from_json(
             &summary,
             Some(&measurement),
@@ -123,11 +137,18 @@ impl Runner for Toy {
 }
 
 fn toy() -> Toy {
-    Toy { epochs: 8, epoch_sleep: Duration::from_millis(2), fail_seed: None, panic_seed: None }
+    Toy {
+        epochs: 8,
+        epoch_sleep: Duration::from_millis(2),
+        fail_seed: None,
+        panic_seed: None,
+    }
 }
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn opts(jobs: usize, owner: &str) -> RunOptions {
@@ -151,7 +172,11 @@ fn planned(dir: &Path, sweeps: &[&str]) -> PathBuf {
 }
 
 fn count(path: &Path, sql: &str) -> i64 {
-    Db::open(path).unwrap().conn().query_row(sql, [], |r| r.get(0)).unwrap()
+    Db::open(path)
+        .unwrap()
+        .conn()
+        .query_row(sql, [], |r| r.get(0))
+        .unwrap()
 }
 
 /// Every result and final state, keyed by job, without the wall-clock fields.
@@ -171,7 +196,8 @@ fn snapshot(path: &Path) -> Vec<(String, String, Vec<u8>)> {
             let summary: Option<String> = r.get(1)?;
             let bytes: Option<Vec<u8>> = r.get(2)?;
             let status: String = r.get(3)?;
-            let mut v: serde_json::Value = serde_json::from_str(summary.as_deref().unwrap_or("null")).unwrap();
+            let mut v: serde_json::Value =
+                serde_json::from_str(summary.as_deref().unwrap_or("null")).unwrap();
             if let Some(o) = v.as_object_mut() {
                 o.remove("wall_s");
                 o.remove("collisions_per_s");
@@ -185,7 +211,14 @@ fn snapshot(path: &Path) -> Vec<(String, String, Vec<u8>)> {
 fn reference(sweeps: &[&str]) -> (tempfile::TempDir, Vec<(String, String, Vec<u8>)>) {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), sweeps);
-    run_pending(&path, &toy(), &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    run_pending(
+        &path,
+        &toy(),
+        &opts(2, "ref:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     let snap = snapshot(&path);
     (dir, snap)
 }
@@ -194,16 +227,57 @@ fn reference(sweeps: &[&str]) -> (tempfile::TempDir, Vec<(String, String, Vec<u8
 fn every_job_runs_once_and_its_result_is_stored() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let stats = run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
-    assert_eq!((stats.done, stats.failed, stats.interrupted, stats.lost), (12, 0, 0, 0));
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1"), 12);
+    let stats = run_pending(
+        &path,
+        &toy(),
+        &opts(2, "a:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
+    assert_eq!(
+        (stats.done, stats.failed, stats.interrupted, stats.lost),
+        (12, 0, 0, 0)
+    );
+    assert_eq!(
+        count(
+            &path,
+            "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1"
+        ),
+        12
+    );
     assert_eq!(count(&path, "SELECT count(*) FROM results"), 12);
-    assert_eq!(count(&path, "SELECT count(*) FROM measurements WHERE fields_json IS NOT NULL"), 12);
-    assert_eq!(count(&path, "SELECT count(*) FROM states WHERE kind = 'final'"), 12);
-    assert_eq!(count(&path, "SELECT count(*) FROM states WHERE kind = 'checkpoint'"), 0);
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE owner IS NOT NULL"), 0);
+    assert_eq!(
+        count(
+            &path,
+            "SELECT count(*) FROM measurements WHERE fields_json IS NOT NULL"
+        ),
+        12
+    );
+    assert_eq!(
+        count(&path, "SELECT count(*) FROM states WHERE kind = 'final'"),
+        12
+    );
+    assert_eq!(
+        count(
+            &path,
+            "SELECT count(*) FROM states WHERE kind = 'checkpoint'"
+        ),
+        0
+    );
+    assert_eq!(
+        count(&path, "SELECT count(*) FROM jobs WHERE owner IS NOT NULL"),
+        0
+    );
     // A second run finds nothing to do.
-    let again = run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let again = run_pending(
+        &path,
+        &toy(),
+        &opts(2, "a:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     assert_eq!(again.done, 0);
 }
 
@@ -219,14 +293,32 @@ fn results_are_the_same_bits_on_every_run() {
 fn two_runners_on_one_database_never_run_a_job_twice() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
-    let slow = Toy { epoch_sleep: Duration::from_millis(5), ..toy() };
+    let slow = Toy {
+        epoch_sleep: Duration::from_millis(5),
+        ..toy()
+    };
     std::thread::scope(|s| {
         for owner in ["p:1", "p:2"] {
             let (path, slow) = (&path, &slow);
-            s.spawn(move || run_pending(path, slow, &opts(2, owner), &AtomicBool::new(false), &LogMonitor).unwrap());
+            s.spawn(move || {
+                run_pending(
+                    path,
+                    slow,
+                    &opts(2, owner),
+                    &AtomicBool::new(false),
+                    &LogMonitor,
+                )
+                .unwrap()
+            });
         }
     });
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1"), 22);
+    assert_eq!(
+        count(
+            &path,
+            "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1"
+        ),
+        22
+    );
     let (_r, reference) = reference(&["mono.toml", "chain.toml"]);
     assert_eq!(snapshot(&path), reference);
 }
@@ -235,7 +327,14 @@ fn two_runners_on_one_database_never_run_a_job_twice() {
 fn chain_steps_run_in_order_each_from_the_previous_final_state() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["chain.toml"]);
-    run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    run_pending(
+        &path,
+        &toy(),
+        &opts(2, "a:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     let db = Db::open(&path).unwrap();
     let t = db
         .table(
@@ -245,14 +344,31 @@ fn chain_steps_run_in_order_each_from_the_previous_final_state() {
         .unwrap();
     assert_eq!(t.rows.len(), 8);
     for row in &t.rows {
-        let (rusqlite::types::Value::Real(started), rusqlite::types::Value::Real(prev_done)) = (&row[2], &row[3]) else {
+        let (rusqlite::types::Value::Real(started), rusqlite::types::Value::Real(prev_done)) =
+            (&row[2], &row[3])
+        else {
             panic!("{row:?}")
         };
-        assert!(started >= prev_done, "a step starts after its predecessor finished");
+        assert!(
+            started >= prev_done,
+            "a step starts after its predecessor finished"
+        );
     }
     // The hysteresis view lists each chain's r values down and back up.
-    let h = db.table("SELECT value FROM hysteresis WHERE chain_id = 1", &[]).unwrap();
-    let values: Vec<f64> = h.rows.iter().map(|r| if let rusqlite::types::Value::Real(v) = r[0] { v } else { panic!() }).collect();
+    let h = db
+        .table("SELECT value FROM hysteresis WHERE chain_id = 1", &[])
+        .unwrap();
+    let values: Vec<f64> = h
+        .rows
+        .iter()
+        .map(|r| {
+            if let rusqlite::types::Value::Real(v) = r[0] {
+                v
+            } else {
+                panic!()
+            }
+        })
+        .collect();
     assert_eq!(values, vec![0.99, 0.95, 0.9, 0.95, 0.99]);
 }
 
@@ -260,10 +376,15 @@ fn chain_steps_run_in_order_each_from_the_previous_final_state() {
 fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
+    let slow = Toy {
+        epochs: 40,
+        epoch_sleep: Duration::from_millis(5),
+        ..toy()
+    };
     let cancel = AtomicBool::new(false);
     let stats = std::thread::scope(|s| {
-        let h = s.spawn(|| run_pending(&path, &slow, &opts(2, "a:1"), &cancel, &LogMonitor).unwrap());
+        let h =
+            s.spawn(|| run_pending(&path, &slow, &opts(2, "a:1"), &cancel, &LogMonitor).unwrap());
         while count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'") < 3 {
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -271,20 +392,43 @@ fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
         h.join().unwrap()
     });
     // Each of the two running jobs was checkpointed, unless it reached its end first.
-    assert!(stats.interrupted >= 1 && stats.interrupted + stats.done >= 4, "{stats:?}");
-    let interrupted = count(&path, "SELECT count(*) FROM jobs WHERE status = 'interrupted' AND checkpoint_id IS NOT NULL");
+    assert!(
+        stats.interrupted >= 1 && stats.interrupted + stats.done >= 4,
+        "{stats:?}"
+    );
+    let interrupted = count(
+        &path,
+        "SELECT count(*) FROM jobs WHERE status = 'interrupted' AND checkpoint_id IS NOT NULL",
+    );
     assert_eq!(interrupted as usize, stats.interrupted);
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
+    assert_eq!(
+        count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'"),
+        0
+    );
     let done_before = count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'");
     // Resume: interrupted jobs go back to pending with their checkpoints.
     let rep = Db::open(&path).unwrap().reclaim(false).unwrap();
     assert_eq!(rep.interrupted, stats.interrupted);
-    let stats = run_pending(&path, &slow, &opts(2, "a:2"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let stats = run_pending(
+        &path,
+        &slow,
+        &opts(2, "a:2"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     assert_eq!(stats.done as i64, 22 - done_before);
     let reference = {
         let d = tempfile::tempdir().unwrap();
         let p = planned(d.path(), &["mono.toml", "chain.toml"]);
-        run_pending(&p, &slow, &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+        run_pending(
+            &p,
+            &slow,
+            &opts(2, "ref:1"),
+            &AtomicBool::new(false),
+            &LogMonitor,
+        )
+        .unwrap();
         snapshot(&p)
     };
     assert_eq!(snapshot(&path), reference);
@@ -294,9 +438,22 @@ fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
 /// unless the parent starts this test binary with `SWEEP_TEST_CHILD_DB` set.
 #[test]
 fn child_worker() {
-    let Ok(db) = std::env::var("SWEEP_TEST_CHILD_DB") else { return };
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
-    run_pending(Path::new(&db), &slow, &opts(2, &sweep::db::this_owner()), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let Ok(db) = std::env::var("SWEEP_TEST_CHILD_DB") else {
+        return;
+    };
+    let slow = Toy {
+        epochs: 40,
+        epoch_sleep: Duration::from_millis(5),
+        ..toy()
+    };
+    run_pending(
+        Path::new(&db),
+        &slow,
+        &opts(2, &sweep::db::this_owner()),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
 }
 
 #[test]
@@ -312,7 +469,10 @@ fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
     let deadline = Instant::now() + Duration::from_secs(120);
     loop {
         let done = count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'");
-        let ckpt = count(&path, "SELECT count(*) FROM jobs WHERE status = 'running' AND checkpoint_id IS NOT NULL");
+        let ckpt = count(
+            &path,
+            "SELECT count(*) FROM jobs WHERE status = 'running' AND checkpoint_id IS NOT NULL",
+        );
         if done >= 3 && ckpt >= 1 {
             break;
         }
@@ -321,25 +481,48 @@ fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
     }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    let done_before: Vec<(String, String, Vec<u8>)> =
-        snapshot(&path).into_iter().filter(|(_, s, _)| s.starts_with("done")).collect();
+    let done_before: Vec<(String, String, Vec<u8>)> = snapshot(&path)
+        .into_iter()
+        .filter(|(_, s, _)| s.starts_with("done"))
+        .collect();
     assert!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'") >= 1);
     // `sweep resume`: the dead owner's jobs go back to pending with their checkpoints.
     let rep = Db::open(&path).unwrap().reclaim(false).unwrap();
     assert!(rep.dead_owner >= 1, "{rep:?}");
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
-    run_pending(&path, &slow, &opts(2, "resumer:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let slow = Toy {
+        epochs: 40,
+        epoch_sleep: Duration::from_millis(5),
+        ..toy()
+    };
+    run_pending(
+        &path,
+        &slow,
+        &opts(2, "resumer:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     let reference = {
         let d = tempfile::tempdir().unwrap();
         let p = planned(d.path(), &["mono.toml", "chain.toml"]);
-        run_pending(&p, &slow, &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+        run_pending(
+            &p,
+            &slow,
+            &opts(2, "ref:1"),
+            &AtomicBool::new(false),
+            &LogMonitor,
+        )
+        .unwrap();
         snapshot(&p)
     };
     let after = snapshot(&path);
     assert_eq!(after, reference);
     // Jobs finished before the kill were not run again.
     for (key, _, _) in &done_before {
-        let attempts = count(&path, &format!("SELECT attempts FROM jobs WHERE job_key = '{key}'"));
+        let attempts = count(
+            &path,
+            &format!("SELECT attempts FROM jobs WHERE job_key = '{key}'"),
+        );
         assert_eq!(attempts, 1, "job {key} ran twice");
     }
     // At least one job continued from its checkpoint rather than from scratch.
@@ -350,47 +533,118 @@ fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
 fn a_failed_job_keeps_its_message_until_retried() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let failing = Toy { fail_seed: Some(2), ..toy() };
-    let stats = run_pending(&path, &failing, &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let failing = Toy {
+        fail_seed: Some(2),
+        ..toy()
+    };
+    let stats = run_pending(
+        &path,
+        &failing,
+        &opts(2, "a:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     assert_eq!((stats.done, stats.failed), (6, 6));
     let db = Db::open(&path).unwrap();
     let st = db.status().unwrap();
     assert_eq!(st.failed.len(), 6);
-    assert!(st.failed[0].error.contains("inelastic collapse"), "{}", st.failed[0].error);
+    assert!(
+        st.failed[0].error.contains("inelastic collapse"),
+        "{}",
+        st.failed[0].error
+    );
     assert_eq!(count(&path, "SELECT count(*) FROM results"), 6);
     // Without --retry-failed nothing happens; with it the jobs run again.
     let mut db = Db::open(&path).unwrap();
     assert_eq!(db.reclaim(false).unwrap().failed, 0);
-    assert_eq!(run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap().done, 0);
+    assert_eq!(
+        run_pending(
+            &path,
+            &toy(),
+            &opts(2, "a:1"),
+            &AtomicBool::new(false),
+            &LogMonitor
+        )
+        .unwrap()
+        .done,
+        0
+    );
     assert_eq!(db.reclaim(true).unwrap().failed, 6);
-    assert_eq!(run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap().done, 6);
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE error IS NOT NULL"), 0);
+    assert_eq!(
+        run_pending(
+            &path,
+            &toy(),
+            &opts(2, "a:1"),
+            &AtomicBool::new(false),
+            &LogMonitor
+        )
+        .unwrap()
+        .done,
+        6
+    );
+    assert_eq!(
+        count(&path, "SELECT count(*) FROM jobs WHERE error IS NOT NULL"),
+        0
+    );
 }
 
 #[test]
 fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let slow = Toy { epochs: 40, epoch_sleep: Duration::from_millis(5), ..toy() };
-    let one = RunOptions { max_jobs: Some(1), ..opts(1, "a:1") };
+    let slow = Toy {
+        epochs: 40,
+        epoch_sleep: Duration::from_millis(5),
+        ..toy()
+    };
+    let one = RunOptions {
+        max_jobs: Some(1),
+        ..opts(1, "a:1")
+    };
     let cancel = AtomicBool::new(false);
     std::thread::scope(|s| {
         let h = s.spawn(|| run_pending(&path, &slow, &one, &cancel, &LogMonitor).unwrap());
-        while count(&path, "SELECT count(*) FROM states WHERE kind = 'checkpoint'") < 1 {
+        while count(
+            &path,
+            "SELECT count(*) FROM states WHERE kind = 'checkpoint'",
+        ) < 1
+        {
             std::thread::sleep(Duration::from_millis(2));
         }
         cancel.store(true, Ordering::SeqCst);
         h.join().unwrap();
     });
     let mut db = Db::open(&path).unwrap();
-    let ck: i64 = db.conn().query_row("SELECT checkpoint_id FROM jobs WHERE status = 'interrupted'", [], |r| r.get(0)).unwrap();
+    let ck: i64 = db
+        .conn()
+        .query_row(
+            "SELECT checkpoint_id FROM jobs WHERE status = 'interrupted'",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
     db.damage_state(ck).unwrap();
     db.reclaim(false).unwrap();
-    run_pending(&path, &slow, &opts(2, "a:2"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    run_pending(
+        &path,
+        &slow,
+        &opts(2, "a:2"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     let reference = {
         let d = tempfile::tempdir().unwrap();
         let p = planned(d.path(), &["mono.toml"]);
-        run_pending(&p, &slow, &opts(2, "ref:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+        run_pending(
+            &p,
+            &slow,
+            &opts(2, "ref:1"),
+            &AtomicBool::new(false),
+            &LogMonitor,
+        )
+        .unwrap();
         snapshot(&p)
     };
     assert_eq!(snapshot(&path), reference);
@@ -400,17 +654,41 @@ fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
 fn a_damaged_final_state_fails_the_next_chain_step_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["chain.toml"]);
-    let one = RunOptions { max_jobs: Some(2), ..opts(2, "a:1") };
+    let one = RunOptions {
+        max_jobs: Some(2),
+        ..opts(2, "a:1")
+    };
     run_pending(&path, &toy(), &one, &AtomicBool::new(false), &LogMonitor).unwrap();
     let db = Db::open(&path).unwrap();
-    let first: i64 = db.conn().query_row("SELECT id FROM states WHERE kind = 'final' ORDER BY id LIMIT 1", [], |r| r.get(0)).unwrap();
+    let first: i64 = db
+        .conn()
+        .query_row(
+            "SELECT id FROM states WHERE kind = 'final' ORDER BY id LIMIT 1",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
     db.damage_state(first).unwrap();
-    run_pending(&path, &toy(), &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    run_pending(
+        &path,
+        &toy(),
+        &opts(2, "a:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     let st = Db::open(&path).unwrap().status().unwrap();
     assert_eq!(st.failed.len(), 1, "{:?}", st.failed);
-    assert!(st.failed[0].error.contains("is damaged: sha256 mismatch"), "{}", st.failed[0].error);
+    assert!(
+        st.failed[0].error.contains("is damaged: sha256 mismatch"),
+        "{}",
+        st.failed[0].error
+    );
     // The other chain ran to its end; this one stops at the failed step.
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'"), 6);
+    assert_eq!(
+        count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+        6
+    );
     assert_eq!(st.stuck, 3, "the failed step's successors wait for a retry");
 }
 
@@ -418,33 +696,75 @@ fn a_damaged_final_state_fails_the_next_chain_step_with_a_clear_message() {
 fn a_job_whose_lease_is_taken_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let slow = Toy { epochs: 200, epoch_sleep: Duration::from_millis(5), ..toy() };
-    let one = RunOptions { max_jobs: Some(1), checkpoint_every: None, ..opts(1, "a:1") };
+    let slow = Toy {
+        epochs: 200,
+        epoch_sleep: Duration::from_millis(5),
+        ..toy()
+    };
+    let one = RunOptions {
+        max_jobs: Some(1),
+        checkpoint_every: None,
+        ..opts(1, "a:1")
+    };
     let stats = std::thread::scope(|s| {
-        let h = s.spawn(|| run_pending(&path, &slow, &one, &AtomicBool::new(false), &LogMonitor).unwrap());
+        let h = s.spawn(|| {
+            run_pending(&path, &slow, &one, &AtomicBool::new(false), &LogMonitor).unwrap()
+        });
         while count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'") < 1 {
             std::thread::sleep(Duration::from_millis(2));
         }
         // Another process reclaimed it after an expired lease and now owns it.
-        Db::open(&path).unwrap().conn().execute("UPDATE jobs SET owner = 'thief:9' WHERE status = 'running'", []).unwrap();
+        Db::open(&path)
+            .unwrap()
+            .conn()
+            .execute(
+                "UPDATE jobs SET owner = 'thief:9' WHERE status = 'running'",
+                [],
+            )
+            .unwrap();
         h.join().unwrap()
     });
     assert_eq!(stats.lost, 1);
     assert_eq!(count(&path, "SELECT count(*) FROM results"), 0);
     assert_eq!(count(&path, "SELECT count(*) FROM states"), 0);
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running' AND owner = 'thief:9'"), 1);
+    assert_eq!(
+        count(
+            &path,
+            "SELECT count(*) FROM jobs WHERE status = 'running' AND owner = 'thief:9'"
+        ),
+        1
+    );
 }
 
 #[test]
 fn a_panicking_run_fails_its_job_and_the_others_go_on() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let panicky = Toy { panic_seed: Some(1), ..toy() };
-    let stats = run_pending(&path, &panicky, &opts(2, "a:1"), &AtomicBool::new(false), &LogMonitor).unwrap();
+    let panicky = Toy {
+        panic_seed: Some(1),
+        ..toy()
+    };
+    let stats = run_pending(
+        &path,
+        &panicky,
+        &opts(2, "a:1"),
+        &AtomicBool::new(false),
+        &LogMonitor,
+    )
+    .unwrap();
     assert_eq!((stats.done, stats.failed), (6, 6));
     let st = Db::open(&path).unwrap().status().unwrap();
-    assert!(st.failed[0].error.contains("the run panicked: index out of bounds (toy)"), "{}", st.failed[0].error);
-    assert_eq!(count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
+    assert!(
+        st.failed[0]
+            .error
+            .contains("the run panicked: index out of bounds (toy)"),
+        "{}",
+        st.failed[0].error
+    );
+    assert_eq!(
+        count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'"),
+        0
+    );
 }
 
 /// The `sweep` binary with the real engine: plan, run, status, export, SIGINT and kill -9.
@@ -463,7 +783,12 @@ mod cli {
     }
 
     fn ok(out: Output) -> String {
-        assert!(out.status.success(), "exit {:?}\nstderr: {}", out.status, String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "exit {:?}\nstderr: {}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
         String::from_utf8(out.stdout).unwrap()
     }
 
@@ -494,7 +819,8 @@ mod cli {
         let rows = st
             .query_map([], |r| {
                 let summary: Option<String> = r.get(2)?;
-                let mut v: serde_json::Value = serde_json::from_str(summary.as_deref().unwrap_or("null")).unwrap();
+                let mut v: serde_json::Value =
+                    serde_json::from_str(summary.as_deref().unwrap_or("null")).unwrap();
                 strip_wall_clock(&mut v);
                 drop_leg_event_counts(&mut v, None);
                 let measurement: Option<String> = r.get(3)?;
@@ -519,13 +845,22 @@ mod cli {
     /// ledger adds `events_before` only to the summary's totals). So after a resume the
     /// convergence rows' `events` differ and `series.event_rate` has one negative entry. These
     /// two fields are dropped here; everything else, and the final state, is compared bit for bit.
-    fn drop_leg_event_counts(summary: &mut serde_json::Value, measurement: Option<&mut serde_json::Value>) {
-        if let Some(rows) = summary.get_mut("convergence").and_then(|c| c.as_array_mut()) {
+    fn drop_leg_event_counts(
+        summary: &mut serde_json::Value,
+        measurement: Option<&mut serde_json::Value>,
+    ) {
+        if let Some(rows) = summary
+            .get_mut("convergence")
+            .and_then(|c| c.as_array_mut())
+        {
             for row in rows {
                 row.as_object_mut().map(|o| o.remove("events"));
             }
         }
-        if let Some(series) = measurement.and_then(|m| m.get_mut(2)).and_then(|s| s.as_object_mut()) {
+        if let Some(series) = measurement
+            .and_then(|m| m.get_mut(2))
+            .and_then(|s| s.as_object_mut())
+        {
             series.remove("event_rate");
         }
     }
@@ -564,7 +899,11 @@ mod cli {
                 let i = p.iter().zip(q).position(|(v, w)| v != w).unwrap();
                 first_diff(&p[i], &q[i], &format!("{path}[{i}]"))
             }
-            _ => format!("{path}: {} vs {}", a.to_string().chars().take(200).collect::<String>(), b.to_string().chars().take(200).collect::<String>()),
+            _ => format!(
+                "{path}: {} vs {}",
+                a.to_string().chars().take(200).collect::<String>(),
+                b.to_string().chars().take(200).collect::<String>()
+            ),
         }
     }
 
@@ -575,7 +914,11 @@ mod cli {
             assert_eq!(x.0, y.0, "the same jobs");
             if x.1 != y.1 {
                 let (p, q) = (x.1.as_bytes(), y.1.as_bytes());
-                let i = p.iter().zip(q).position(|(u, v)| u != v).unwrap_or(p.len().min(q.len()));
+                let i = p
+                    .iter()
+                    .zip(q)
+                    .position(|(u, v)| u != v)
+                    .unwrap_or(p.len().min(q.len()));
                 let lo = i.saturating_sub(120);
                 panic!(
                     "job {}: summaries differ at byte {i}:\n  {}\n  {}",
@@ -586,11 +929,23 @@ mod cli {
             }
             if x.2 != y.2 {
                 let parse = |m: &Option<String>| -> serde_json::Value {
-                    m.as_deref().map_or(serde_json::Value::Null, |m| serde_json::from_str(m).unwrap())
+                    m.as_deref().map_or(serde_json::Value::Null, |m| {
+                        serde_json::from_str(m).unwrap()
+                    })
                 };
-                panic!("job {}: measurements differ at {}", x.0, first_diff(&parse(&x.2), &parse(&y.2), "$"));
+                panic!(
+                    "job {}: measurements differ at {}",
+                    x.0,
+                    first_diff(&parse(&x.2), &parse(&y.2), "$")
+                );
             }
-            assert!(x.3 == y.3, "job {}: final states differ ({} and {} bytes)", x.0, x.3.len(), y.3.len());
+            assert!(
+                x.3 == y.3,
+                "job {}: final states differ ({} and {} bytes)",
+                x.0,
+                x.3.len(),
+                y.3.len()
+            );
         }
     }
 
@@ -598,15 +953,24 @@ mod cli {
 
     /// The uninterrupted run every interrupted one is compared with (computed once).
     fn reference() -> &'static Vec<(String, String, Option<String>, Vec<u8>)> {
-        static REF: OnceLock<(tempfile::TempDir, Vec<(String, String, Option<String>, Vec<u8>)>)> = OnceLock::new();
+        static REF: OnceLock<(
+            tempfile::TempDir,
+            Vec<(String, String, Option<String>, Vec<u8>)>,
+        )> = OnceLock::new();
         &REF.get_or_init(|| {
             let dir = tempfile::tempdir().unwrap();
             let db = db_in(dir.path());
             plan(&db, &SWEEPS);
-            ok(sweep().args(["run", "--jobs", "2", "-q", "--db"]).arg(&db).output().unwrap());
+            ok(sweep()
+                .args(["run", "--jobs", "2", "-q", "--db"])
+                .arg(&db)
+                .output()
+                .unwrap());
             let snap = snapshot(&db);
             assert_eq!(snap.len(), 7);
-            assert!(snap.iter().all(|(_, s, _, b)| s.starts_with("done") && !b.is_empty()));
+            assert!(snap
+                .iter()
+                .all(|(_, s, _, b)| s.starts_with("done") && !b.is_empty()));
             (dir, snap)
         })
         .1
@@ -616,7 +980,15 @@ mod cli {
     /// checkpoint: the middle of a sweep.
     fn start_and_wait_for_the_middle(db: &Path) -> std::process::Child {
         let child = sweep()
-            .args(["run", "--jobs", "2", "--checkpoint-every", "0.05", "-q", "--db"])
+            .args([
+                "run",
+                "--jobs",
+                "2",
+                "--checkpoint-every",
+                "0.05",
+                "-q",
+                "--db",
+            ])
             .arg(db)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -625,7 +997,10 @@ mod cli {
         let deadline = Instant::now() + Duration::from_secs(300);
         loop {
             let done = count(db, "SELECT count(*) FROM jobs WHERE status = 'done'");
-            let ckpt = count(db, "SELECT count(*) FROM jobs WHERE status = 'running' AND checkpoint_id IS NOT NULL");
+            let ckpt = count(
+                db,
+                "SELECT count(*) FROM jobs WHERE status = 'running' AND checkpoint_id IS NOT NULL",
+            );
             if done >= 1 && ckpt >= 1 {
                 return child;
             }
@@ -642,15 +1017,30 @@ mod cli {
         let mut child = start_and_wait_for_the_middle(&db);
         child.kill().unwrap();
         child.wait().unwrap();
-        let done_before: Vec<String> = snapshot(&db).into_iter().filter(|r| r.1.starts_with("done")).map(|r| r.0).collect();
+        let done_before: Vec<String> = snapshot(&db)
+            .into_iter()
+            .filter(|r| r.1.starts_with("done"))
+            .map(|r| r.0)
+            .collect();
         assert!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'") >= 1);
-        let out = sweep().args(["resume", "--jobs", "2", "--db"]).arg(&db).output().unwrap();
+        let out = sweep()
+            .args(["resume", "--jobs", "2", "--db"])
+            .arg(&db)
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr).to_string();
         ok(out);
         assert!(stderr.contains("jobs of dead owners"), "{stderr}");
         assert_same(&snapshot(&db), reference());
         for key in done_before {
-            assert_eq!(count(&db, &format!("SELECT attempts FROM jobs WHERE job_key = '{key}'")), 1, "{key} ran twice");
+            assert_eq!(
+                count(
+                    &db,
+                    &format!("SELECT attempts FROM jobs WHERE job_key = '{key}'")
+                ),
+                1,
+                "{key} ran twice"
+            );
         }
         // A job resumed from its checkpoint: a second attempt with the same result.
         assert!(count(&db, "SELECT count(*) FROM jobs WHERE attempts = 2") >= 1);
@@ -662,17 +1052,31 @@ mod cli {
         let db = db_in(dir.path());
         plan(&db, &SWEEPS);
         let mut child = start_and_wait_for_the_middle(&db);
-        let sent = Command::new("kill").arg("-INT").arg(child.id().to_string()).status().unwrap();
+        let sent = Command::new("kill")
+            .arg("-INT")
+            .arg(child.id().to_string())
+            .status()
+            .unwrap();
         assert!(sent.success());
         let status = child.wait().unwrap();
         assert_eq!(status.code(), Some(130));
-        assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
-        let interrupted = count(&db, "SELECT count(*) FROM jobs WHERE status = 'interrupted' AND checkpoint_id IS NOT NULL");
+        assert_eq!(
+            count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"),
+            0
+        );
+        let interrupted = count(
+            &db,
+            "SELECT count(*) FROM jobs WHERE status = 'interrupted' AND checkpoint_id IS NOT NULL",
+        );
         assert!(interrupted >= 1);
         // `sweep run` leaves interrupted jobs alone; `sweep resume` continues them.
         let st = ok(sweep().args(["status", "--db"]).arg(&db).output().unwrap());
         assert!(st.contains(&format!("{interrupted} interrupted")), "{st}");
-        ok(sweep().args(["resume", "--jobs", "2", "-q", "--db"]).arg(&db).output().unwrap());
+        ok(sweep()
+            .args(["resume", "--jobs", "2", "-q", "--db"])
+            .arg(&db)
+            .output()
+            .unwrap());
         assert_same(&snapshot(&db), reference());
     }
 
@@ -680,8 +1084,17 @@ mod cli {
     fn plan_dry_run_prints_the_table_and_writes_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let db = db_in(dir.path());
-        let out = ok(sweep().args(["plan", "--dry-run", "--db"]).arg(&db).arg(data("chain.toml")).output().unwrap());
-        assert_eq!(out.lines().filter(|l| !l.starts_with('#')).count(), 11, "header and 10 jobs:\n{out}");
+        let out = ok(sweep()
+            .args(["plan", "--dry-run", "--db"])
+            .arg(&db)
+            .arg(data("chain.toml"))
+            .output()
+            .unwrap());
+        assert_eq!(
+            out.lines().filter(|l| !l.starts_with('#')).count(),
+            11,
+            "header and 10 jobs:\n{out}"
+        );
         assert!(!db.exists());
     }
 
@@ -689,24 +1102,58 @@ mod cli {
     fn run_then_status_and_export() {
         let dir = tempfile::tempdir().unwrap();
         let db = db_in(dir.path());
-        let out = sweep().args(["run", "--jobs", "2", "--db"]).arg(&db).arg(data("tiny.toml")).output().unwrap();
+        let out = sweep()
+            .args(["run", "--jobs", "2", "--db"])
+            .arg(&db)
+            .arg(data("tiny.toml"))
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr).to_string();
         let table = ok(out);
-        assert!(stderr.contains("4 jobs, 4 new, 0 already planned"), "{stderr}");
-        assert_eq!(table.lines().count(), 5, "the points table ends the run:\n{table}");
+        assert!(
+            stderr.contains("4 jobs, 4 new, 0 already planned"),
+            "{stderr}"
+        );
+        assert_eq!(
+            table.lines().count(),
+            5,
+            "the points table ends the run:\n{table}"
+        );
         // Re-planning adds nothing; a second run has nothing to do.
-        let out = sweep().args(["plan", "--db"]).arg(&db).arg(data("tiny.toml")).output().unwrap();
+        let out = sweep()
+            .args(["plan", "--db"])
+            .arg(&db)
+            .arg(data("tiny.toml"))
+            .output()
+            .unwrap();
         assert!(String::from_utf8_lossy(&out.stderr).contains("0 new, 4 already planned"));
         let status = ok(sweep().args(["status", "--db"]).arg(&db).output().unwrap());
         assert!(status.starts_with("jobs: 4 done"), "{status}");
-        let csv = ok(sweep().args(["export", "--format", "csv", "--db"]).arg(&db).output().unwrap());
+        let csv = ok(sweep()
+            .args(["export", "--format", "csv", "--db"])
+            .arg(&db)
+            .output()
+            .unwrap());
         let mut lines = csv.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        for col in ["R", "F_r", "K", "chi", "phi", "phi_err", "phi_abs", "rolls", "r11", "n", "seed"] {
+        for col in [
+            "R", "F_r", "K", "chi", "phi", "phi_err", "phi_abs", "rolls", "r11", "n", "seed",
+        ] {
             assert!(header.contains(&col), "no `{col}` in {header:?}");
         }
         assert_eq!(lines.count(), 4);
-        let json = ok(sweep().args(["export", "--format", "json", "--what", "phase-diagram", "--db"]).arg(&db).output().unwrap());
+        let json = ok(sweep()
+            .args([
+                "export",
+                "--format",
+                "json",
+                "--what",
+                "phase-diagram",
+                "--db",
+            ])
+            .arg(&db)
+            .output()
+            .unwrap());
         let rows: Vec<serde_json::Value> = serde_json::from_str(&json).unwrap();
         assert_eq!(rows.len(), 2, "two R values, two seeds each");
         assert_eq!(rows[0]["runs"], 2);
@@ -720,26 +1167,51 @@ mod cli {
         let missing = dir.path().join("missing.db");
         let bad_toml = data("bad/syntax.toml");
         let cases: Vec<(Vec<&std::ffi::OsStr>, String)> = vec![
-            (vec!["status".as_ref(), "--db".as_ref(), missing.as_os_str()], format!("database `{}` does not exist", missing.display())),
-            (vec!["run".as_ref(), "--db".as_ref(), missing.as_os_str()], "does not exist".into()),
-            (vec!["resume".as_ref(), "--db".as_ref(), missing.as_os_str()], "does not exist".into()),
-            (vec!["export".as_ref(), "--db".as_ref(), missing.as_os_str()], "does not exist".into()),
-            (vec!["plan".as_ref(), "--dry-run".as_ref(), bad_toml.as_os_str()], "line 5, column".into()),
+            (
+                vec!["status".as_ref(), "--db".as_ref(), missing.as_os_str()],
+                format!("database `{}` does not exist", missing.display()),
+            ),
+            (
+                vec!["run".as_ref(), "--db".as_ref(), missing.as_os_str()],
+                "does not exist".into(),
+            ),
+            (
+                vec!["resume".as_ref(), "--db".as_ref(), missing.as_os_str()],
+                "does not exist".into(),
+            ),
+            (
+                vec!["export".as_ref(), "--db".as_ref(), missing.as_os_str()],
+                "does not exist".into(),
+            ),
+            (
+                vec!["plan".as_ref(), "--dry-run".as_ref(), bad_toml.as_os_str()],
+                "line 5, column".into(),
+            ),
         ];
         for (args, expected) in cases {
             let out = sweep().args(&args).output().unwrap();
             let stderr = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
-            assert!(stderr.contains(&expected), "{args:?}:\n  stderr: {stderr}\n  expected: {expected}");
+            assert!(
+                stderr.contains(&expected),
+                "{args:?}:\n  stderr: {stderr}\n  expected: {expected}"
+            );
         }
         assert!(!missing.exists(), "no command created the missing database");
         // A database from a newer sweep.
         let newer = dir.path().join("newer.db");
         let conn = rusqlite::Connection::open(&newer).unwrap();
-        conn.pragma_update(None, "user_version", sweep::db::schema::VERSION + 1).unwrap();
+        conn.pragma_update(None, "user_version", sweep::db::schema::VERSION + 1)
+            .unwrap();
         drop(conn);
-        let out = sweep().args(["status", "--db"]).arg(&newer).output().unwrap();
+        let out = sweep()
+            .args(["status", "--db"])
+            .arg(&newer)
+            .output()
+            .unwrap();
         assert_eq!(out.status.code(), Some(1));
-        assert!(String::from_utf8_lossy(&out.stderr).contains("newer than this `sweep` understands"));
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("newer than this `sweep` understands")
+        );
     }
 }

@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use sweep::plan::{self, plan_file, plan_text, Plan};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn plan(name: &str) -> Plan {
@@ -18,10 +20,21 @@ fn plan(name: &str) -> Plan {
 fn check_bad(name: &str) {
     let path = data(&format!("bad/{name}"));
     let text = std::fs::read_to_string(&path).unwrap();
-    let expected = text.lines().next().unwrap().strip_prefix("# expect: ").expect("first line `# expect: ...`");
+    let expected = text
+        .lines()
+        .next()
+        .unwrap()
+        .strip_prefix("# expect: ")
+        .expect("first line `# expect: ...`");
     let err = plan_text(&text, &path).expect_err(name).to_string();
-    assert!(err.contains(expected), "{name}:\n  error:    {err}\n  expected: {expected}");
-    assert!(err.contains(&format!("`{}`", path.display())), "{name}: the error names the file: {err}");
+    assert!(
+        err.contains(expected),
+        "{name}:\n  error:    {err}\n  expected: {expected}"
+    );
+    assert!(
+        err.contains(&format!("`{}`", path.display())),
+        "{name}: the error names the file: {err}"
+    );
 }
 
 #[test]
@@ -46,7 +59,13 @@ fn grid_is_the_product_of_its_axes_and_seeds() {
     let seeds: Vec<u64> = p.jobs.iter().map(|j| j.seed).collect();
     assert_eq!(&seeds[..4], &[1, 2, 1, 2]);
     // The log range 0.1 .. 10 in 3 steps is 0.1, 1, 10 (ends exact).
-    let frs: Vec<f64> = p.jobs.iter().step_by(4).take(3).map(|j| j.requested.froude.unwrap()).collect();
+    let frs: Vec<f64> = p
+        .jobs
+        .iter()
+        .step_by(4)
+        .take(3)
+        .map(|j| j.requested.froude.unwrap())
+        .collect();
     assert_eq!(frs[0], 0.1);
     assert!((frs[1] - 1.0).abs() < 1e-12);
     assert_eq!(frs[2], 10.0);
@@ -63,7 +82,10 @@ fn dimensionless_numbers_become_physical_parameters() {
         let nl = n / 40.0;
         assert_eq!(j.numbers.n_layers, nl);
         assert!((j.numbers.knudsen - 2.0 / (PI.sqrt() * nl)).abs() < 1e-12);
-        assert!((j.numbers.knudsen - 0.1).abs() < 1e-3, "rounding N moves K by < 1e-3");
+        assert!(
+            (j.numbers.knudsen - 0.1).abs() < 1e-3,
+            "rounding N moves K by < 1e-3"
+        );
         // F_r moves g at fixed L_z, A, omega: F_r = 2 g L_z / (A omega)^2.
         let fr = j.requested.froude.unwrap();
         assert!((2.0 * s.gravity * 40.0 / (0.5f64 * 20.0).powi(2) - fr).abs() < 1e-12 * fr);
@@ -88,7 +110,8 @@ fn mixtures_round_n2_and_record_r_eff() {
         assert_eq!(j.scene.restitution.r11, 0.96);
         let chi = j.numbers.chi;
         let r12 = (0.96 + 0.9992) / 2.0;
-        let r_eff = (1.0 - chi) * (1.0 - chi) * 0.96 + 2.0 * chi * (1.0 - chi) * r12 + chi * chi * 0.9992;
+        let r_eff =
+            (1.0 - chi) * (1.0 - chi) * 0.96 + 2.0 * chi * (1.0 - chi) * r12 + chi * chi * 0.9992;
         assert!((j.numbers.r_eff - r_eff).abs() < 1e-12);
         let nl = 100.0 / 30.0;
         assert!((j.numbers.big_r_eff - PI * (1.0 - r_eff) * nl * nl).abs() < 1e-9);
@@ -98,7 +121,9 @@ fn mixtures_round_n2_and_record_r_eff() {
 
 #[test]
 fn realised_chi_differs_from_requested_when_n2_rounds() {
-    let text = std::fs::read_to_string(data("mixture.toml")).unwrap().replace("[0.0, 0.12, 0.5]", "[0.333]");
+    let text = std::fs::read_to_string(data("mixture.toml"))
+        .unwrap()
+        .replace("[0.0, 0.12, 0.5]", "[0.333]");
     let p = plan_text(&text, &data("mixture.toml")).unwrap();
     assert_eq!(p.jobs[0].requested.chi, Some(0.333));
     assert_eq!(p.jobs[0].numbers.chi, 0.33);
@@ -111,7 +136,11 @@ fn chains_go_down_and_back_up_and_link_each_step() {
     assert_eq!(p.chains.len(), 2);
     assert_eq!(p.jobs.len(), 10);
     for c in &p.chains {
-        let rs: Vec<f64> = c.jobs.iter().map(|&i| p.jobs[i].scene.restitution.r11).collect();
+        let rs: Vec<f64> = c
+            .jobs
+            .iter()
+            .map(|&i| p.jobs[i].scene.restitution.r11)
+            .collect();
         assert_eq!(rs, vec![0.99, 0.95, 0.9, 0.95, 0.99]);
         assert_eq!(p.jobs[c.jobs[0]].prev, None);
         for w in c.jobs.windows(2) {
@@ -125,10 +154,12 @@ fn chains_go_down_and_back_up_and_link_each_step() {
 
 #[test]
 fn chains_in_chi_keep_n() {
-    let text = std::fs::read_to_string(data("mixture.toml")).unwrap().replace(
-        "[grid]\nchi = [0.0, 0.12, 0.5]",
-        "[chain]\nparameter = \"chi\"\nvalues = [0.0, 0.25, 0.5]\nboth_directions = true",
-    );
+    let text = std::fs::read_to_string(data("mixture.toml"))
+        .unwrap()
+        .replace(
+            "[grid]\nchi = [0.0, 0.12, 0.5]",
+            "[chain]\nparameter = \"chi\"\nvalues = [0.0, 0.25, 0.5]\nboth_directions = true",
+        );
     let p = plan_text(&text, &data("mixture.toml")).unwrap();
     assert_eq!(p.jobs.len(), 5);
     let n2: Vec<usize> = p.jobs.iter().map(|j| j.scene.species[1].count).collect();
@@ -137,9 +168,16 @@ fn chains_in_chi_keep_n() {
 
 #[test]
 fn chain_parameter_may_not_also_be_on_the_grid() {
-    let text = std::fs::read_to_string(data("chain.toml")).unwrap().replace("F_r = [0.5, 2.0]", "R = [1.0]");
-    let err = plan_text(&text, &data("chain.toml")).unwrap_err().to_string();
-    assert!(err.contains("`chain.parameter` = \"r\"") && err.contains("`grid.R` also moves `r11`"), "{err}");
+    let text = std::fs::read_to_string(data("chain.toml"))
+        .unwrap()
+        .replace("F_r = [0.5, 2.0]", "R = [1.0]");
+    let err = plan_text(&text, &data("chain.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("`chain.parameter` = \"r\"") && err.contains("`grid.R` also moves `r11`"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -150,11 +188,19 @@ fn identities_are_stable_and_ignore_the_name() {
     let kb: Vec<&str> = b.jobs.iter().map(|j| j.key.as_str()).collect();
     assert_eq!(ka, kb);
     let text = std::fs::read_to_string(data("mono.toml")).unwrap();
-    let renamed = plan_text(&text.replace("name = \"mono\"", "name = \"other\""), &data("mono.toml")).unwrap();
+    let renamed = plan_text(
+        &text.replace("name = \"mono\"", "name = \"other\""),
+        &data("mono.toml"),
+    )
+    .unwrap();
     assert_eq!(renamed.jobs[0].key, a.jobs[0].key);
     assert_ne!(renamed.content_hash, a.content_hash);
     // Observables are part of the identity.
-    let other_obs = plan_text(&text.replace("rolls = true", "rolls = false"), &data("mono.toml")).unwrap();
+    let other_obs = plan_text(
+        &text.replace("rolls = true", "rolls = false"),
+        &data("mono.toml"),
+    )
+    .unwrap();
     assert_ne!(other_obs.jobs[0].key, a.jobs[0].key);
 }
 
@@ -166,17 +212,25 @@ fn variants_change_boundaries_and_observables() {
     );
     let p = plan_text(&text, &data("mono.toml")).unwrap();
     assert_eq!(p.jobs.len(), 24);
-    assert_eq!(p.jobs[0].scene.box_.lateral, sweep::engine::Lateral::Periodic);
+    assert_eq!(
+        p.jobs[0].scene.box_.lateral,
+        sweep::engine::Lateral::Periodic
+    );
     assert_eq!(p.jobs[12].scene.observe.as_ref().unwrap().grid, [10, 10]);
     // A variant's unknown key is refused.
     let bad = text.replace("lateral = \"periodic\"", "laterl = \"periodic\"");
     let err = plan_text(&bad, &data("mono.toml")).unwrap_err().to_string();
-    assert!(err.contains("`grid.variants`") && err.contains("laterl"), "{err}");
+    assert!(
+        err.contains("`grid.variants`") && err.contains("laterl"),
+        "{err}"
+    );
 }
 
 #[test]
 fn replicas_count_up_from_the_scene_seed() {
-    let text = std::fs::read_to_string(data("mono.toml")).unwrap().replace("seeds = [1, 2]", "replicas = 3");
+    let text = std::fs::read_to_string(data("mono.toml"))
+        .unwrap()
+        .replace("seeds = [1, 2]", "replicas = 3");
     let text = text.replace("[run]", "[init]\nseed = 7\n\n[run]");
     let p = plan_text(&text, &data("mono.toml")).unwrap();
     let seeds: Vec<u64> = p.jobs.iter().take(3).map(|j| j.seed).collect();

@@ -61,7 +61,9 @@ pub fn run(args: ExportArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         Format::Json => to_json(&table),
     };
     match &args.out {
-        Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write `{}`", p.display()))?,
+        Some(p) => {
+            std::fs::write(p, text).with_context(|| format!("cannot write `{}`", p.display()))?
+        }
         None => {
             let mut out = std::io::stdout().lock();
             if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
@@ -82,7 +84,9 @@ fn csv_field(v: &Value) -> String {
         Value::Null => String::new(),
         Value::Integer(i) => i.to_string(),
         Value::Real(x) => format!("{x:?}"),
-        Value::Text(s) if s.contains([',', '"', '\n', '\r']) => format!("\"{}\"", s.replace('"', "\"\"")),
+        Value::Text(s) if s.contains([',', '"', '\n', '\r']) => {
+            format!("\"{}\"", s.replace('"', "\"\""))
+        }
         Value::Text(s) => s.clone(),
         Value::Blob(b) => format!("<{} bytes>", b.len()),
     }
@@ -113,7 +117,8 @@ pub fn to_json(t: &Table) -> String {
                     let j = match v {
                         Value::Null => serde_json::Value::Null,
                         Value::Integer(i) => (*i).into(),
-                        Value::Real(x) => serde_json::Number::from_f64(*x).map_or(serde_json::Value::Null, Into::into),
+                        Value::Real(x) => serde_json::Number::from_f64(*x)
+                            .map_or(serde_json::Value::Null, Into::into),
                         Value::Text(s) => s.clone().into(),
                         Value::Blob(b) => format!("<{} bytes>", b.len()).into(),
                     };

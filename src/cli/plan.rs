@@ -27,10 +27,20 @@ pub struct PlanArgs {
 
 pub fn run(args: PlanArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     // Plan everything first: one bad file means nothing is written.
-    let plans: Vec<Plan> = args.files.iter().map(|f| plan_file(f)).collect::<Result<_, _>>()?;
+    let plans: Vec<Plan> = args
+        .files
+        .iter()
+        .map(|f| plan_file(f))
+        .collect::<Result<_, _>>()?;
     if args.dry_run {
         for p in &plans {
-            println!("# sweep `{}` (`{}`): {} jobs, {} chains", p.name, p.path.display(), p.jobs.len(), p.chains.len());
+            println!(
+                "# sweep `{}` (`{}`): {} jobs, {} chains",
+                p.name,
+                p.path.display(),
+                p.jobs.len(),
+                p.chains.len()
+            );
             print!("{}", p.table());
         }
         return Ok(ExitCode::SUCCESS);
@@ -55,7 +65,11 @@ pub fn record(db: &mut Db, plan: &Plan, quiet: bool) -> anyhow::Result<()> {
         plan.jobs.len(),
         rep.new_jobs,
         rep.existing_jobs,
-        if rep.new_sweep { "" } else { " (file unchanged)" }
+        if rep.new_sweep {
+            ""
+        } else {
+            " (file unchanged)"
+        }
     );
     Ok(())
 }

@@ -33,6 +33,9 @@ pub fn run(args: ResumeArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
         if args.exec.retry_failed { format!(", {} failed", rep.failed) } else { String::new() }
     );
     }
-    let exec = super::run::ExecArgs { retry_failed: false, ..args.exec };
+    let exec = super::run::ExecArgs {
+        retry_failed: false,
+        ..args.exec
+    };
     super::run::execute(&args.db, &exec, verbose, quiet)
 }

@@ -67,10 +67,14 @@ impl ExecArgs {
     pub fn options(&self, busy: Duration) -> RunOptions {
         let lease = Duration::from_secs_f64(self.lease.max(1.0));
         RunOptions {
-            jobs: self.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1),
+            jobs: self
+                .jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+                .max(1),
             lease,
             heartbeat: lease / 6,
-            checkpoint_every: (self.checkpoint_every > 0.0).then(|| Duration::from_secs_f64(self.checkpoint_every)),
+            checkpoint_every: (self.checkpoint_every > 0.0)
+                .then(|| Duration::from_secs_f64(self.checkpoint_every)),
             busy_timeout: busy,
             max_jobs: self.max_jobs,
             ..RunOptions::default()
@@ -122,7 +126,12 @@ pub fn run(args: RunArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode
 }
 
 /// Runs the pending jobs with the engine, bars and signal handling; shared with `resume`.
-pub fn execute(db: &DbArgs, exec: &ExecArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
+pub fn execute(
+    db: &DbArgs,
+    exec: &ExecArgs,
+    verbose: bool,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
     let mut handle = db.open()?;
     if exec.retry_failed {
         let n = handle.reclaim(true)?.failed;
@@ -134,7 +143,11 @@ pub fn execute(db: &DbArgs, exec: &ExecArgs, verbose: bool, quiet: bool) -> anyh
     let cancel = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         // A second signal exits at once; the jobs then stay `running` until `sweep resume`.
-        signal_hook::flag::register_conditional_shutdown(sig, EXIT_INTERRUPTED as i32, Arc::clone(&cancel))?;
+        signal_hook::flag::register_conditional_shutdown(
+            sig,
+            EXIT_INTERRUPTED as i32,
+            Arc::clone(&cancel),
+        )?;
         signal_hook::flag::register(sig, Arc::clone(&cancel))?;
     }
     let opts = exec.options(db.busy());
@@ -160,7 +173,10 @@ fn report(stats: &RunStats) {
         parts.push(format!("{} failed (see `sweep status`)", stats.failed));
     }
     if stats.interrupted > 0 {
-        parts.push(format!("{} interrupted (continue with `sweep resume`)", stats.interrupted));
+        parts.push(format!(
+            "{} interrupted (continue with `sweep resume`)",
+            stats.interrupted
+        ));
     }
     if stats.lost > 0 {
         parts.push(format!("{} taken over by another process", stats.lost));
@@ -186,12 +202,18 @@ impl Bars {
         let multi = MultiProgress::with_draw_target(target);
         let overall = multi.add(ProgressBar::new(0));
         overall.set_style(
-            ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} jobs, {elapsed} elapsed, ETA {eta}")
-                .expect("a valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{prefix:>8} [{bar:30}] {pos}/{len} jobs, {elapsed} elapsed, ETA {eta}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
         );
         overall.set_prefix("sweep");
-        Bars { multi, overall, running: Mutex::new(Default::default()) }
+        Bars {
+            multi,
+            overall,
+            running: Mutex::new(Default::default()),
+        }
     }
 
     pub fn finish(&self) {
@@ -207,7 +229,9 @@ impl Monitor for Bars {
     fn started(&self, job: &Claimed, start: &str) {
         let pb = self.multi.add(ProgressBar::new(1000));
         pb.set_style(
-            ProgressStyle::with_template("{prefix:>8} [{bar:20}] {msg}").expect("a valid template").progress_chars("=> "),
+            ProgressStyle::with_template("{prefix:>8} [{bar:20}] {msg}")
+                .expect("a valid template")
+                .progress_chars("=> "),
         );
         pb.set_prefix(orchestrate::short(&job.key).to_string());
         pb.set_message(format!("{} ({start})", job.label));
@@ -217,7 +241,10 @@ impl Monitor for Bars {
     fn progress(&self, job_id: i64, p: &Progress) {
         if let Some(pb) = self.running.lock().unwrap().get(&job_id) {
             pb.set_position((p.t / p.t_end.max(1e-300) * 1000.0).clamp(0.0, 1000.0) as u64);
-            pb.set_message(format!("t = {:.1} / {:.1}, {:.3e} events/s", p.t, p.t_end, p.events_per_s));
+            pb.set_message(format!(
+                "t = {:.1} / {:.1}, {:.3e} events/s",
+                p.t, p.t_end, p.events_per_s
+            ));
         }
     }
 

@@ -28,15 +28,35 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
     let st = db.status()?;
     let mut out = String::new();
     let counts: Vec<String> = st.counts.iter().map(|(s, n)| format!("{n} {s}")).collect();
-    let _ = writeln!(out, "jobs: {}", if counts.is_empty() { "none".into() } else { counts.join(", ") });
+    let _ = writeln!(
+        out,
+        "jobs: {}",
+        if counts.is_empty() {
+            "none".into()
+        } else {
+            counts.join(", ")
+        }
+    );
     if st.blocked > 0 {
-        let _ = writeln!(out, "  {} waiting for the previous step of their chain", st.blocked);
+        let _ = writeln!(
+            out,
+            "  {} waiting for the previous step of their chain",
+            st.blocked
+        );
     }
     if st.stuck > 0 {
-        let _ = writeln!(out, "  {} behind a failed chain step (run with --retry-failed)", st.stuck);
+        let _ = writeln!(
+            out,
+            "  {} behind a failed chain step (run with --retry-failed)",
+            st.stuck
+        );
     }
     let _ = writeln!(out, "\nsweeps:");
-    let _ = writeln!(out, "{:>4}  {:<20} {:>6} {:>8} {:>8} {:>6} {:>7} {:>12}  path", "id", "name", "jobs", "pending", "running", "done", "failed", "interrupted");
+    let _ = writeln!(
+        out,
+        "{:>4}  {:<20} {:>6} {:>8} {:>8} {:>6} {:>7} {:>12}  path",
+        "id", "name", "jobs", "pending", "running", "done", "failed", "interrupted"
+    );
     for s in &st.sweeps {
         let _ = writeln!(
             out,
@@ -56,7 +76,11 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
                 r.owner,
                 r.progress_t.map_or("-".into(), |t| format!("{t:.1}")),
                 r.t_end,
-                r.lease_left_s.map_or("-".into(), |l| if l >= 0.0 { format!("{l:.0} s left") } else { format!("expired {:.0} s ago", -l) }),
+                r.lease_left_s.map_or("-".into(), |l| if l >= 0.0 {
+                    format!("{l:.0} s left")
+                } else {
+                    format!("expired {:.0} s ago", -l)
+                }),
                 r.attempts
             );
         }
@@ -64,7 +88,15 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
     if !st.failed.is_empty() {
         let _ = writeln!(out, "\nfailed:");
         for f in &st.failed {
-            let _ = writeln!(out, "{:>6}  {}  {}  attempts {}\n        {}", f.id, &f.key[..8], f.label, f.attempts, f.error);
+            let _ = writeln!(
+                out,
+                "{:>6}  {}  {}  attempts {}\n        {}",
+                f.id,
+                &f.key[..8],
+                f.label,
+                f.attempts,
+                f.error
+            );
         }
     }
     print!("{out}");
@@ -75,7 +107,11 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
 pub fn points_table(db: &Db, sweep: &str) -> anyhow::Result<String> {
     let rows = db.points(sweep)?;
     let mut out = String::new();
-    let _ = writeln!(out, "{:>5} {:>6} {:>8} {:<11} {:>7} {:>9} {:>9} {:>9} {:>6}  point", "#", "job", "key", "status", "chain", "Phi", "+-", "|Phi|", "rolls");
+    let _ = writeln!(
+        out,
+        "{:>5} {:>6} {:>8} {:<11} {:>7} {:>9} {:>9} {:>9} {:>6}  point",
+        "#", "job", "key", "status", "chain", "Phi", "+-", "|Phi|", "rolls"
+    );
     for r in rows {
         let f = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:+.4}"));
         let _ = writeln!(

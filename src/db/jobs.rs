@@ -47,9 +47,15 @@ pub struct Claimed {
 pub enum StartBlob {
     Fresh,
     /// The previous chain step's final state; `relabel` is the new N_2 when chi changed.
-    FromState { state: Vec<u8>, relabel: Option<usize> },
+    FromState {
+        state: Vec<u8>,
+        relabel: Option<usize>,
+    },
     /// The job's own latest checkpoint.
-    Resume { checkpoint: Vec<u8>, state_id: i64 },
+    Resume {
+        checkpoint: Vec<u8>,
+        state_id: i64,
+    },
 }
 
 /// A finished run, ready to be written in one transaction.
@@ -122,7 +128,8 @@ fn job_values(job: &PlannedJob, chain_id: Option<i64>, prev_id: Option<i64>) -> 
         text(&job.key),
         Value::Integer(job.seed as i64),
         chain_id.map_or(Value::Null, Value::Integer),
-        job.chain.map_or(Value::Null, |(_, p)| Value::Integer(p as i64)),
+        job.chain
+            .map_or(Value::Null, |(_, p)| Value::Integer(p as i64)),
         prev_id.map_or(Value::Null, Value::Integer),
         Value::Integer((n1 + n2) as i64),
         Value::Integer(n1 as i64),
@@ -189,7 +196,10 @@ impl Db {
         let path = self.path.clone();
         let busy = self.busy;
         let e = |e| DbError::classify(&path, e, busy);
-        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)
+            .map_err(e)?;
         let existing: Option<i64> = tx
             .query_row(
                 "SELECT id FROM sweeps WHERE path = ?1 AND content_hash = ?2",
@@ -223,11 +233,18 @@ impl Db {
                 params![c.key, c.parameter, c.jobs.len() as i64],
             )
             .map_err(e)?;
-            let id: i64 =
-                tx.query_row("SELECT id FROM chains WHERE chain_key = ?1", [&c.key], |r| r.get(0)).map_err(e)?;
+            let id: i64 = tx
+                .query_row(
+                    "SELECT id FROM chains WHERE chain_key = ?1",
+                    [&c.key],
+                    |r| r.get(0),
+                )
+                .map_err(e)?;
             chain_ids.push(id);
         }
-        let placeholders: Vec<String> = (1..=JOB_COLUMNS.split(',').count()).map(|i| format!("?{i}")).collect();
+        let placeholders: Vec<String> = (1..=JOB_COLUMNS.split(',').count())
+            .map(|i| format!("?{i}"))
+            .collect();
         let insert = format!(
             "INSERT INTO jobs ({JOB_COLUMNS}) VALUES ({}) ON CONFLICT (job_key) DO NOTHING",
             placeholders.join(", ")
@@ -239,9 +256,14 @@ impl Db {
             for (point, job) in plan.jobs.iter().enumerate() {
                 let chain_id = job.chain.map(|(c, _)| chain_ids[c]);
                 let prev_id = job.prev.map(|p| ids[p]);
-                let added = st.execute(params_from_iter(job_values(job, chain_id, prev_id))).map_err(e)?;
-                let id: i64 =
-                    tx.query_row("SELECT id FROM jobs WHERE job_key = ?1", [&job.key], |r| r.get(0)).map_err(e)?;
+                let added = st
+                    .execute(params_from_iter(job_values(job, chain_id, prev_id)))
+                    .map_err(e)?;
+                let id: i64 = tx
+                    .query_row("SELECT id FROM jobs WHERE job_key = ?1", [&job.key], |r| {
+                        r.get(0)
+                    })
+                    .map_err(e)?;
                 if added == 1 {
                     new_jobs += 1;
                 } else {
@@ -256,7 +278,12 @@ impl Db {
             }
         }
         tx.commit().map_err(e)?;
-        Ok(InsertReport { sweep_id, new_sweep, new_jobs, existing_jobs })
+        Ok(InsertReport {
+            sweep_id,
+            new_sweep,
+            new_jobs,
+            existing_jobs,
+        })
     }
 
     /// Claims the next runnable job for `owner`: pending, and in a chain only once its
@@ -266,7 +293,10 @@ impl Db {
         let busy = self.busy;
         let e = |e| DbError::classify(&path, e, busy);
         let t = now();
-        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)
+            .map_err(e)?;
         let row = tx
             .query_row(
                 &format!(
@@ -297,7 +327,9 @@ impl Db {
             .optional()
             .map_err(e)?;
         tx.commit().map_err(e)?;
-        let Some((id, key, seed, config, checkpoint_id, prev_job_id, n2, attempts, t_end, label)) = row else {
+        let Some((id, key, seed, config, checkpoint_id, prev_job_id, n2, attempts, t_end, label)) =
+            row
+        else {
             return Ok(None);
         };
         let scene: SceneFile = serde_json::from_str(&config).map_err(|err| DbError::NotSweep {
@@ -322,17 +354,25 @@ impl Db {
     /// fresh. A damaged checkpoint is an error the caller may recover from with `drop_checkpoint`.
     pub fn start_of(&self, job: &Claimed) -> Result<StartBlob, DbError> {
         if let Some(state_id) = job.checkpoint_id {
-            return Ok(StartBlob::Resume { checkpoint: self.get_state(state_id)?, state_id });
+            return Ok(StartBlob::Resume {
+                checkpoint: self.get_state(state_id)?,
+                state_id,
+            });
         }
         if let Some(prev) = job.prev_job_id {
             let e = |e| self.err(e);
-            let prev_n2: i64 = self.conn.query_row("SELECT n2 FROM jobs WHERE id = ?1", [prev], |r| r.get(0)).map_err(e)?;
-            let state_id = self.final_state_id(prev)?.ok_or_else(|| DbError::StateDamaged {
-                state: -1,
-                kind: "final".into(),
-                job: format!("{prev}"),
-                why: "the previous chain step is done but has no final state".into(),
-            })?;
+            let prev_n2: i64 = self
+                .conn
+                .query_row("SELECT n2 FROM jobs WHERE id = ?1", [prev], |r| r.get(0))
+                .map_err(e)?;
+            let state_id = self
+                .final_state_id(prev)?
+                .ok_or_else(|| DbError::StateDamaged {
+                    state: -1,
+                    kind: "final".into(),
+                    job: format!("{prev}"),
+                    why: "the previous chain step is done but has no final state".into(),
+                })?;
             let state = self.get_state(state_id)?;
             let relabel = (prev_n2 as usize != job.n2).then_some(job.n2);
             return Ok(StartBlob::FromState { state, relabel });
@@ -344,7 +384,11 @@ impl Db {
     /// which gives the same result).
     pub fn drop_checkpoint(&mut self, job_id: i64, owner: &str) -> Result<(), DbError> {
         let files = self.owned_tx(job_id, owner, |db, tx| {
-            tx.execute("UPDATE jobs SET checkpoint_id = NULL WHERE id = ?1", [job_id]).map_err(|e| db.err(e))?;
+            tx.execute(
+                "UPDATE jobs SET checkpoint_id = NULL WHERE id = ?1",
+                [job_id],
+            )
+            .map_err(|e| db.err(e))?;
             db.drop_states(tx, job_id, "checkpoint", None)
         })?;
         remove_files(&files);
@@ -363,14 +407,21 @@ impl Db {
         let tx = rusqlite::Transaction::new_unchecked(&self.conn, TransactionBehavior::Immediate)
             .map_err(|e| self.err(e))?;
         let row: Option<(Option<String>, String, String)> = tx
-            .query_row("SELECT owner, status, job_key FROM jobs WHERE id = ?1", [job_id], |r| {
-                Ok((r.get(0)?, r.get(1)?, r.get(2)?))
-            })
+            .query_row(
+                "SELECT owner, status, job_key FROM jobs WHERE id = ?1",
+                [job_id],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+            )
             .optional()
             .map_err(|e| self.err(e))?;
-        let Some((cur, status, key)) = row else { return Err(DbError::NoSuchJob(job_id.to_string())) };
+        let Some((cur, status, key)) = row else {
+            return Err(DbError::NoSuchJob(job_id.to_string()));
+        };
         if cur.as_deref() != Some(owner) || status != "running" {
-            return Err(DbError::NotOwner { job: key, owner: owner.into() });
+            return Err(DbError::NotOwner {
+                job: key,
+                owner: owner.into(),
+            });
         }
         let out = f(self, &tx)?;
         tx.commit().map_err(|e| self.err(e))?;
@@ -379,12 +430,20 @@ impl Db {
 
     /// Renews the leases of `jobs` (id, simulated time reached) held by `owner`; returns the ids
     /// whose lease was lost (reclaimed by someone else).
-    pub fn heartbeat(&mut self, owner: &str, jobs: &[(i64, Option<f64>)], lease: Duration) -> Result<Vec<i64>, DbError> {
+    pub fn heartbeat(
+        &mut self,
+        owner: &str,
+        jobs: &[(i64, Option<f64>)],
+        lease: Duration,
+    ) -> Result<Vec<i64>, DbError> {
         let path = self.path.clone();
         let busy = self.busy;
         let e = |e| DbError::classify(&path, e, busy);
         let t = now();
-        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)
+            .map_err(e)?;
         let mut lost = Vec::new();
         for &(id, progress) in jobs {
             let n = tx
@@ -403,13 +462,22 @@ impl Db {
     }
 
     /// Saves `bytes` as the job's checkpoint at simulated time `sim_time`, replacing the previous.
-    pub fn save_checkpoint(&mut self, job_id: i64, owner: &str, sim_time: f64, bytes: &[u8]) -> Result<(), DbError> {
+    pub fn save_checkpoint(
+        &mut self,
+        job_id: i64,
+        owner: &str,
+        sim_time: f64,
+        bytes: &[u8],
+    ) -> Result<(), DbError> {
         let mut new_file = None;
         let r = self.owned_tx(job_id, owner, |db, tx| {
             let put = db.put_state(tx, job_id, "checkpoint", sim_time, bytes)?;
             new_file = put.file.clone();
-            tx.execute("UPDATE jobs SET checkpoint_id = ?1, progress_t = ?2 WHERE id = ?3", params![put.id, sim_time, job_id])
-                .map_err(|e| db.err(e))?;
+            tx.execute(
+                "UPDATE jobs SET checkpoint_id = ?1, progress_t = ?2 WHERE id = ?3",
+                params![put.id, sim_time, job_id],
+            )
+            .map_err(|e| db.err(e))?;
             db.drop_states(tx, job_id, "checkpoint", Some(put.id))
         });
         match r {
@@ -504,7 +572,12 @@ impl Db {
     }
 
     /// Marks a job interrupted, saving `checkpoint` (if any) in the same transaction.
-    pub fn interrupt(&mut self, job_id: i64, owner: &str, checkpoint: Option<(f64, &[u8])>) -> Result<(), DbError> {
+    pub fn interrupt(
+        &mut self,
+        job_id: i64,
+        owner: &str,
+        checkpoint: Option<(f64, &[u8])>,
+    ) -> Result<(), DbError> {
         let mut new_file = None;
         let r = self.owned_tx(job_id, owner, |db, tx| {
             let e = |e| db.err(e);
@@ -553,15 +626,24 @@ impl Db {
         let busy = self.busy;
         let e = |e| DbError::classify(&path, e, busy);
         let t = now();
-        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(e)?;
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)
+            .map_err(e)?;
         let mut report = ReclaimReport::default();
         let running: Vec<(i64, Option<String>, Option<f64>)> = {
-            let mut st = tx.prepare("SELECT id, owner, lease_until FROM jobs WHERE status = 'running'").map_err(e)?;
-            let rows = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?))).map_err(e)?;
+            let mut st = tx
+                .prepare("SELECT id, owner, lease_until FROM jobs WHERE status = 'running'")
+                .map_err(e)?;
+            let rows = st
+                .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+                .map_err(e)?;
             rows.collect::<Result<_, _>>().map_err(e)?
         };
         for (id, owner, lease) in running {
-            let dead = owner.as_deref().map_or(true, |o| super::owner_is_dead(o, &host));
+            let dead = owner
+                .as_deref()
+                .map_or(true, |o| super::owner_is_dead(o, &host));
             let expired = lease.map_or(true, |l| l < t);
             if dead || expired {
                 if dead {
@@ -573,17 +655,29 @@ impl Db {
                     job = id,
                     owner = owner.as_deref().unwrap_or("-"),
                     "returning job to pending ({})",
-                    if dead { "its owner is gone" } else { "its lease expired" }
+                    if dead {
+                        "its owner is gone"
+                    } else {
+                        "its lease expired"
+                    }
                 );
                 tx.execute("UPDATE jobs SET status = 'pending', owner = NULL, lease_until = NULL WHERE id = ?1", [id])
                     .map_err(e)?;
             }
         }
         report.interrupted = tx
-            .execute("UPDATE jobs SET status = 'pending' WHERE status = 'interrupted'", [])
+            .execute(
+                "UPDATE jobs SET status = 'pending' WHERE status = 'interrupted'",
+                [],
+            )
             .map_err(e)?;
         if retry_failed {
-            report.failed = tx.execute("UPDATE jobs SET status = 'pending' WHERE status = 'failed'", []).map_err(e)?;
+            report.failed = tx
+                .execute(
+                    "UPDATE jobs SET status = 'pending' WHERE status = 'failed'",
+                    [],
+                )
+                .map_err(e)?;
         }
         tx.commit().map_err(e)?;
         Ok(report)

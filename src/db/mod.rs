@@ -26,7 +26,9 @@ pub const DEFAULT_BUSY_TIMEOUT: Duration = Duration::from_secs(10);
 /// Everything that can go wrong with the database, each with the path in the message.
 #[derive(Debug, Error)]
 pub enum DbError {
-    #[error("database `{path}` does not exist (create it with `sweep plan SWEEP_FILE --db {path}`)")]
+    #[error(
+        "database `{path}` does not exist (create it with `sweep plan SWEEP_FILE --db {path}`)"
+    )]
     Missing { path: PathBuf },
     #[error("database `{path}` is read-only: cannot write to it")]
     ReadOnly { path: PathBuf },
@@ -41,19 +43,35 @@ pub enum DbError {
         "database `{path}` has schema version {found}, newer than this `sweep` understands \
          (version {supported}): use a newer `sweep`"
     )]
-    Newer { path: PathBuf, found: i64, supported: i64 },
+    Newer {
+        path: PathBuf,
+        found: i64,
+        supported: i64,
+    },
     #[error("`{path}` is not a sweep database: {why}")]
     NotSweep { path: PathBuf, why: String },
     #[error("state {state} (the {kind} state of job `{job}`) is damaged: {why}")]
-    StateDamaged { state: i64, kind: String, job: String, why: String },
+    StateDamaged {
+        state: i64,
+        kind: String,
+        job: String,
+        why: String,
+    },
     #[error("job `{job}` is no longer owned by `{owner}` (it was reclaimed); nothing was written")]
     NotOwner { job: String, owner: String },
     #[error("no job matches `{0}`")]
     NoSuchJob(String),
     #[error("cannot {what} `{path}`: {source}")]
-    Io { what: &'static str, path: PathBuf, source: std::io::Error },
+    Io {
+        what: &'static str,
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("database `{path}`: {source}")]
-    Sqlite { path: PathBuf, source: rusqlite::Error },
+    Sqlite {
+        path: PathBuf,
+        source: rusqlite::Error,
+    },
 }
 
 impl DbError {
@@ -66,17 +84,26 @@ impl DbError {
         if let rusqlite::Error::SqliteFailure(f, _) = &e {
             match f.code {
                 ErrorCode::DatabaseBusy | ErrorCode::DatabaseLocked => {
-                    return DbError::Locked { path: path.into(), waited_ms: busy.as_millis() as u64 }
+                    return DbError::Locked {
+                        path: path.into(),
+                        waited_ms: busy.as_millis() as u64,
+                    }
                 }
                 ErrorCode::ReadOnly => return DbError::ReadOnly { path: path.into() },
                 ErrorCode::DiskFull => return DbError::Full { path: path.into() },
                 ErrorCode::NotADatabase => {
-                    return DbError::NotSweep { path: path.into(), why: "not an SQLite database".into() }
+                    return DbError::NotSweep {
+                        path: path.into(),
+                        why: "not an SQLite database".into(),
+                    }
                 }
                 _ => {}
             }
         }
-        DbError::Sqlite { path: path.into(), source: e }
+        DbError::Sqlite {
+            path: path.into(),
+            source: e,
+        }
     }
 
     /// True for errors that a later attempt may not meet (lock contention).
@@ -108,26 +135,41 @@ impl Db {
         if !create && !path.exists() {
             return Err(DbError::Missing { path: path.into() });
         }
-        let mut flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX | OpenFlags::SQLITE_OPEN_URI;
+        let mut flags = OpenFlags::SQLITE_OPEN_READ_WRITE
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX
+            | OpenFlags::SQLITE_OPEN_URI;
         if create {
             flags |= OpenFlags::SQLITE_OPEN_CREATE;
         }
         let err = |e| DbError::classify(path, e, busy);
         let mut conn = Connection::open_with_flags(path, flags).map_err(err)?;
-        if conn.is_readonly(rusqlite::DatabaseName::Main).map_err(err)? {
+        if conn
+            .is_readonly(rusqlite::DatabaseName::Main)
+            .map_err(err)?
+        {
             return Err(DbError::ReadOnly { path: path.into() });
         }
         conn.busy_timeout(busy).map_err(err)?;
         // WAL: readers never block the writer. synchronous = FULL: a committed result survives
         // power loss, at ~1 fsync per transaction (a few per job).
-        let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0)).map_err(err)?;
+        let mode: String = conn
+            .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
+            .map_err(err)?;
         if !mode.eq_ignore_ascii_case("wal") {
-            tracing::warn!("database `{}` is in journal mode `{mode}`, not WAL", path.display());
+            tracing::warn!(
+                "database `{}` is in journal mode `{mode}`, not WAL",
+                path.display()
+            );
         }
-        conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;").map_err(err)?;
+        conn.execute_batch("PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;")
+            .map_err(err)?;
         add_math_functions(&conn).map_err(err)?;
         schema::migrate(&mut conn, path)?;
-        Ok(Db { conn, path: path.into(), busy })
+        Ok(Db {
+            conn,
+            path: path.into(),
+            busy,
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -146,12 +188,18 @@ impl Db {
     /// Limits the database file to `pages` pages: writes beyond it fail as on a full disk.
     /// (For tests of the full-disk path; a real full disk gives the same SQLite error.)
     pub fn limit_pages(&self, pages: u64) -> Result<(), DbError> {
-        self.conn.query_row(&format!("PRAGMA max_page_count = {pages}"), [], |_| Ok(())).map_err(|e| self.err(e))
+        self.conn
+            .query_row(&format!("PRAGMA max_page_count = {pages}"), [], |_| Ok(()))
+            .map_err(|e| self.err(e))
     }
 
     /// The folder beside the database where large blobs live.
     pub fn blob_dir(&self) -> PathBuf {
-        let mut name = self.path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+        let mut name = self
+            .path
+            .file_name()
+            .map(|n| n.to_os_string())
+            .unwrap_or_default();
         name.push(".blobs");
         self.path.with_file_name(name)
     }
@@ -160,14 +208,25 @@ impl Db {
 /// `sqrt` for the views, which the bundled SQLite is built without (the sqlite3 shell has it).
 fn add_math_functions(conn: &Connection) -> rusqlite::Result<()> {
     use rusqlite::functions::FunctionFlags;
-    conn.create_scalar_function("sqrt", 1, FunctionFlags::SQLITE_UTF8 | FunctionFlags::SQLITE_DETERMINISTIC, |ctx| {
-        Ok(ctx.get::<Option<f64>>(0)?.filter(|x| *x >= 0.0).map(f64::sqrt))
-    })
+    conn.create_scalar_function(
+        "sqrt",
+        1,
+        FunctionFlags::SQLITE_UTF8 | FunctionFlags::SQLITE_DETERMINISTIC,
+        |ctx| {
+            Ok(ctx
+                .get::<Option<f64>>(0)?
+                .filter(|x| *x >= 0.0)
+                .map(f64::sqrt))
+        },
+    )
 }
 
 /// Unix time in seconds.
 pub fn now() -> f64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64()).unwrap_or(0.0)
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
 }
 
 /// This machine's host name.
@@ -188,8 +247,12 @@ pub fn this_owner() -> String {
 /// Whether the owner `host:pid` is certainly dead: same host and no such process. Where
 /// `/proc` is missing nobody is declared dead; their leases still expire.
 pub fn owner_is_dead(owner: &str, host: &str) -> bool {
-    let Some((h, pid)) = owner.rsplit_once(':') else { return false };
-    let Ok(pid) = pid.parse::<u32>() else { return false };
+    let Some((h, pid)) = owner.rsplit_once(':') else {
+        return false;
+    };
+    let Ok(pid) = pid.parse::<u32>() else {
+        return false;
+    };
     if h != host || pid == 0 || !Path::new("/proc/self").exists() {
         return false;
     }

@@ -80,8 +80,14 @@ impl Db {
     pub fn status(&self) -> Result<Status, DbError> {
         let e = |e| self.err(e);
         let c = &self.conn;
-        let mut st = c.prepare("SELECT status, count(*) FROM jobs GROUP BY status ORDER BY status").map_err(e)?;
-        let counts = st.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).map_err(e)?.collect::<Result<_, _>>().map_err(e)?;
+        let mut st = c
+            .prepare("SELECT status, count(*) FROM jobs GROUP BY status ORDER BY status")
+            .map_err(e)?;
+        let counts = st
+            .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
+            .map_err(e)?
+            .collect::<Result<_, _>>()
+            .map_err(e)?;
         let mut st = c
             .prepare(
                 "SELECT s.id, s.name, s.path, count(j.id),
@@ -138,7 +144,13 @@ impl Db {
             .map_err(e)?;
         let failed = st
             .query_map([], |r| {
-                Ok(FailedJob { id: r.get(0)?, key: r.get(1)?, label: r.get(2)?, attempts: r.get(3)?, error: r.get(4)? })
+                Ok(FailedJob {
+                    id: r.get(0)?,
+                    key: r.get(1)?,
+                    label: r.get(2)?,
+                    attempts: r.get(3)?,
+                    error: r.get(4)?,
+                })
             })
             .map_err(e)?
             .collect::<Result<_, _>>()
@@ -154,7 +166,14 @@ impl Db {
                 |r| r.get(0),
             )
             .map_err(e)?;
-        Ok(Status { counts, sweeps, running, failed, blocked: self.blocked_jobs()?, stuck })
+        Ok(Status {
+            counts,
+            sweeps,
+            running,
+            failed,
+            blocked: self.blocked_jobs()?,
+            stuck,
+        })
     }
 
     /// The points of a sweep (by name; the latest planned content of that name) with their state.
@@ -162,7 +181,11 @@ impl Db {
         let e = |e| self.err(e);
         let id: Option<i64> = self
             .conn
-            .query_row("SELECT max(id) FROM sweeps WHERE name = ?1 OR path = ?1", [sweep], |r| r.get(0))
+            .query_row(
+                "SELECT max(id) FROM sweeps WHERE name = ?1 OR path = ?1",
+                [sweep],
+                |r| r.get(0),
+            )
             .map_err(e)?;
         let id = id.ok_or_else(|| DbError::NoSuchJob(format!("sweep `{sweep}`")))?;
         let mut st = self
@@ -204,7 +227,11 @@ impl Db {
         let columns: Vec<String> = st.column_names().iter().map(|s| s.to_string()).collect();
         let n = columns.len();
         let rows = st
-            .query_map(params, |r| (0..n).map(|i| r.get::<_, Value>(i)).collect::<Result<Vec<_>, _>>())
+            .query_map(params, |r| {
+                (0..n)
+                    .map(|i| r.get::<_, Value>(i))
+                    .collect::<Result<Vec<_>, _>>()
+            })
             .map_err(e)?
             .collect::<Result<_, _>>()
             .map_err(e)?;

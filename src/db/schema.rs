@@ -23,33 +23,58 @@ pub fn migrate(conn: &mut Connection, path: &Path) -> Result<(), DbError> {
 }
 
 /// `migrate` with an explicit schema and steps (the tests use it to check a forward migration).
-pub fn migrate_with(conn: &mut Connection, path: &Path, schema: &str, steps: &[&str]) -> Result<(), DbError> {
+pub fn migrate_with(
+    conn: &mut Connection,
+    path: &Path,
+    schema: &str,
+    steps: &[&str],
+) -> Result<(), DbError> {
     let version_now = 1 + steps.len() as i64;
     let sql = |e| DbError::from_sqlite(path, e);
     // The common case, an up-to-date database, needs no write lock.
-    let found: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0)).map_err(sql)?;
+    let found: i64 = conn
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .map_err(sql)?;
     if found > version_now {
-        return Err(DbError::Newer { path: path.into(), found, supported: version_now });
+        return Err(DbError::Newer {
+            path: path.into(),
+            found,
+            supported: version_now,
+        });
     }
     if found == version_now {
         return Ok(());
     }
-    let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate).map_err(sql)?;
-    let found: i64 = tx.query_row("PRAGMA user_version", [], |r| r.get(0)).map_err(sql)?;
+    let tx = conn
+        .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+        .map_err(sql)?;
+    let found: i64 = tx
+        .query_row("PRAGMA user_version", [], |r| r.get(0))
+        .map_err(sql)?;
     if found > version_now {
-        return Err(DbError::Newer { path: path.into(), found, supported: version_now });
+        return Err(DbError::Newer {
+            path: path.into(),
+            found,
+            supported: version_now,
+        });
     }
     if found == version_now {
         return Ok(());
     }
     if found == 0 {
         let tables: i64 = tx
-            .query_row("SELECT count(*) FROM sqlite_schema WHERE type = 'table'", [], |r| r.get(0))
+            .query_row(
+                "SELECT count(*) FROM sqlite_schema WHERE type = 'table'",
+                [],
+                |r| r.get(0),
+            )
             .map_err(sql)?;
         if tables > 0 {
             return Err(DbError::NotSweep {
                 path: path.into(),
-                why: format!("it has {tables} tables but no sweep schema version (PRAGMA user_version = 0)"),
+                why: format!(
+                    "it has {tables} tables but no sweep schema version (PRAGMA user_version = 0)"
+                ),
             });
         }
         tx.execute_batch(schema).map_err(sql)?;
@@ -58,7 +83,8 @@ pub fn migrate_with(conn: &mut Connection, path: &Path, schema: &str, steps: &[&
             tx.execute_batch(step).map_err(sql)?;
         }
     }
-    tx.pragma_update(None, "user_version", version_now).map_err(sql)?;
+    tx.pragma_update(None, "user_version", version_now)
+        .map_err(sql)?;
     tx.commit().map_err(sql)?;
     Ok(())
 }

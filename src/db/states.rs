@@ -37,20 +37,36 @@ impl Db {
             (Some(bytes), None)
         } else {
             let dir = self.blob_dir();
-            std::fs::create_dir_all(&dir).map_err(|source| DbError::Io { what: "create", path: dir.clone(), source })?;
+            std::fs::create_dir_all(&dir).map_err(|source| DbError::Io {
+                what: "create",
+                path: dir.clone(),
+                source,
+            })?;
             let name = format!("{sha}.state");
             let target = dir.join(&name);
             if !target.exists() {
                 write_file_atomically(&target, bytes)?;
                 file = Some(target);
             }
-            let dir_name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let dir_name = dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             (None, Some(format!("{dir_name}/{name}")))
         };
         let r = tx.execute(
             "INSERT INTO states (job_id, kind, sim_time, size, sha256, bytes, path, created_at)
              VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
-            params![job_id, kind, sim_time, bytes.len() as i64, sha, inline, rel, now()],
+            params![
+                job_id,
+                kind,
+                sim_time,
+                bytes.len() as i64,
+                sha,
+                inline,
+                rel,
+                now()
+            ],
         );
         if let Err(e) = r {
             if let Some(f) = &file {
@@ -58,7 +74,10 @@ impl Db {
             }
             return Err(self.err(e));
         }
-        Ok(PutState { id: tx.last_insert_rowid(), file })
+        Ok(PutState {
+            id: tx.last_insert_rowid(),
+            file,
+        })
     }
 
     /// Reads a state's bytes and checks its sha256.
@@ -83,18 +102,28 @@ impl Db {
             .map_err(|e| self.err(e))?
             .ok_or_else(|| DbError::NoSuchJob(format!("state {state_id}")))?;
         let (kind, sha, inline, rel, job) = row;
-        let damaged = |why: String| DbError::StateDamaged { state: state_id, kind: kind.clone(), job: job.clone(), why };
+        let damaged = |why: String| DbError::StateDamaged {
+            state: state_id,
+            kind: kind.clone(),
+            job: job.clone(),
+            why,
+        };
         let bytes = match (inline, rel) {
             (Some(b), _) => b,
             (None, Some(rel)) => {
                 let p = self.path.with_file_name(&rel);
-                std::fs::read(&p).map_err(|e| damaged(format!("cannot read its file `{}`: {e}", p.display())))?
+                std::fs::read(&p)
+                    .map_err(|e| damaged(format!("cannot read its file `{}`: {e}", p.display())))?
             }
             (None, None) => return Err(damaged("it has neither bytes nor a file".into())),
         };
         let computed = hex_sha256(&bytes);
         if computed != sha {
-            return Err(damaged(format!("sha256 mismatch (stored {}, computed {})", &sha[..12], &computed[..12])));
+            return Err(damaged(format!(
+                "sha256 mismatch (stored {}, computed {})",
+                &sha[..12],
+                &computed[..12]
+            )));
         }
         Ok(bytes)
     }
@@ -102,7 +131,11 @@ impl Db {
     /// The id of the final state of a job, if it has one.
     pub fn final_state_id(&self, job_id: i64) -> Result<Option<i64>, DbError> {
         self.conn
-            .query_row("SELECT id FROM states WHERE job_id = ?1 AND kind = 'final'", [job_id], |r| r.get(0))
+            .query_row(
+                "SELECT id FROM states WHERE job_id = ?1 AND kind = 'final'",
+                [job_id],
+                |r| r.get(0),
+            )
             .optional()
             .map_err(|e| self.err(e))
     }
@@ -123,17 +156,25 @@ impl Db {
             let mut st = tx
                 .prepare("SELECT path FROM states WHERE job_id = ?1 AND kind = ?2 AND id <> ?3 AND path IS NOT NULL")
                 .map_err(e)?;
-            let rows = st.query_map(params![job_id, kind, keep], |r| r.get::<_, String>(0)).map_err(e)?;
+            let rows = st
+                .query_map(params![job_id, kind, keep], |r| r.get::<_, String>(0))
+                .map_err(e)?;
             for p in rows {
                 files.push(p.map_err(e)?);
             }
         }
-        tx.execute("DELETE FROM states WHERE job_id = ?1 AND kind = ?2 AND id <> ?3", params![job_id, kind, keep])
-            .map_err(e)?;
+        tx.execute(
+            "DELETE FROM states WHERE job_id = ?1 AND kind = ?2 AND id <> ?3",
+            params![job_id, kind, keep],
+        )
+        .map_err(e)?;
         let mut orphans = Vec::new();
         for rel in files {
-            let still: i64 =
-                tx.query_row("SELECT count(*) FROM states WHERE path = ?1", [&rel], |r| r.get(0)).map_err(e)?;
+            let still: i64 = tx
+                .query_row("SELECT count(*) FROM states WHERE path = ?1", [&rel], |r| {
+                    r.get(0)
+                })
+                .map_err(e)?;
             if still == 0 {
                 orphans.push(self.path.with_file_name(rel));
             }
@@ -145,26 +186,42 @@ impl Db {
     /// damaged-state path.
     pub fn damage_state(&self, state_id: i64) -> Result<(), DbError> {
         let e = |e| self.err(e);
-        let bytes: Option<Vec<u8>> =
-            self.conn.query_row("SELECT bytes FROM states WHERE id = ?1", [state_id], |r| r.get(0)).map_err(e)?;
-        let mut bytes = bytes.ok_or_else(|| DbError::NoSuchJob(format!("inline state {state_id}")))?;
+        let bytes: Option<Vec<u8>> = self
+            .conn
+            .query_row("SELECT bytes FROM states WHERE id = ?1", [state_id], |r| {
+                r.get(0)
+            })
+            .map_err(e)?;
+        let mut bytes =
+            bytes.ok_or_else(|| DbError::NoSuchJob(format!("inline state {state_id}")))?;
         let mid = bytes.len() / 2;
         if let Some(b) = bytes.get_mut(mid) {
             *b ^= 0x5a;
         }
-        self.conn.execute("UPDATE states SET bytes = ?1 WHERE id = ?2", params![bytes, state_id]).map_err(e)?;
+        self.conn
+            .execute(
+                "UPDATE states SET bytes = ?1 WHERE id = ?2",
+                params![bytes, state_id],
+            )
+            .map_err(e)?;
         Ok(())
     }
 }
 
 fn write_file_atomically(target: &std::path::Path, bytes: &[u8]) -> Result<(), DbError> {
     let tmp = target.with_extension(format!("tmp{}", std::process::id()));
-    let io = |what, source| DbError::Io { what, path: tmp.clone(), source };
+    let io = |what, source| DbError::Io {
+        what,
+        path: tmp.clone(),
+        source,
+    };
     let mut f = std::fs::File::create(&tmp).map_err(|e| io("create", e))?;
     if let Err(e) = f.write_all(bytes).and_then(|_| f.sync_all()) {
         let _ = std::fs::remove_file(&tmp);
         return Err(if e.raw_os_error() == Some(libc::ENOSPC) {
-            DbError::Full { path: target.into() }
+            DbError::Full {
+                path: target.into(),
+            }
         } else {
             io("write", e)
         });

@@ -12,23 +12,36 @@ use crate::run::{self, Checkpoint, RunControl, RunOutcome, Start};
 pub struct EngineRunner;
 
 impl Runner for EngineRunner {
-    fn run(&self, config: &RunConfig, start: JobStart, hooks: &mut Hooks<'_>) -> anyhow::Result<JobOutcome> {
+    fn run(
+        &self,
+        config: &RunConfig,
+        start: JobStart,
+        hooks: &mut Hooks<'_>,
+    ) -> anyhow::Result<JobOutcome> {
         let start = match start {
             JobStart::Fresh => Start::Fresh,
             JobStart::FromState { state, relabel } => {
-                let mut s = State::from_bytes(&state).context("reading the previous chain step's final state")?;
+                let mut s = State::from_bytes(&state)
+                    .context("reading the previous chain step's final state")?;
                 if let Some(n2) = relabel {
                     s.relabel_species(n2);
                 }
                 Start::FromState(s)
             }
-            JobStart::Resume(bytes) => Start::Resume(Checkpoint::from_bytes(&bytes).context("reading the checkpoint")?),
+            JobStart::Resume(bytes) => {
+                Start::Resume(Checkpoint::from_bytes(&bytes).context("reading the checkpoint")?)
+            }
         };
         let on_checkpoint = &mut *hooks.on_checkpoint;
         let mut ck = |c: &Checkpoint| on_checkpoint(c.time(), &c.to_bytes());
         let on_progress = &mut *hooks.on_progress;
         let mut pr = |p: &run::Progress| {
-            on_progress(&Progress { t: p.t, t_end: p.t_end, events: p.events, events_per_s: p.events_per_s })
+            on_progress(&Progress {
+                t: p.t,
+                t_end: p.t_end,
+                events: p.events,
+                events_per_s: p.events_per_s,
+            })
         };
         let mut control = RunControl {
             checkpoint_every: hooks.checkpoint_every,
@@ -37,11 +50,17 @@ impl Runner for EngineRunner {
             on_progress: &mut pr,
         };
         match run::run(config, start, &mut control)? {
-            RunOutcome::Interrupted(c) => Ok(JobOutcome::Interrupted { time: c.time(), checkpoint: c.to_bytes() }),
+            RunOutcome::Interrupted(c) => Ok(JobOutcome::Interrupted {
+                time: c.time(),
+                checkpoint: c.to_bytes(),
+            }),
             RunOutcome::Finished(report) => {
-                let summary = serde_json::to_value(&report.summary).context("serialising the run summary")?;
+                let summary =
+                    serde_json::to_value(&report.summary).context("serialising the run summary")?;
                 let measurement = match &report.measurement {
-                    Some(m) => Some(serde_json::to_value(m).context("serialising the measurement")?),
+                    Some(m) => {
+                        Some(serde_json::to_value(m).context("serialising the measurement")?)
+                    }
                     None => None,
                 };
                 let final_time = report.final_state.time();

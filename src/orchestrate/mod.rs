@@ -57,7 +57,10 @@ impl Default for RunOptions {
 /// How a job ended, as the monitor hears it.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ended {
-    Done { phi: Option<f64>, rolls: Option<i64> },
+    Done {
+        phi: Option<f64>,
+        rolls: Option<i64>,
+    },
     Failed(String),
     Interrupted,
     /// Its lease was taken by another process; nothing was written.
@@ -120,7 +123,11 @@ pub fn run_pending(
     let todo: i64 = {
         let db = Db::open_with(db_path, false, opts.busy_timeout)?;
         db.conn()
-            .query_row("SELECT count(*) FROM jobs WHERE status = 'pending'", [], |r| r.get(0))
+            .query_row(
+                "SELECT count(*) FROM jobs WHERE status = 'pending'",
+                [],
+                |r| r.get(0),
+            )
             .map_err(|e| DbError::from_sqlite(db_path, e))?
     };
     monitor.begin(todo as u64);
@@ -170,8 +177,13 @@ fn watch(shared: &Shared<'_>, workers_done: &AtomicBool) {
     let mut last_beat = Instant::now();
     while !workers_done.load(Ordering::SeqCst) {
         std::thread::sleep(tick);
-        let running: Vec<(i64, Arc<Local>)> =
-            shared.local.lock().unwrap().iter().map(|(k, v)| (*k, Arc::clone(v))).collect();
+        let running: Vec<(i64, Arc<Local>)> = shared
+            .local
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (*k, Arc::clone(v)))
+            .collect();
         if shared.cancel.load(Ordering::SeqCst) {
             for (_, l) in &running {
                 l.cancel.store(true, Ordering::SeqCst);
@@ -197,12 +209,19 @@ fn watch(shared: &Shared<'_>, workers_done: &AtomicBool) {
                 (*id, (!t.is_nan()).then_some(t))
             })
             .collect();
-        match db.as_mut().unwrap().heartbeat(&shared.opts.owner, &beats, shared.opts.lease) {
+        match db
+            .as_mut()
+            .unwrap()
+            .heartbeat(&shared.opts.owner, &beats, shared.opts.lease)
+        {
             Ok(lost) => {
                 for id in lost {
                     if let Some((_, l)) = running.iter().find(|(i, _)| *i == id) {
                         if !l.lost.swap(true, Ordering::SeqCst) {
-                            tracing::warn!(job = id, "lease lost to another process: cancelling the job");
+                            tracing::warn!(
+                                job = id,
+                                "lease lost to another process: cancelling the job"
+                            );
                         }
                         l.cancel.store(true, Ordering::SeqCst);
                     }
@@ -257,7 +276,11 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
             lost: AtomicBool::new(false),
             progress: AtomicU64::new(f64::NAN.to_bits()),
         });
-        shared.local.lock().unwrap().insert(job.id, Arc::clone(&local));
+        shared
+            .local
+            .lock()
+            .unwrap()
+            .insert(job.id, Arc::clone(&local));
         let r = run_claimed(shared, &mut db, &job, &local);
         shared.local.lock().unwrap().remove(&job.id);
         let ended = r?;
@@ -276,7 +299,12 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
 
 /// Claim -> run -> store for one claimed job. Errors returned here stop the run (database
 /// failures); a failing simulation is recorded as a failed job instead.
-fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -> anyhow::Result<Ended> {
+fn run_claimed(
+    shared: &Shared<'_>,
+    db: &mut Db,
+    job: &Claimed,
+    local: &Local,
+) -> anyhow::Result<Ended> {
     let owner = shared.opts.owner.as_str();
     let start = match db.start_of(job) {
         Ok(s) => s,
@@ -287,7 +315,9 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
             j.checkpoint_id = None;
             match db.start_of(&j) {
                 Ok(s) => s,
-                Err(e @ DbError::StateDamaged { .. }) => return fail(db, job, owner, &e.to_string()),
+                Err(e @ DbError::StateDamaged { .. }) => {
+                    return fail(db, job, owner, &e.to_string())
+                }
                 Err(e) => return Err(e.into()),
             }
         }
@@ -309,7 +339,10 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
         let outcome = {
             let db_cell = std::cell::RefCell::new(&mut *db);
             let mut on_checkpoint = |t: f64, bytes: &[u8]| -> anyhow::Result<()> {
-                match db_cell.borrow_mut().save_checkpoint(job.id, owner, t, bytes) {
+                match db_cell
+                    .borrow_mut()
+                    .save_checkpoint(job.id, owner, t, bytes)
+                {
                     Ok(()) => {
                         tracing::debug!(job = %short(&job.key), t, "checkpoint saved");
                         Ok(())
@@ -363,7 +396,10 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
             Ok(JobOutcome::Finished(f)) => {
                 store_finished(db, job, owner, &f)?;
                 tracing::info!(job = %short(&job.key), "{}: done, Phi = {:?}, rolls = {:?}", job.label, f.phi, f.rolls);
-                return Ok(Ended::Done { phi: f.phi, rolls: f.rolls });
+                return Ok(Ended::Done {
+                    phi: f.phi,
+                    rolls: f.rolls,
+                });
             }
             Ok(JobOutcome::Interrupted { time, checkpoint }) => {
                 db.interrupt(job.id, owner, Some((time, &checkpoint)))?;
@@ -371,7 +407,9 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
                 return Ok(Ended::Interrupted);
             }
             Err(e) => {
-                let damaged = e.chain().any(|c| c.downcast_ref::<crate::engine::StateError>().is_some());
+                let damaged = e
+                    .chain()
+                    .any(|c| c.downcast_ref::<crate::engine::StateError>().is_some());
                 if damaged && was_resume && !retried_fresh {
                     tracing::warn!(job = %short(&job.key), "checkpoint unreadable ({e:#}): starting again from the beginning");
                     db.drop_checkpoint(job.id, owner)?;
@@ -379,7 +417,9 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
                     j.checkpoint_id = None;
                     start = match db.start_of(&j) {
                         Ok(s) => s,
-                        Err(e @ DbError::StateDamaged { .. }) => return fail(db, job, owner, &e.to_string()),
+                        Err(e @ DbError::StateDamaged { .. }) => {
+                            return fail(db, job, owner, &e.to_string())
+                        }
                         Err(e) => return Err(e.into()),
                     };
                     retried_fresh = true;
@@ -392,7 +432,12 @@ fn run_claimed(shared: &Shared<'_>, db: &mut Db, job: &Claimed, local: &Local) -
 }
 
 /// Writes a finished result, retrying while another process holds the lock.
-fn store_finished(db: &mut Db, job: &Claimed, owner: &str, f: &crate::db::Finished) -> anyhow::Result<()> {
+fn store_finished(
+    db: &mut Db,
+    job: &Claimed,
+    owner: &str,
+    f: &crate::db::Finished,
+) -> anyhow::Result<()> {
     let mut tries = 0;
     loop {
         match db.finish(job.id, owner, f) {
@@ -402,8 +447,11 @@ fn store_finished(db: &mut Db, job: &Claimed, owner: &str, f: &crate::db::Finish
                 tracing::warn!(job = %short(&job.key), "{e}; retrying ({tries}/3)");
             }
             Err(e) => {
-                return Err(anyhow::Error::new(e)
-                    .context(format!("cannot store the result of job `{}` ({})", short(&job.key), job.label)))
+                return Err(anyhow::Error::new(e).context(format!(
+                    "cannot store the result of job `{}` ({})",
+                    short(&job.key),
+                    job.label
+                )))
             }
         }
     }

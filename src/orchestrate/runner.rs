@@ -16,7 +16,10 @@ pub enum JobStart {
     Fresh,
     /// From a previous chain step's final state; `relabel` = Some(N_2) relabels disks 0..N_2 as
     /// species 2 (a chain step in chi).
-    FromState { state: Vec<u8>, relabel: Option<usize> },
+    FromState {
+        state: Vec<u8>,
+        relabel: Option<usize>,
+    },
     /// From the job's own checkpoint.
     Resume(Vec<u8>),
 }
@@ -56,12 +59,20 @@ pub struct Hooks<'a> {
 pub enum JobOutcome {
     Finished(Box<Finished>),
     /// Cancelled: the checkpoint to resume from, at simulated time `time`.
-    Interrupted { time: f64, checkpoint: Vec<u8> },
+    Interrupted {
+        time: f64,
+        checkpoint: Vec<u8>,
+    },
 }
 
 /// Something that runs jobs: the engine (`EngineRunner`), or a test double in the tests.
 pub trait Runner: Sync {
-    fn run(&self, config: &RunConfig, start: JobStart, hooks: &mut Hooks<'_>) -> anyhow::Result<JobOutcome>;
+    fn run(
+        &self,
+        config: &RunConfig,
+        start: JobStart,
+        hooks: &mut Hooks<'_>,
+    ) -> anyhow::Result<JobOutcome>;
 }
 
 /// Runs one job: validates its scene and hands it to the runner. No database, no lease.

@@ -139,7 +139,12 @@ pub struct ChainSpec {
 #[serde(untagged)]
 pub enum Axis {
     List(Vec<f64>),
-    Range { from: f64, to: f64, steps: u32, log: bool },
+    Range {
+        from: f64,
+        to: f64,
+        steps: u32,
+        log: bool,
+    },
 }
 
 impl Axis {
@@ -152,7 +157,12 @@ impl Axis {
                 }
                 Ok(v.clone())
             }
-            Axis::Range { from, to, steps, log } => {
+            Axis::Range {
+                from,
+                to,
+                steps,
+                log,
+            } => {
                 if steps == 0 {
                     return Err("`steps` = 0 (a range needs at least 1 step)".into());
                 }
@@ -160,7 +170,9 @@ impl Axis {
                     return Err(format!("a non-finite range {from} to {to}"));
                 }
                 if log && !(from > 0.0 && to > 0.0) {
-                    return Err(format!("a log range from {from} to {to} (both ends must be > 0)"));
+                    return Err(format!(
+                        "a log range from {from} to {to} (both ends must be > 0)"
+                    ));
                 }
                 if steps == 1 {
                     return Ok(vec![from]);
@@ -191,8 +203,16 @@ impl fmt::Display for Axis {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         match self {
             Axis::List(v) => write!(f, "{v:?}"),
-            Axis::Range { from, to, steps, log } => {
-                write!(f, "{{ from = {from}, to = {to}, steps = {steps}, log = {log} }}")
+            Axis::Range {
+                from,
+                to,
+                steps,
+                log,
+            } => {
+                write!(
+                    f,
+                    "{{ from = {from}, to = {to}, steps = {steps}, log = {log} }}"
+                )
             }
         }
     }
@@ -230,7 +250,12 @@ impl<'de> Deserialize<'de> for Axis {
                         "to" => to = Some(map.next_value::<Number>()?.0),
                         "steps" => steps = Some(map.next_value::<u32>()?),
                         "log" => log = map.next_value::<bool>()?,
-                        other => return Err(de::Error::unknown_field(other, &["from", "to", "steps", "log"])),
+                        other => {
+                            return Err(de::Error::unknown_field(
+                                other,
+                                &["from", "to", "steps", "log"],
+                            ))
+                        }
                     }
                 }
                 Ok(Axis::Range {

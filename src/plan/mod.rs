@@ -35,13 +35,25 @@ pub use file::{Axis, ChainSpec, GridSpec, SweepFile, SweepSection};
 #[derive(Debug, Error)]
 pub enum PlanError {
     #[error("cannot read `{path}`: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("`{path}`: {message}")]
     Syntax { path: PathBuf, message: String },
     #[error("`{path}`: `{key}` = {value}: {reason}")]
-    Value { path: PathBuf, key: String, value: String, reason: String },
+    Value {
+        path: PathBuf,
+        key: String,
+        value: String,
+        reason: String,
+    },
     #[error("`{path}`: point ({point}): {reason}")]
-    Point { path: PathBuf, point: String, reason: String },
+    Point {
+        path: PathBuf,
+        point: String,
+        reason: String,
+    },
 }
 
 /// The dimensionless numbers of a job as realised (after rounding N and N_2).
@@ -114,20 +126,38 @@ pub struct Plan {
 
 /// Reads and plans a sweep file.
 pub fn plan_file(path: &Path) -> Result<Plan, PlanError> {
-    let text = std::fs::read_to_string(path).map_err(|source| PlanError::Read { path: path.into(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| PlanError::Read {
+        path: path.into(),
+        source,
+    })?;
     plan_text(&text, path)
 }
 
 /// Plans a sweep given its text; `path` names it in messages and locates `scene = "..."`.
 pub fn plan_text(text: &str, path: &Path) -> Result<Plan, PlanError> {
-    let spec: SweepFile =
-        toml::from_str(text).map_err(|e| PlanError::Syntax { path: path.into(), message: e.to_string() })?;
+    let spec: SweepFile = toml::from_str(text).map_err(|e| PlanError::Syntax {
+        path: path.into(),
+        message: e.to_string(),
+    })?;
     let content_hash = hex_sha256(text.as_bytes());
     let base = base_scene(&spec, path)?;
-    let mut planner = Planner { path, spec: &spec, jobs: Vec::new(), chains: Vec::new(), seen: HashSet::new() };
+    let mut planner = Planner {
+        path,
+        spec: &spec,
+        jobs: Vec::new(),
+        chains: Vec::new(),
+        seen: HashSet::new(),
+    };
     planner.plan(&base)?;
     let (jobs, chains) = (planner.jobs, planner.chains);
-    Ok(Plan { name: spec.sweep.name.clone(), path: path.into(), content_hash, spec, jobs, chains })
+    Ok(Plan {
+        name: spec.sweep.name.clone(),
+        path: path.into(),
+        content_hash,
+        spec,
+        jobs,
+        chains,
+    })
 }
 
 /// sha256 as lowercase hex.
@@ -144,9 +174,14 @@ fn base_scene(spec: &SweepFile, path: &Path) -> Result<SceneFile, PlanError> {
     let from_file = match &spec.scene {
         Some(rel) => {
             let scene_path = path.parent().unwrap_or(Path::new(".")).join(rel);
-            let text = std::fs::read_to_string(&scene_path)
-                .map_err(|source| PlanError::Read { path: scene_path.clone(), source })?;
-            Some(SceneFile::parse(&text).map_err(|e| PlanError::Syntax { path: scene_path, message: e.to_string() })?)
+            let text = std::fs::read_to_string(&scene_path).map_err(|source| PlanError::Read {
+                path: scene_path.clone(),
+                source,
+            })?;
+            Some(SceneFile::parse(&text).map_err(|e| PlanError::Syntax {
+                path: scene_path,
+                message: e.to_string(),
+            })?)
         }
         None => None,
     };
@@ -159,18 +194,44 @@ fn base_scene(spec: &SweepFile, path: &Path) -> Result<SceneFile, PlanError> {
     let f = from_file.as_ref();
     Ok(SceneFile {
         name: Some(spec.sweep.name.clone()),
-        box_: spec.box_.clone().or_else(|| f.map(|f| f.box_.clone())).ok_or_else(|| missing("box"))?,
-        gravity: spec.gravity.or(f.map(|f| f.gravity)).ok_or_else(|| missing("gravity"))?,
-        base: spec.base.clone().or_else(|| f.map(|f| f.base.clone())).unwrap_or_default(),
-        species: spec.species.clone().or_else(|| f.map(|f| f.species.clone())).ok_or_else(|| missing("species"))?,
+        box_: spec
+            .box_
+            .clone()
+            .or_else(|| f.map(|f| f.box_.clone()))
+            .ok_or_else(|| missing("box"))?,
+        gravity: spec
+            .gravity
+            .or(f.map(|f| f.gravity))
+            .ok_or_else(|| missing("gravity"))?,
+        base: spec
+            .base
+            .clone()
+            .or_else(|| f.map(|f| f.base.clone()))
+            .unwrap_or_default(),
+        species: spec
+            .species
+            .clone()
+            .or_else(|| f.map(|f| f.species.clone()))
+            .ok_or_else(|| missing("species"))?,
         restitution: spec
             .restitution
             .clone()
             .or_else(|| f.map(|f| f.restitution.clone()))
             .ok_or_else(|| missing("restitution"))?,
-        init: spec.init.clone().or_else(|| f.map(|f| f.init.clone())).unwrap_or_default(),
-        run: spec.run.clone().or_else(|| f.map(|f| f.run.clone())).ok_or_else(|| missing("run"))?,
-        observe: spec.observe.clone().or_else(|| f.and_then(|f| f.observe.clone())),
+        init: spec
+            .init
+            .clone()
+            .or_else(|| f.map(|f| f.init.clone()))
+            .unwrap_or_default(),
+        run: spec
+            .run
+            .clone()
+            .or_else(|| f.map(|f| f.run.clone()))
+            .ok_or_else(|| missing("run"))?,
+        observe: spec
+            .observe
+            .clone()
+            .or_else(|| f.and_then(|f| f.observe.clone())),
     })
 }
 
@@ -270,7 +331,9 @@ fn grid_axes(g: &GridSpec) -> Vec<(Key, &Axis)> {
         (Key::Froude, &g.froude),
         (Key::BigR, &g.big_r),
     ];
-    all.into_iter().filter_map(|(k, a)| a.as_ref().map(|a| (k, a))).collect()
+    all.into_iter()
+        .filter_map(|(k, a)| a.as_ref().map(|a| (k, a)))
+        .collect()
 }
 
 struct Planner<'a> {
@@ -290,7 +353,12 @@ struct PointError {
 
 impl Planner<'_> {
     fn value_error(&self, key: &str, value: impl ToString, reason: impl Into<String>) -> PlanError {
-        PlanError::Value { path: self.path.into(), key: key.into(), value: value.to_string(), reason: reason.into() }
+        PlanError::Value {
+            path: self.path.into(),
+            key: key.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
     }
 
     fn plan(&mut self, base: &SceneFile) -> Result<(), PlanError> {
@@ -298,18 +366,26 @@ impl Planner<'_> {
         // Axes, each with its values; conflicts between axes moving one parameter are refused.
         let mut axes: Vec<(Key, Vec<f64>)> = Vec::new();
         for (key, axis) in grid_axes(&spec.grid) {
-            let values = axis.values().map_err(|why| self.value_error(&format!("grid.{}", key.name()), axis, why))?;
+            let values = axis
+                .values()
+                .map_err(|why| self.value_error(&format!("grid.{}", key.name()), axis, why))?;
             if let Some((other, _)) = axes.iter().find(|(k, _)| k.target() == key.target()) {
                 return Err(self.value_error(
                     &format!("grid.{}", key.name()),
                     format!("{values:?}"),
-                    format!("`grid.{}` already moves `{}`; keep one of the two", other.name(), key.target()),
+                    format!(
+                        "`grid.{}` already moves `{}`; keep one of the two",
+                        other.name(),
+                        key.target()
+                    ),
                 ));
             }
             axes.push((key, values));
         }
         let variants: Vec<Option<&toml::Table>> = match &spec.grid.variants {
-            Some(v) if v.is_empty() => return Err(self.value_error("grid.variants", "[]", "an empty list")),
+            Some(v) if v.is_empty() => {
+                return Err(self.value_error("grid.variants", "[]", "an empty list"))
+            }
             Some(v) => v.iter().map(Some).collect(),
             None => vec![None],
         };
@@ -321,14 +397,20 @@ impl Planner<'_> {
         let total: usize = axes.iter().map(|(_, v)| v.len()).product();
         for variant in &variants {
             for _ in 0..total {
-                let point: Vec<(Key, f64)> = axes.iter().zip(&index).map(|((k, v), &i)| (*k, v[i])).collect();
+                let point: Vec<(Key, f64)> = axes
+                    .iter()
+                    .zip(&index)
+                    .map(|((k, v), &i)| (*k, v[i]))
+                    .collect();
                 for &seed in &seeds {
                     match &chain {
                         None => {
                             let job = self.job(base, *variant, &point, seed, None)?;
                             self.push(job);
                         }
-                        Some((param, steps)) => self.chain(base, *variant, &point, seed, *param, steps)?,
+                        Some((param, steps)) => {
+                            self.chain(base, *variant, &point, seed, *param, steps)?
+                        }
                     }
                 }
                 // Advance the odometer.
@@ -347,8 +429,12 @@ impl Planner<'_> {
     fn seeds(&self, base: &SceneFile) -> Result<Vec<u64>, PlanError> {
         let s = &self.spec.sweep;
         match (&s.seeds, s.replicas) {
-            (Some(_), Some(n)) => Err(self.value_error("sweep.replicas", n, "give `seeds` or `replicas`, not both")),
-            (Some(v), None) if v.is_empty() => Err(self.value_error("sweep.seeds", "[]", "an empty list")),
+            (Some(_), Some(n)) => {
+                Err(self.value_error("sweep.replicas", n, "give `seeds` or `replicas`, not both"))
+            }
+            (Some(v), None) if v.is_empty() => {
+                Err(self.value_error("sweep.seeds", "[]", "an empty list"))
+            }
             (Some(v), None) => {
                 let mut seen = HashSet::new();
                 for &x in v {
@@ -366,7 +452,9 @@ impl Planner<'_> {
 
     /// The chain's parameter and its sequence of values, checked.
     fn chain_steps(&self, axes: &[(Key, Vec<f64>)]) -> Result<Option<(Key, Vec<f64>)>, PlanError> {
-        let Some(c) = &self.spec.chain else { return Ok(None) };
+        let Some(c) = &self.spec.chain else {
+            return Ok(None);
+        };
         let key = Key::from_chain_name(&c.parameter).ok_or_else(|| {
             self.value_error(
                 "chain.parameter",
@@ -379,10 +467,17 @@ impl Planner<'_> {
             return Err(self.value_error(
                 "chain.parameter",
                 format!("\"{}\"", c.parameter),
-                format!("`grid.{}` also moves `{}`; a parameter is either a grid axis or the chain", other.name(), key.target()),
+                format!(
+                    "`grid.{}` also moves `{}`; a parameter is either a grid axis or the chain",
+                    other.name(),
+                    key.target()
+                ),
             ));
         }
-        let mut values = c.values.values().map_err(|why| self.value_error("chain.values", &c.values, why))?;
+        let mut values = c
+            .values
+            .values()
+            .map_err(|why| self.value_error("chain.values", &c.values, why))?;
         if c.both_directions && values.len() > 1 {
             let back: Vec<f64> = values.iter().rev().skip(1).copied().collect();
             values.extend(back);
@@ -407,7 +502,13 @@ impl Planner<'_> {
             // The chained key is applied with the others, in its place in the order.
             p.push((param, v));
             p.sort_by_key(|(k, _)| *k as usize);
-            let mut job = self.job(base, variant, &p, seed, prev.map(|i| self.jobs[i].key.as_str()))?;
+            let mut job = self.job(
+                base,
+                variant,
+                &p,
+                seed,
+                prev.map(|i| self.jobs[i].key.as_str()),
+            )?;
             if let Some(i) = prev {
                 let (a, b) = (&self.jobs[i].scene, &job.scene);
                 let n = |s: &SceneFile| s.species.iter().map(|s| s.count).sum::<usize>();
@@ -415,7 +516,8 @@ impl Planner<'_> {
                     return Err(PlanError::Point {
                         path: self.path.into(),
                         point: job.label.clone(),
-                        reason: "a chain step changes N or the box, which a chain may not do".into(),
+                        reason: "a chain step changes N or the box, which a chain may not do"
+                            .into(),
                     });
                 }
             }
@@ -433,7 +535,12 @@ impl Planner<'_> {
         }
         self.chains.push(PlannedChain {
             key: hex_sha256(keys.as_bytes()),
-            parameter: self.spec.chain.as_ref().map(|c| c.parameter.clone()).unwrap_or_default(),
+            parameter: self
+                .spec
+                .chain
+                .as_ref()
+                .map(|c| c.parameter.clone())
+                .unwrap_or_default(),
             jobs: indices,
         });
         Ok(())
@@ -454,7 +561,10 @@ impl Planner<'_> {
         seed: u64,
         prev_key: Option<&str>,
     ) -> Result<PlannedJob, PlanError> {
-        let mut label: Vec<String> = point.iter().map(|(k, v)| format!("{} = {v}", k.name())).collect();
+        let mut label: Vec<String> = point
+            .iter()
+            .map(|(k, v)| format!("{} = {v}", k.name()))
+            .collect();
         if let Some(v) = variant {
             label.push(format!("variant = {}", toml::Value::Table(v.clone())));
         }
@@ -477,7 +587,16 @@ impl Planner<'_> {
         let numbers = numbers(&scene);
         check_scene(&scene).map_err(point_err)?;
         let key = job_key(&scene, prev_key);
-        Ok(PlannedJob { key, seed, scene, chain: None, prev: None, requested, numbers, label })
+        Ok(PlannedJob {
+            key,
+            seed,
+            scene,
+            chain: None,
+            prev: None,
+            requested,
+            numbers,
+            label,
+        })
     }
 }
 
@@ -493,15 +612,34 @@ fn merge_variant(scene: &SceneFile, variant: &toml::Table) -> Result<SceneFile, 
             }
         }
     }
-    let err = |reason: String| PointError { key: "grid.variants".into(), value: toml::Value::Table(variant.clone()).to_string(), reason };
+    let err = |reason: String| PointError {
+        key: "grid.variants".into(),
+        value: toml::Value::Table(variant.clone()).to_string(),
+        reason,
+    };
     let mut table = toml::Table::try_from(scene).map_err(|e| err(e.to_string()))?;
     merge(&mut table, variant);
-    table.try_into::<SceneFile>().map_err(|e| err(e.to_string().trim().to_string()))
+    table
+        .try_into::<SceneFile>()
+        .map_err(|e| err(e.to_string().trim().to_string()))
 }
 
-fn apply(scene: &mut SceneFile, key: Key, v: f64, requested: &mut Requested) -> Result<(), PointError> {
-    let err = |reason: String| PointError { key: format!("grid.{}", key.name()), value: v.to_string(), reason };
-    fn second<'s>(scene: &'s mut SceneFile, key: Key, v: f64) -> Result<&'s mut SpeciesSpec, PointError> {
+fn apply(
+    scene: &mut SceneFile,
+    key: Key,
+    v: f64,
+    requested: &mut Requested,
+) -> Result<(), PointError> {
+    let err = |reason: String| PointError {
+        key: format!("grid.{}", key.name()),
+        value: v.to_string(),
+        reason,
+    };
+    fn second<'s>(
+        scene: &'s mut SceneFile,
+        key: Key,
+        v: f64,
+    ) -> Result<&'s mut SpeciesSpec, PointError> {
         scene.species.get_mut(1).ok_or_else(|| PointError {
             key: format!("grid.{}", key.name()),
             value: v.to_string(),
@@ -524,7 +662,10 @@ fn apply(scene: &mut SceneFile, key: Key, v: f64, requested: &mut Requested) -> 
         Key::BaseTemperature => scene.base.temperature = Some(v),
         Key::TEnd => scene.run.t_end = v,
         Key::WindowStart | Key::WindowEnd => {
-            let obs = scene.observe.as_mut().ok_or_else(|| err("needs an `[observe]` table".into()))?;
+            let obs = scene
+                .observe
+                .as_mut()
+                .ok_or_else(|| err("needs an `[observe]` table".into()))?;
             obs.window[if key == Key::WindowStart { 0 } else { 1 }] = v;
         }
         Key::Knudsen => {
@@ -533,7 +674,10 @@ fn apply(scene: &mut SceneFile, key: Key, v: f64, requested: &mut Requested) -> 
                 return Err(err("allowed: K > 0".into()));
             }
             let n = params::layers_from_knudsen(v) * scene.box_.lx / scene.species[0].diameter;
-            set_total(scene, count(n).map_err(|why| err(format!("gives N = {n}: {why}")))?);
+            set_total(
+                scene,
+                count(n).map_err(|why| err(format!("gives N = {n}: {why}")))?,
+            );
         }
         Key::Chi => {
             requested.chi = Some(v);
@@ -552,7 +696,9 @@ fn apply(scene: &mut SceneFile, key: Key, v: f64, requested: &mut Requested) -> 
             }
             let aw = scene.base.amplitude * scene.base.omega;
             if scene.base.kind != BaseKind::Vibrating || aw == 0.0 {
-                return Err(err("F_r = 2 g L_z / (A omega)^2 needs a vibrating base with A omega > 0".into()));
+                return Err(err(
+                    "F_r = 2 g L_z / (A omega)^2 needs a vibrating base with A omega > 0".into(),
+                ));
             }
             scene.gravity = v * aw * aw / (2.0 * scene.box_.lz);
         }
@@ -606,12 +752,20 @@ pub fn numbers(scene: &SceneFile) -> Numbers {
     let chi = if n > 0 { n2 as f64 / n as f64 } else { 0.0 };
     let r11 = scene.restitution.r11;
     let r_eff = match scene.restitution.r22 {
-        Some(r22) if scene.species.len() == 2 => {
-            params::effective_restitution(r11, r22, scene.restitution.r12.unwrap_or((r11 + r22) / 2.0), chi)
-        }
+        Some(r22) if scene.species.len() == 2 => params::effective_restitution(
+            r11,
+            r22,
+            scene.restitution.r12.unwrap_or((r11 + r22) / 2.0),
+            chi,
+        ),
         _ => r11,
     };
-    let fr = params::froude(scene.gravity, scene.box_.lz, scene.base.amplitude, scene.base.omega);
+    let fr = params::froude(
+        scene.gravity,
+        scene.box_.lz,
+        scene.base.amplitude,
+        scene.base.omega,
+    );
     Numbers {
         big_r: params::dissipation(r11, nl),
         froude: (scene.base.kind == BaseKind::Vibrating && fr.is_finite()).then_some(fr),
@@ -634,13 +788,25 @@ fn check_scene(scene: &SceneFile) -> Result<(), PointError> {
 
 fn scene_error(e: SceneError) -> PointError {
     match e {
-        SceneError::OutOfRange { key, value, allowed } => {
-            PointError { key, value: value.to_string(), reason: format!("out of range: allowed {allowed}") }
-        }
-        SceneError::TooDense { n, .. } => {
-            PointError { key: "N".into(), value: n.to_string(), reason: format!("packing too dense to place: {e}") }
-        }
-        SceneError::Invalid(why) => PointError { key: "scene".into(), value: "-".into(), reason: why },
+        SceneError::OutOfRange {
+            key,
+            value,
+            allowed,
+        } => PointError {
+            key,
+            value: value.to_string(),
+            reason: format!("out of range: allowed {allowed}"),
+        },
+        SceneError::TooDense { n, .. } => PointError {
+            key: "N".into(),
+            value: n.to_string(),
+            reason: format!("packing too dense to place: {e}"),
+        },
+        SceneError::Invalid(why) => PointError {
+            key: "scene".into(),
+            value: "-".into(),
+            reason: why,
+        },
     }
 }
 
@@ -654,7 +820,12 @@ pub fn job_key(scene: &SceneFile, prev_key: Option<&str>) -> String {
     }
     let mut s = scene.clone();
     s.name = None;
-    let json = serde_json::to_string(&Identity { format: 1, scene: &s, prev: prev_key }).expect("a scene serialises");
+    let json = serde_json::to_string(&Identity {
+        format: 1,
+        scene: &s,
+        prev: prev_key,
+    })
+    .expect("a scene serialises");
     hex_sha256(json.as_bytes())
 }
 
@@ -672,10 +843,18 @@ impl Plan {
             let n: usize = s.species.iter().map(|s| s.count).sum();
             let n2 = s.species.get(1).map_or(0, |s| s.count);
             let chain = j.chain.map_or("-".to_string(), |(c, p)| format!("{c}:{p}"));
-            let fr = j.numbers.froude.map_or("inf".to_string(), |f| format!("{f:.4}"));
+            let fr = j
+                .numbers
+                .froude
+                .map_or("inf".to_string(), |f| format!("{f:.4}"));
             let req = &j.requested;
             let mut asked = Vec::new();
-            for (name, v) in [("R", req.big_r), ("F_r", req.froude), ("K", req.knudsen), ("chi", req.chi)] {
+            for (name, v) in [
+                ("R", req.big_r),
+                ("F_r", req.froude),
+                ("K", req.knudsen),
+                ("chi", req.chi),
+            ] {
                 if let Some(v) = v {
                     asked.push(format!("{name}={v}"));
                 }

@@ -806,7 +806,7 @@ mod cli {
     }
 
     /// Results, measurements and final states by job, without wall-clock fields.
-    fn snapshot(db: &Path) -> Vec<(String, String, Option<String>, Vec<u8>)> {
+    fn snapshot(db: &Path) -> Snapshot {
         let db = sweep::db::Db::open(db).unwrap();
         let mut st = db
             .conn()
@@ -952,11 +952,8 @@ mod cli {
     const SWEEPS: [&str; 2] = ["small.toml", "small_chain.toml"];
 
     /// The uninterrupted run every interrupted one is compared with (computed once).
-    fn reference() -> &'static Vec<(String, String, Option<String>, Vec<u8>)> {
-        static REF: OnceLock<(
-            tempfile::TempDir,
-            Vec<(String, String, Option<String>, Vec<u8>)>,
-        )> = OnceLock::new();
+    fn reference() -> &'static Snapshot {
+        static REF: OnceLock<(tempfile::TempDir, Snapshot)> = OnceLock::new();
         &REF.get_or_init(|| {
             let dir = tempfile::tempdir().unwrap();
             let db = db_in(dir.path());
@@ -979,7 +976,7 @@ mod cli {
     /// Starts `sweep run` and waits until at least one job is done and one running job has a
     /// checkpoint: the middle of a sweep.
     fn start_and_wait_for_the_middle(db: &Path) -> std::process::Child {
-        let child = sweep()
+        let mut child = sweep()
             .args([
                 "run",
                 "--jobs",
@@ -1004,7 +1001,14 @@ mod cli {
             if done >= 1 && ckpt >= 1 {
                 return child;
             }
-            assert!(Instant::now() < deadline, "no progress");
+            if let Some(status) = child.try_wait().unwrap() {
+                panic!("`sweep run` ended ({status}) before the middle of the sweep");
+            }
+            if Instant::now() > deadline {
+                child.kill().unwrap();
+                child.wait().unwrap();
+                panic!("no progress");
+            }
             std::thread::sleep(Duration::from_millis(5));
         }
     }

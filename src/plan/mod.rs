@@ -635,11 +635,7 @@ fn apply(
         value: v.to_string(),
         reason,
     };
-    fn second<'s>(
-        scene: &'s mut SceneFile,
-        key: Key,
-        v: f64,
-    ) -> Result<&'s mut SpeciesSpec, PointError> {
+    fn second(scene: &mut SceneFile, key: Key, v: f64) -> Result<&mut SpeciesSpec, PointError> {
         scene.species.get_mut(1).ok_or_else(|| PointError {
             key: format!("grid.{}", key.name()),
             value: v.to_string(),

@@ -20,19 +20,20 @@ pub trait EventQueue: Send {
     fn clear(&mut self);
 }
 
-/// A complete binary tree whose internal nodes hold the index of the earlier of their children.
+/// A complete binary tree whose every node holds the (time, disk) of the earliest leaf below it.
+// NOTE: nodes carry the time itself rather than an index into a time array, so a level of the
+// walk reads two adjacent nodes (one cache line) instead of two random places.
 pub struct TournamentTree {
     leaves: usize,
-    times: Vec<f64>,
-    /// winner[k] for internal node k in 1..leaves; leaves are nodes leaves..2 leaves.
-    winner: Vec<u32>,
+    /// Node k in 1..2 leaves; leaves at leaves..2 leaves.
+    nodes: Vec<(f64, u32)>,
 }
 
 impl TournamentTree {
     #[inline(always)]
-    fn pick(&self, a: u32, b: u32) -> u32 {
+    fn earlier(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
         // Strict `<` keeps the left (lower index) child on ties.
-        if self.times[b as usize] < self.times[a as usize] {
+        if b.0 < a.0 {
             b
         } else {
             a
@@ -43,51 +44,53 @@ impl TournamentTree {
 impl EventQueue for TournamentTree {
     fn with_len(n: usize) -> Self {
         let leaves = n.max(1).next_power_of_two();
-        let mut winner = vec![0u32; 2 * leaves];
+        let mut nodes = vec![(f64::INFINITY, 0u32); 2 * leaves];
         for k in 0..leaves {
-            winner[leaves + k] = k as u32;
+            nodes[leaves + k] = (f64::INFINITY, k as u32);
         }
         for k in (1..leaves).rev() {
-            winner[k] = winner[2 * k];
+            nodes[k] = nodes[2 * k];
         }
-        TournamentTree {
-            leaves,
-            times: vec![f64::INFINITY; leaves],
-            winner,
-        }
+        TournamentTree { leaves, nodes }
     }
 
     #[inline]
     fn set(&mut self, i: usize, t: f64) {
-        self.times[i] = t;
-        let mut k = (self.leaves + i) >> 1;
-        while k >= 1 {
-            let old = self.winner[k];
-            let w = self.pick(self.winner[2 * k], self.winner[2 * k + 1]);
-            // NOTE: when another disk stays the winner here, nothing above can change: the walk
-            // stops (most updates push a disk far into the future and stop within a few levels).
-            if w == old && w as usize != i {
+        let mut k = self.leaves + i;
+        self.nodes[k].0 = t;
+        while k > 1 {
+            let sibling = self.nodes[k ^ 1];
+            let mine = self.nodes[k];
+            let (l, r) = if k & 1 == 0 {
+                (mine, sibling)
+            } else {
+                (sibling, mine)
+            };
+            let w = Self::earlier(l, r);
+            k >>= 1;
+            // NOTE: when the parent already holds this very entry, nothing above can change and
+            // the walk stops (most updates push a disk into the future and stop within a few levels).
+            let old = self.nodes[k];
+            if old.1 == w.1 && old.0.to_bits() == w.0.to_bits() {
                 break;
             }
-            self.winner[k] = w;
-            k >>= 1;
+            self.nodes[k] = w;
         }
     }
 
     #[inline]
     fn min(&mut self) -> (usize, f64) {
-        let w = if self.leaves == 1 {
-            0
-        } else {
-            self.winner[1] as usize
-        };
-        (w, self.times[w])
+        // With one leaf, node 1 is the leaf itself.
+        let (t, i) = self.nodes[1];
+        (i as usize, t)
     }
 
     fn clear(&mut self) {
-        self.times.iter_mut().for_each(|t| *t = f64::INFINITY);
+        for k in 0..self.leaves {
+            self.nodes[self.leaves + k].0 = f64::INFINITY;
+        }
         for k in (1..self.leaves).rev() {
-            self.winner[k] = self.winner[2 * k];
+            self.nodes[k] = self.nodes[2 * k];
         }
     }
 }

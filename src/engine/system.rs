@@ -546,13 +546,25 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let p = self.at(i, self.now);
         let (cx, cz) = self.cells.of(i);
         let mut pair = (f64::INFINITY, NONE);
-        for dz in -1..=1isize {
-            let Some(row) = self.cells.row(cz, dz) else {
-                continue;
-            };
-            for dx in -1..=1isize {
-                if let Some(col) = self.cells.column(cx, dx) {
-                    self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+        let ncx = self.cells.ncx;
+        if cx > 0 && cx + 1 < ncx && cz > 0 && cz + 1 < self.cells.ncz {
+            // NOTE: interior cells (most of them) index their neighbours directly, without the
+            // wrap and wall tests of the general path.
+            let below = self.cells.index(cx - 1, cz - 1);
+            for base in [below, below + ncx, below + 2 * ncx] {
+                for c in base..base + 3 {
+                    self.scan_cell(i, c, p, &mut pair);
+                }
+            }
+        } else {
+            for dz in -1..=1isize {
+                let Some(row) = self.cells.row(cz, dz) else {
+                    continue;
+                };
+                for dx in -1..=1isize {
+                    if let Some(col) = self.cells.column(cx, dx) {
+                        self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+                    }
                 }
             }
         }
@@ -686,18 +698,36 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let (t_cross, cross_dir) = self.predict_crossing(i, p);
         // The cells that just became adjacent: one row or column further in the direction of motion.
         let mut pair = (f64::INFINITY, NONE);
-        for k in -1..=1isize {
-            let cell = if dx != 0 {
-                self.cells
-                    .column(ncx_new, dx)
-                    .zip(self.cells.row(ncz_new, k))
+        let (fx, fz) = (ncx_new as isize + 2 * dx, ncz_new as isize + 2 * dz);
+        let interior = fx >= 1 && fz >= 1 && (fx as usize) + 1 < ncx && (fz as usize) + 1 < ncz;
+        if interior {
+            // The three new cells are a row or column of the interior: index them directly.
+            let (ax, az) = (
+                (ncx_new as isize + dx) as usize,
+                (ncz_new as isize + dz) as usize,
+            );
+            let (first, step) = if dx != 0 {
+                (self.cells.index(ax, az - 1), ncx)
             } else {
-                self.cells
-                    .column(ncx_new, k)
-                    .zip(self.cells.row(ncz_new, dz))
+                (self.cells.index(ax - 1, az), 1)
             };
-            if let Some((col, row)) = cell {
-                self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+            for k in 0..3 {
+                self.scan_cell(i, first + k * step, p, &mut pair);
+            }
+        } else {
+            for k in -1..=1isize {
+                let cell = if dx != 0 {
+                    self.cells
+                        .column(ncx_new, dx)
+                        .zip(self.cells.row(ncz_new, k))
+                } else {
+                    self.cells
+                        .column(ncx_new, k)
+                        .zip(self.cells.row(ncz_new, dz))
+                };
+                if let Some((col, row)) = cell {
+                    self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+                }
             }
         }
         let s = self.sched[i];

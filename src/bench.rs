@@ -194,3 +194,79 @@ pub fn measure_default(case: &Case, repeats: usize) -> anyhow::Result<Row> {
 pub fn measure_lazy_heap(case: &Case, repeats: usize) -> anyhow::Result<Row> {
     measure::<LazyHeap>(case, "lazy-heap", repeats)
 }
+
+/// How the measurement layer costs: the same scene run by the bare engine, through `run::run`
+/// with no observables, and through `run::run` with every observable on.
+pub fn overhead_rows(repeats: usize, quick: bool) -> anyhow::Result<Vec<Row>> {
+    use crate::config::RunConfig;
+    use crate::observe::ObservablesSpec;
+    use crate::run::{run, RunControl, RunOutcome, Start};
+    let t = if quick { 2.0 } else { 20.0 };
+    let case = driven_case(
+        "paper reference, bare engine",
+        1800,
+        113.0,
+        113.0,
+        1.0,
+        0.96,
+        t,
+    );
+    let bare = measure_default(
+        &Case {
+            warmup: 0.0,
+            ..case.clone()
+        },
+        repeats,
+    )?;
+    let spec = |on: bool| -> ObservablesSpec {
+        let text = format!(
+            "window = [0.0, {t}]\nfields = {on}\ncirculation = {on}\nrolls = {on}\nseries = {on}\n"
+        );
+        toml::from_str(&text).expect("a valid [observe] table")
+    };
+    let mut rows = vec![bare];
+    for (name, observe) in [
+        ("paper reference, run() with no observables", None),
+        (
+            "paper reference, run() with all observables",
+            Some(spec(true)),
+        ),
+    ] {
+        let config = RunConfig {
+            name: name.into(),
+            scene: case.scene.clone(),
+            seed: 1,
+            temperature: case.temperature,
+            t_end: t,
+            epoch: case.epoch,
+            check: false,
+            observe,
+        };
+        let mut runs = vec![];
+        for _ in 0..repeats.max(1) {
+            let started = Instant::now();
+            let out = RunControl::unattended(|c| run(&config, Start::Fresh, c))?;
+            let wall = started.elapsed().as_secs_f64();
+            let RunOutcome::Finished(r) = out else {
+                anyhow::bail!("interrupted")
+            };
+            runs.push((r.summary.collisions, r.summary.events, wall));
+        }
+        runs.sort_by(|a, b| a.2.total_cmp(&b.2));
+        let (collisions, events, wall_s) = runs[runs.len() / 2];
+        rows.push(Row {
+            name: name.into(),
+            queue: "tournament-tree".into(),
+            n: case.scene.n(),
+            area_fraction: case.scene.area_fraction(),
+            periodic: false,
+            collisions,
+            events,
+            wall_s,
+            collisions_per_s: collisions as f64 / wall_s,
+            events_per_s: events as f64 / wall_s,
+            repeats_wall_s: runs.iter().map(|r| r.2).collect(),
+        });
+    }
+    Ok(rows)
+}

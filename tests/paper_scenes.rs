@@ -7,7 +7,9 @@ use sweep::config::SceneFile;
 use sweep::run::{run, RunControl, RunOutcome, Start, Summary};
 
 fn simulate(file: &str) -> Summary {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/scenes").join(file);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sweeps/scenes")
+        .join(file);
     let text = std::fs::read_to_string(&path).unwrap();
     let config = SceneFile::parse(&text).unwrap().into_run().unwrap();
     match RunControl::unattended(|c| run(&config, Start::Fresh, c)).unwrap() {
@@ -18,8 +20,19 @@ fn simulate(file: &str) -> Summary {
 
 fn check(file: &str, rolls: usize) -> Summary {
     let s = simulate(file);
-    assert_eq!(s.rolls, Some(rolls), "{file}: {} rolls, Phi = {:?} +- {:?}", s.rolls.unwrap_or(99), s.phi, s.phi_err);
-    assert!(s.energy.drift_rel.abs() < 1e-10, "{file}: energy not accounted for ({:e})", s.energy.drift_rel);
+    assert_eq!(
+        s.rolls,
+        Some(rolls),
+        "{file}: {} rolls, Phi = {:?} +- {:?}",
+        s.rolls.unwrap_or(99),
+        s.phi,
+        s.phi_err
+    );
+    assert!(
+        s.energy.drift_rel.abs() < 1e-10,
+        "{file}: energy not accounted for ({:e})",
+        s.energy.drift_rel
+    );
     assert!(s.max_overlap < 1e-8);
     s
 }

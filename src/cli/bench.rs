@@ -23,6 +23,9 @@ pub struct BenchArgs {
     /// Repeats per case; the median is reported.
     #[arg(long, default_value_t = 3)]
     repeats: usize,
+    /// Compare the bare engine with `run()` without and with observables (the measurement cost).
+    #[arg(long)]
+    overhead: bool,
     /// Only cases whose name contains this text.
     #[arg(long)]
     only: Option<String>,
@@ -36,7 +39,20 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             "case", "queue", "N", "phi", "coll/s", "events/s", "wall s"
         );
     }
-    for case in standard_cases(args.quick, args.large) {
+    if args.overhead {
+        for r in crate::bench::overhead_rows(args.repeats, args.quick)? {
+            if !args.json {
+                print_row(&r);
+            }
+            rows.push(r);
+        }
+    }
+    let cases = if args.overhead {
+        vec![]
+    } else {
+        standard_cases(args.quick, args.large)
+    };
+    for case in cases {
         if let Some(f) = &args.only {
             if !case.name.contains(f.as_str()) {
                 continue;
@@ -66,4 +82,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn print_row(r: &Row) {
+    println!(
+        "{:<58} {:>15} {:>8} {:>6.3} {:>12.3e} {:>12.3e} {:>8.2}",
+        r.name, r.queue, r.n, r.area_fraction, r.collisions_per_s, r.events_per_s, r.wall_s
+    );
 }

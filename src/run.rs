@@ -35,7 +35,7 @@ struct Ledger {
     /// Accounts and total energy when the run started.
     accounts0: Accounts,
     energy0: f64,
-    /// Engine events of earlier legs (before the last resume).
+    /// Events of the run up to the checkpoint.
     events_before: u64,
     /// Wall seconds of earlier legs.
     wall_before: f64,
@@ -240,6 +240,10 @@ pub fn run(
         Start::Resume(c) => (c.state, Some(c.ledger), c.measurement),
     };
     let mut engine = engine::build(&config.scene, state, engine_options(config))?;
+    if let Some(l) = &ledger {
+        // Snapshots (and so the measurement) see the events of the whole run, not of this leg.
+        engine.continue_event_count(l.events_before);
+    }
     let ledger = ledger.unwrap_or_else(|| Ledger {
         accounts0: engine.accounts().clone(),
         energy0: total_energy(engine.as_ref()),
@@ -286,7 +290,7 @@ pub fn run(
         let checkpoint = |engine: &dyn Dynamics, measurement: &Option<Measurement>| Checkpoint {
             state: engine.state(),
             ledger: Ledger {
-                events_before: ledger.events_before + engine.events(),
+                events_before: engine.events(),
                 wall_before: ledger.wall_before + started.elapsed().as_secs_f64(),
                 overlap_before: ledger.overlap_before.max(engine.max_overlap()),
                 ..ledger.clone()
@@ -312,8 +316,8 @@ pub fn run(
             (control.on_progress)(&Progress {
                 t: engine.time(),
                 t_end,
-                events: ledger.events_before + engine.events(),
-                events_per_s: engine.events() as f64 / wall.max(1e-9),
+                events: engine.events(),
+                events_per_s: (engine.events() - ledger.events_before) as f64 / wall.max(1e-9),
             });
             last_progress = Instant::now();
         }
@@ -358,7 +362,7 @@ fn summarise(
         tc_elastic: a.tc_elastic - a0.tc_elastic,
     };
     let collisions = by_kind.pair + by_kind.floor + by_kind.wall + by_kind.lid;
-    let events = ledger.events_before + engine.events();
+    let events = engine.events();
     Summary {
         params: Params {
             name: config.name.clone(),

@@ -822,11 +822,10 @@ mod cli {
                 let mut v: serde_json::Value =
                     serde_json::from_str(summary.as_deref().unwrap_or("null")).unwrap();
                 strip_wall_clock(&mut v);
-                drop_leg_event_counts(&mut v, None);
                 let measurement: Option<String> = r.get(3)?;
                 let measurement = measurement.map(|m| {
                     let mut m: serde_json::Value = serde_json::from_str(&m).unwrap();
-                    drop_leg_event_counts(&mut serde_json::Value::Null, Some(&mut m));
+                    strip_wall_clock(&mut m);
                     m.to_string()
                 });
                 Ok((
@@ -838,31 +837,6 @@ mod cli {
             })
             .unwrap();
         rows.map(|r| r.unwrap()).collect()
-    }
-
-    /// NOTE: upstream bug, reported to the lead: `Measurement` counts events with
-    /// `Snapshot::events`, which restarts at 0 when a run resumes from a checkpoint (the run's
-    /// ledger adds `events_before` only to the summary's totals). So after a resume the
-    /// convergence rows' `events` differ and `series.event_rate` has one negative entry. These
-    /// two fields are dropped here; everything else, and the final state, is compared bit for bit.
-    fn drop_leg_event_counts(
-        summary: &mut serde_json::Value,
-        measurement: Option<&mut serde_json::Value>,
-    ) {
-        if let Some(rows) = summary
-            .get_mut("convergence")
-            .and_then(|c| c.as_array_mut())
-        {
-            for row in rows {
-                row.as_object_mut().map(|o| o.remove("events"));
-            }
-        }
-        if let Some(series) = measurement
-            .and_then(|m| m.get_mut(2))
-            .and_then(|s| s.as_object_mut())
-        {
-            series.remove("event_rate");
-        }
     }
 
     /// Removes the wall-clock fields, at any depth (the convergence rows carry them too).

@@ -137,8 +137,10 @@ pub trait Dynamics: Send {
     fn energies(&self) -> Energies;
     /// Largest overlap seen so far (in units of length; 0 if none).
     fn max_overlap(&self) -> f64;
-    /// Events processed by this engine since it was built.
+    /// Events processed by this engine since it was built, plus the count it was resumed with.
     fn events(&self) -> u64;
+    /// Continues counting events from `n` (a run resumed from a checkpoint).
+    fn continue_event_count(&mut self, n: u64);
     fn scene(&self) -> &Scene;
 }
 
@@ -1139,6 +1141,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
 
     fn events(&self) -> u64 {
         self.events
+    }
+
+    fn continue_event_count(&mut self, n: u64) {
+        self.events = n;
     }
 
     fn scene(&self) -> &Scene {

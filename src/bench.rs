@@ -185,14 +185,19 @@ pub fn measure<Q: EventQueue + 'static>(
     })
 }
 
-/// Measures with the default queue (the tournament tree).
+/// Measures with the default queue (the 8-ary tournament tree).
 pub fn measure_default(case: &Case, repeats: usize) -> anyhow::Result<Row> {
-    measure::<TournamentTree>(case, "tournament-tree", repeats)
+    measure::<TournamentTree<8>>(case, "tournament-8", repeats)
 }
 
-/// Measures with the lazy-deletion binary heap.
-pub fn measure_lazy_heap(case: &Case, repeats: usize) -> anyhow::Result<Row> {
-    measure::<LazyHeap>(case, "lazy-heap", repeats)
+/// Measures with the other queues, for `sweep bench --queues`.
+pub fn measure_alternatives(case: &Case, repeats: usize) -> anyhow::Result<Vec<Row>> {
+    Ok(vec![
+        measure::<TournamentTree<2>>(case, "tournament-2", repeats)?,
+        measure::<TournamentTree<4>>(case, "tournament-4", repeats)?,
+        measure::<TournamentTree<16>>(case, "tournament-16", repeats)?,
+        measure::<LazyHeap>(case, "lazy-heap", repeats)?,
+    ])
 }
 
 /// How the measurement layer costs: the same scene run by the bare engine, through `run::run`
@@ -256,7 +261,7 @@ pub fn overhead_rows(repeats: usize, quick: bool) -> anyhow::Result<Vec<Row>> {
         let (collisions, events, wall_s) = runs[runs.len() / 2];
         rows.push(Row {
             name: name.into(),
-            queue: "tournament-tree".into(),
+            queue: "tournament-8".into(),
             n: case.scene.n(),
             area_fraction: case.scene.area_fraction(),
             periodic: false,

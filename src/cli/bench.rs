@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use crate::bench::{measure_default, measure_lazy_heap, standard_cases, Row};
+use crate::bench::{measure_alternatives, measure_default, standard_cases, Row};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -17,7 +17,7 @@ pub struct BenchArgs {
     /// Add N = 10^6 (needs about 1 GB and a few minutes).
     #[arg(long)]
     large: bool,
-    /// Also run every case with the lazy-deletion binary heap, to compare queues.
+    /// Also run every case with the other event queues (binary, 4-ary and 16-ary trees, lazy heap).
     #[arg(long)]
     queues: bool,
     /// Repeats per case; the median is reported.
@@ -60,7 +60,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
         let mut measured = vec![measure_default(&case, args.repeats)?];
         if args.queues {
-            measured.push(measure_lazy_heap(&case, args.repeats)?);
+            measured.extend(measure_alternatives(&case, args.repeats)?);
         }
         for r in measured {
             if !args.json {

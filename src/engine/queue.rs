@@ -20,78 +20,91 @@ pub trait EventQueue: Send {
     fn clear(&mut self);
 }
 
-/// A complete binary tree whose every node holds the (time, disk) of the earliest leaf below it.
+/// A complete D-ary tournament tree: every node holds the (time, disk) of the earliest leaf
+/// below it, so the root is the minimum and an update walks one path to the root.
 // NOTE: nodes carry the time itself rather than an index into a time array, so a level of the
-// walk reads two adjacent nodes (one cache line) instead of two random places.
-pub struct TournamentTree {
-    leaves: usize,
-    /// Node k in 1..2 leaves; leaves at leaves..2 leaves.
-    nodes: Vec<(f64, u32)>,
+// walk reads D adjacent nodes instead of D random places. Wider nodes mean fewer levels: the
+// disk just processed is the winner on its whole path, so every update of it walks to the root
+// (measured with `sweep bench --queues`; figures in README).
+pub struct TournamentTree<const D: usize = 8> {
+    /// levels[0] are the leaves (padded to a power of D), the last level is the root.
+    levels: Vec<Vec<(f64, u32)>>,
 }
 
-impl TournamentTree {
+/// The binary tournament tree (D = 2).
+pub type BinaryTournamentTree = TournamentTree<2>;
+
+impl<const D: usize> TournamentTree<D> {
     #[inline(always)]
-    fn earlier(a: (f64, u32), b: (f64, u32)) -> (f64, u32) {
-        // Strict `<` keeps the left (lower index) child on ties.
-        if b.0 < a.0 {
-            b
-        } else {
-            a
+    fn earliest(children: &[(f64, u32)]) -> (f64, u32) {
+        let mut w = children[0];
+        for &c in &children[1..] {
+            // Strict `<` keeps the lower index on ties.
+            if c.0 < w.0 {
+                w = c;
+            }
+        }
+        w
+    }
+
+    fn rebuild_internal(&mut self) {
+        for l in 1..self.levels.len() {
+            let (lower, upper) = self.levels.split_at_mut(l);
+            let below = &lower[l - 1];
+            for (p, node) in upper[0].iter_mut().enumerate() {
+                *node = Self::earliest(&below[p * D..p * D + D]);
+            }
         }
     }
 }
 
-impl EventQueue for TournamentTree {
+impl<const D: usize> EventQueue for TournamentTree<D> {
     fn with_len(n: usize) -> Self {
-        let leaves = n.max(1).next_power_of_two();
-        let mut nodes = vec![(f64::INFINITY, 0u32); 2 * leaves];
-        for k in 0..leaves {
-            nodes[leaves + k] = (f64::INFINITY, k as u32);
+        assert!(D >= 2 && D.is_power_of_two(), "D is a power of two >= 2");
+        let mut width = 1;
+        while width < n.max(1) {
+            width *= D;
         }
-        for k in (1..leaves).rev() {
-            nodes[k] = nodes[2 * k];
+        let mut levels = vec![(0..width)
+            .map(|k| (f64::INFINITY, k as u32))
+            .collect::<Vec<_>>()];
+        while levels.last().unwrap().len() > 1 {
+            let len = levels.last().unwrap().len() / D;
+            levels.push(vec![(f64::INFINITY, 0); len]);
         }
-        TournamentTree { leaves, nodes }
+        let mut tree = TournamentTree { levels };
+        tree.rebuild_internal();
+        tree
     }
 
     #[inline]
     fn set(&mut self, i: usize, t: f64) {
-        let mut k = self.leaves + i;
-        self.nodes[k].0 = t;
-        while k > 1 {
-            let sibling = self.nodes[k ^ 1];
-            let mine = self.nodes[k];
-            let (l, r) = if k & 1 == 0 {
-                (mine, sibling)
-            } else {
-                (sibling, mine)
-            };
-            let w = Self::earlier(l, r);
-            k >>= 1;
-            // NOTE: when the parent already holds this very entry, nothing above can change and
-            // the walk stops (most updates push a disk into the future and stop within a few levels).
-            let old = self.nodes[k];
-            if old.1 == w.1 && old.0.to_bits() == w.0.to_bits() {
+        self.levels[0][i].0 = t;
+        let mut k = i;
+        for l in 1..self.levels.len() {
+            let p = k / D;
+            let w = Self::earliest(&self.levels[l - 1][p * D..p * D + D]);
+            let node = &mut self.levels[l][p];
+            // NOTE: when the parent already holds this very entry, nothing above can change.
+            if node.1 == w.1 && node.0.to_bits() == w.0.to_bits() {
                 break;
             }
-            self.nodes[k] = w;
+            *node = w;
+            k = p;
         }
     }
 
     #[inline]
     fn min(&mut self) -> (usize, f64) {
-        // With one leaf, node 1 is the leaf itself.
-        let (t, i) = self.nodes[1];
+        let (t, i) = self.levels.last().unwrap()[0];
         (i as usize, t)
     }
 
     fn clear(&mut self) {
-        for k in 0..self.leaves {
-            self.nodes[self.leaves + k].0 = f64::INFINITY;
+        for (k, leaf) in self.levels[0].iter_mut().enumerate() {
+            *leaf = (f64::INFINITY, k as u32);
         }
-        for k in (1..self.leaves).rev() {
-            self.nodes[k] = self.nodes[2 * k];
-        }
+        self.rebuild_internal();
     }
 }
 
@@ -201,8 +214,11 @@ mod tests {
     }
 
     #[test]
-    fn tournament_tree_is_a_priority_queue() {
-        agrees_with_linear_scan::<TournamentTree>();
+    fn tournament_trees_are_priority_queues() {
+        agrees_with_linear_scan::<TournamentTree<2>>();
+        agrees_with_linear_scan::<TournamentTree<4>>();
+        agrees_with_linear_scan::<TournamentTree<8>>();
+        agrees_with_linear_scan::<TournamentTree<16>>();
     }
 
     #[test]
@@ -212,7 +228,7 @@ mod tests {
 
     #[test]
     fn single_disk() {
-        let mut q = TournamentTree::with_len(1);
+        let mut q = TournamentTree::<8>::with_len(1);
         q.set(0, 2.0);
         assert_eq!(q.min(), (0, 2.0));
     }

@@ -600,3 +600,20 @@ fn elastic_disks_follow_the_hard_disk_equation_of_state() {
         );
     }
 }
+
+#[test]
+fn every_event_queue_gives_the_same_bits() {
+    use sweep::engine::queue::{LazyHeap, TournamentTree};
+    // Events are ordered by time, ties by disk index, whatever the queue: same trajectory.
+    let sc = driven_mixture();
+    fn run<Q: sweep::engine::queue::EventQueue + 'static>(sc: &Scene) -> Vec<u8> {
+        let st = initial_state(sc, 8, 20.0).unwrap();
+        let mut e = build_with_queue::<Q>(sc, st, EngineOptions::default()).unwrap();
+        e.advance_to(5.0, &mut NoObserver).unwrap();
+        e.state().to_bytes()
+    }
+    let reference = run::<TournamentTree<8>>(&sc);
+    assert_eq!(run::<TournamentTree<2>>(&sc), reference);
+    assert_eq!(run::<TournamentTree<16>>(&sc), reference);
+    assert_eq!(run::<LazyHeap>(&sc), reference);
+}

@@ -617,3 +617,80 @@ fn every_event_queue_gives_the_same_bits() {
     assert_eq!(run::<TournamentTree<16>>(&sc), reference);
     assert_eq!(run::<LazyHeap>(&sc), reference);
 }
+
+#[test]
+fn tc_cut_off_makes_a_collision_soon_after_another_elastic() {
+    // A hits B at t = 1 (inelastic, r = 0.5: A keeps 0.5, B leaves at 1.5); B then hits C within
+    // tc = 10 of its previous collision, elastically (B stops, C leaves at 1.5); A then catches
+    // B, again within tc of its last collision: elastic too. All the loss is the first one's.
+    let r = 0.5;
+    let mut sc = one_species(40.0, 20.0, 0.0, 3, r, Lateral::Fixed, fixed_floor());
+    sc.tc = Some(10.0);
+    let st = State::from_disks(
+        vec![5.0, 8.0, 10.0],
+        vec![5.0; 3],
+        vec![2.0, 0.0, 0.0],
+        vec![0.0; 3],
+        vec![0; 3],
+        0.0,
+        1,
+    );
+    let mut e = build(&sc, st, checked()).unwrap();
+    e.advance_to(5.0, &mut NoObserver).unwrap();
+    let a = e.accounts();
+    assert_eq!((a.pair_collisions, a.tc_elastic), (3, 2));
+    // First collision: V_n = 2, mu = 1/2: loss (1 - r^2) mu V_n^2 / 2.
+    assert!(
+        (a.dissipated - (1.0 - r * r) * 0.25 * 4.0).abs() < 1e-14,
+        "{}",
+        a.dissipated
+    );
+    let s = e.state();
+    let expected = [0.0, 0.5, 1.5];
+    assert!(
+        s.vx.iter()
+            .zip(expected)
+            .all(|(v, w)| (v - w).abs() < 1e-14),
+        "{:?}",
+        s.vx
+    );
+}
+
+#[test]
+fn inelastic_collapse_is_detected_and_named() {
+    // Three disks in a row at constant r = 0.05 with no TC cut-off: the middle one rattles between
+    // the others ever faster. Three disks collapse in finite time for r < 7 - 4 sqrt(3) = 0.072
+    // (Bernu & Mazighi, J. Phys. A 23, 5745 (1990)).
+    let sc = one_species(40.0, 20.0, 0.0, 3, 0.05, Lateral::Fixed, fixed_floor());
+    let st = State::from_disks(
+        vec![5.0, 6.5, 8.0],
+        vec![5.0; 3],
+        vec![1.0, 0.0, -1.0],
+        vec![0.0; 3],
+        vec![0; 3],
+        0.0,
+        1,
+    );
+    // In floating point the sequence ends after ~800 collisions, when the relative velocities
+    // round to zero (a clump at rest): no hang, and the guard set tighter than that reports it.
+    let mut e = build(&sc, st.clone(), EngineOptions::default()).unwrap();
+    e.advance_to(50.0, &mut NoObserver).unwrap();
+    assert!(e.accounts().pair_collisions > 500 && e.state().vx.iter().all(|v| v.abs() < 1e-12));
+    let opts = EngineOptions {
+        collapse_window: 1e-6,
+        collapse_count: 50,
+        ..EngineOptions::default()
+    };
+    let mut e = build(&sc, st, opts).unwrap();
+    let err = e.advance_to(50.0, &mut NoObserver).unwrap_err();
+    match &err {
+        EngineError::InelasticCollapse {
+            disks, count, time, ..
+        } => {
+            assert!(disks.contains(&1), "the middle disk is named: {disks:?}");
+            assert!(*count > 50 && (*time - 0.5).abs() < 0.1, "{err}");
+        }
+        other => panic!("expected a collapse, got {other}"),
+    }
+    assert!(err.to_string().contains("inelastic collapse"), "{err}");
+}

@@ -14,3 +14,4 @@ pub mod params;
 pub mod plan;
 pub mod plot;
 pub mod run;
+pub mod slurm;

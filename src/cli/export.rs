@@ -1,4 +1,5 @@
-//! `sweep export`: writes results joined with their parameters (or any view) as CSV or JSON.
+//! `sweep export`: writes results joined with their parameters (or any view) as CSV or JSON;
+//! with `--slurm DIR`, a manifest and an sbatch array script for a Slurm cluster instead.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -32,7 +33,9 @@ pub enum What {
     Timings,
 }
 
-/// Export results joined with their parameters as CSV or JSON (to stdout, or --out).
+/// Export results joined with their parameters as CSV or JSON (to stdout, or --out); with
+/// `--slurm DIR`, write a manifest and an sbatch array script that run the jobs not yet done on
+/// a Slurm cluster (then `sbatch DIR/sweep-NNN.sbatch`, and `sweep ingest DIR` afterwards).
 #[derive(Args, Debug)]
 pub struct ExportArgs {
     #[arg(long, value_enum, default_value = "csv")]
@@ -44,10 +47,59 @@ pub struct ExportArgs {
     pub out: Option<PathBuf>,
     #[command(flatten)]
     pub db: DbArgs,
+    #[command(flatten)]
+    pub slurm: SlurmExportArgs,
+}
+
+/// The options of `sweep export --slurm DIR`.
+#[derive(Args, Debug)]
+pub struct SlurmExportArgs {
+    /// Write a Slurm manifest and sbatch script into this folder (results come back into it).
+    #[arg(long, value_name = "DIR", help_heading = "Slurm")]
+    pub slurm: Option<PathBuf>,
+    /// Only the jobs still without a result: not done in the database, no result in DIR.
+    #[arg(long, requires = "slurm", help_heading = "Slurm")]
+    pub missing: bool,
+    /// Independent jobs per array task (chains are one task each).
+    #[arg(long, value_name = "N", default_value_t = 4, requires = "slurm", help_heading = "Slurm")]
+    pub per_task: usize,
+    /// Most array tasks per manifest (Slurm's default MaxArraySize 1001 allows 1000).
+    #[arg(long, value_name = "K", default_value_t = crate::slurm::manifest::DEFAULT_MAX_TASKS, requires = "slurm", help_heading = "Slurm")]
+    pub max_tasks: usize,
+    /// `#SBATCH --partition`.
+    #[arg(long, value_name = "NAME", requires = "slurm", help_heading = "Slurm")]
+    pub partition: Option<String>,
+    /// `#SBATCH --time` of each task (MM, HH:MM:SS, D-HH:MM:SS).
+    #[arg(long, value_name = "LIMIT", default_value = "04:00:00", requires = "slurm", help_heading = "Slurm")]
+    pub time: String,
+    /// `#SBATCH --cpus-per-task`.
+    #[arg(long, value_name = "N", default_value_t = 1, requires = "slurm", help_heading = "Slurm")]
+    pub cpus_per_task: u32,
+    /// At most this many tasks at once (`--array=0-(K-1)%M`).
+    #[arg(long, value_name = "M", default_value_t = 100, requires = "slurm", help_heading = "Slurm")]
+    pub max_running: usize,
+    /// Seconds before the time limit at which a task is told to checkpoint (`--signal=B:TERM@s`).
+    #[arg(long, value_name = "SECS", default_value_t = 300, requires = "slurm", help_heading = "Slurm")]
+    pub signal_lead: u64,
+    /// Wall-clock seconds between checkpoints of a running job on the cluster (0: only on SIGTERM).
+    #[arg(long, value_name = "SECS", default_value_t = 600.0, requires = "slurm", help_heading = "Slurm")]
+    pub checkpoint_every: f64,
+    /// An extra `#SBATCH` line (repeatable), e.g. `--sbatch '--account=proj42'`.
+    #[arg(long = "sbatch", value_name = "LINE", requires = "slurm", help_heading = "Slurm")]
+    pub sbatch_lines: Vec<String>,
+    /// The `sweep` binary the compute nodes run [default: this one].
+    #[arg(long, value_name = "PATH", requires = "slurm", help_heading = "Slurm")]
+    pub sweep_bin: Option<PathBuf>,
+    /// `#SBATCH --job-name`.
+    #[arg(long, value_name = "NAME", default_value = "sweep", requires = "slurm", help_heading = "Slurm")]
+    pub job_name: String,
 }
 
 pub fn run(args: ExportArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let db = args.db.open()?;
+    if let Some(dir) = &args.slurm.slurm {
+        return export_slurm(&db, dir, &args.slurm, quiet);
+    }
     let sql = match args.what {
         What::Results => "SELECT * FROM results_full ORDER BY job_id",
         What::PhaseDiagram => "SELECT * FROM phase_diagram ORDER BY K, chi, F_r, R",
@@ -75,6 +127,60 @@ pub fn run(args: ExportArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     }
     if !quiet {
         eprintln!("exported {} rows", table.rows.len());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn export_slurm(
+    db: &crate::db::Db,
+    dir: &std::path::Path,
+    a: &SlurmExportArgs,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
+    let sweep_bin = match &a.sweep_bin {
+        Some(p) => p.clone(),
+        None => std::env::current_exe().context("cannot find this `sweep` binary; give `--sweep-bin`")?,
+    };
+    let opts = crate::slurm::ExportOptions {
+        missing: a.missing,
+        per_task: a.per_task,
+        max_tasks: a.max_tasks,
+        partition: a.partition.clone(),
+        time: a.time.clone(),
+        cpus_per_task: a.cpus_per_task,
+        max_running: Some(a.max_running),
+        signal_lead: a.signal_lead,
+        checkpoint_every: a.checkpoint_every,
+        sbatch_lines: a.sbatch_lines.clone(),
+        sweep_bin,
+        job_name: a.job_name.clone(),
+    };
+    let r = crate::slurm::export(db, dir, &opts)?;
+    let left_out = format!(
+        "left out: {} done in the database, {} with a result waiting in the folder, {} running here",
+        r.done, r.in_folder, r.running
+    );
+    match (&r.manifest, &r.script) {
+        (Some(m), Some(s)) => {
+            // The script's path on stdout, for `sbatch $(sweep export --slurm DIR)`.
+            println!("{}", s.display());
+            if !quiet {
+                eprintln!(
+                    "exported {} jobs in {} array tasks ({} independent jobs per task) to `{}`; {left_out}\nsubmit with `sbatch {}`, then `sweep ingest {}`",
+                    r.jobs,
+                    r.tasks,
+                    r.per_task,
+                    m.display(),
+                    s.display(),
+                    dir.display()
+                );
+            }
+        }
+        _ => {
+            if !quiet {
+                eprintln!("nothing to export: every job has a result ({left_out})");
+            }
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,15 +1,18 @@
 //! The command line: clap definitions, logging setup, and dispatch to one module per subcommand.
 //!
 //! Exit codes: 0 success, 1 failure (the error is printed to stderr), 2 bad usage (clap),
-//! 3 some jobs failed (`run`, `resume`), 130 interrupted by SIGINT/SIGTERM (`run`, `resume`).
+//! 3 some jobs failed (`run`, `resume`, `worker`), 130 interrupted by SIGINT/SIGTERM (`run`,
+//! `resume`, `worker`).
 
 mod bench;
 mod export;
+mod ingest;
 mod plan;
 mod resume;
 mod run;
 pub mod simulate;
 mod status;
+mod worker;
 
 use std::process::ExitCode;
 
@@ -41,6 +44,8 @@ enum Command {
     Resume(resume::ResumeArgs),
     Status(status::StatusArgs),
     Export(export::ExportArgs),
+    Worker(worker::WorkerArgs),
+    Ingest(ingest::IngestArgs),
 }
 
 fn init_logging(verbose: u8, quiet: bool) {
@@ -76,6 +81,8 @@ pub fn main() -> ExitCode {
         Command::Resume(a) => resume::run(a, verbose, quiet),
         Command::Status(a) => status::run(a),
         Command::Export(a) => export::run(a, quiet),
+        Command::Worker(a) => worker::run(a, quiet),
+        Command::Ingest(a) => ingest::run(a, quiet),
     };
     match result {
         Ok(code) => code,

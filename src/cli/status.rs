@@ -1,5 +1,6 @@
 //! `sweep status`: job counts per state and per sweep, the running jobs and the failures; with
-//! `--points SWEEP`, every point of a sweep with its state and result.
+//! `--points SWEEP`, every point of a sweep with its state and result; with `--slurm DIR`, the
+//! jobs exported to a Slurm folder: ingested, waiting for `sweep ingest`, missing.
 
 use std::fmt::Write as _;
 use std::process::ExitCode;
@@ -15,6 +16,12 @@ pub struct StatusArgs {
     /// List every point of this sweep (by name or file path) with its state and result.
     #[arg(long, value_name = "SWEEP")]
     pub points: Option<String>,
+    /// Also show the Slurm folder DIR: exported jobs that are ingested, waiting, missing.
+    #[arg(long, value_name = "DIR")]
+    pub slurm: Option<std::path::PathBuf>,
+    /// With `--slurm`: list every missing job (with its checkpoint or failure).
+    #[arg(long, requires = "slurm")]
+    pub missing: bool,
     #[command(flatten)]
     pub db: DbArgs,
 }
@@ -99,8 +106,54 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    if let Some(dir) = &args.slurm {
+        out.push_str(&slurm_section(&db, dir, args.missing)?);
+    }
     print!("{out}");
     Ok(ExitCode::SUCCESS)
+}
+
+/// The Slurm folder's exported, ingested, waiting and missing jobs.
+fn slurm_section(db: &Db, dir: &std::path::Path, list: bool) -> anyhow::Result<String> {
+    let s = crate::slurm::survey(db, dir)?;
+    let mut out = String::new();
+    let with_ckpt = s.missing.iter().filter(|m| m.checkpoint_t.is_some()).count();
+    let failed = s.missing.iter().filter(|m| m.failed.is_some()).count();
+    let _ = writeln!(
+        out,
+        "\nslurm `{}`: {} manifests, {} jobs exported",
+        dir.display(),
+        s.manifests.len(),
+        s.exported
+    );
+    let _ = writeln!(out, "  ingested  {:>6}", s.ingested);
+    let _ = writeln!(out, "  waiting   {:>6}  (results not yet loaded: `sweep ingest`)", s.waiting);
+    let _ = writeln!(
+        out,
+        "  missing   {:>6}  ({with_ckpt} with a checkpoint, {failed} failed: `sweep export --slurm DIR --missing`)",
+        s.missing.len()
+    );
+    if s.not_exported > 0 {
+        let _ = writeln!(out, "  {} jobs of the database are in no manifest of this folder", s.not_exported);
+    }
+    if list {
+        for m in &s.missing {
+            let _ = writeln!(
+                out,
+                "    {}  {}  {} task {}  {}",
+                &m.key[..8],
+                m.label,
+                m.manifest,
+                m.task,
+                match (&m.failed, m.checkpoint_t) {
+                    (Some(e), _) => format!("failed: {e}"),
+                    (None, Some(t)) => format!("checkpoint at t = {t}"),
+                    (None, None) => "not started".into(),
+                }
+            );
+        }
+    }
+    Ok(out)
 }
 
 /// The points of a sweep as a table.

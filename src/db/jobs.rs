@@ -499,43 +499,7 @@ impl Db {
         let mut new_file = None;
         let r = self.owned_tx(job_id, owner, |db, tx| {
             let e = |e| db.err(e);
-            tx.execute(
-                "INSERT INTO results (job_id, phi, phi_err, phi_abs, rolls, convergence_json, temperature, kinetic,
-                    potential, injected, dissipated, drift_rel, collisions, events, collisions_per_s, wall_s,
-                    max_overlap, summary_json, code_version, host, finished_at)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21)",
-                params![
-                    job_id,
-                    f.phi,
-                    f.phi_err,
-                    f.phi_abs,
-                    f.rolls,
-                    f.convergence_json,
-                    f.temperature,
-                    f.kinetic,
-                    f.potential,
-                    f.injected,
-                    f.dissipated,
-                    f.drift_rel,
-                    f.collisions,
-                    f.events,
-                    f.collisions_per_s,
-                    f.wall_s,
-                    f.max_overlap,
-                    f.summary_json,
-                    code_version(),
-                    host,
-                    now()
-                ],
-            )
-            .map_err(e)?;
-            if f.fields_json.is_some() || f.phi_series_json.is_some() || f.series_json.is_some() {
-                tx.execute(
-                    "INSERT INTO measurements (job_id, fields_json, phi_series_json, series_json) VALUES (?1, ?2, ?3, ?4)",
-                    params![job_id, f.fields_json, f.phi_series_json, f.series_json],
-                )
-                .map_err(e)?;
-            }
+            db.insert_result(tx, job_id, f, &code_version(), &host, now())?;
             let put = db.put_state(tx, job_id, "final", f.final_time, &f.final_state)?;
             new_file = put.file.clone();
             tx.execute(
@@ -556,6 +520,58 @@ impl Db {
                 Err(e)
             }
         }
+    }
+
+    /// Inserts the result and measurement rows of a finished run inside `tx`. Shared by
+    /// `finish` and the Slurm ingest, which records the worker's code version, host and time.
+    pub(crate) fn insert_result(
+        &self,
+        tx: &rusqlite::Transaction<'_>,
+        job_id: i64,
+        f: &Finished,
+        code_version: &str,
+        host: &str,
+        finished_at: f64,
+    ) -> Result<(), DbError> {
+        let e = |e| self.err(e);
+            tx.execute(
+            "INSERT INTO results (job_id, phi, phi_err, phi_abs, rolls, convergence_json, temperature, kinetic,
+                potential, injected, dissipated, drift_rel, collisions, events, collisions_per_s, wall_s,
+                max_overlap, summary_json, code_version, host, finished_at)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21)",
+            params![
+                job_id,
+                f.phi,
+                f.phi_err,
+                f.phi_abs,
+                f.rolls,
+                f.convergence_json,
+                f.temperature,
+                f.kinetic,
+                f.potential,
+                f.injected,
+                f.dissipated,
+                f.drift_rel,
+                f.collisions,
+                f.events,
+                f.collisions_per_s,
+                f.wall_s,
+                f.max_overlap,
+                f.summary_json,
+                code_version,
+                host,
+                finished_at
+            ],
+        )
+        .map_err(e)?;
+        if f.fields_json.is_some() || f.phi_series_json.is_some() || f.series_json.is_some() {
+            tx.execute(
+                "INSERT INTO measurements (job_id, fields_json, phi_series_json, series_json) VALUES (?1, ?2, ?3, ?4)",
+                params![job_id, f.fields_json, f.phi_series_json, f.series_json],
+            )
+            .map_err(e)?;
+        }
+        Ok(())
     }
 
     /// Marks a job failed with its error message (kept until it is retried and succeeds).

@@ -1,0 +1,234 @@
+//! The files a worker leaves in `DIR/results` and `DIR/failed`: one JSON record per job, with
+//! the run's result as the database stores it, its provenance, and the hash of its final state.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use serde::{Deserialize, Serialize};
+
+use super::files::{read_checked, write_atomically};
+use crate::db::Finished;
+
+/// `format` of a result record.
+pub const RESULT_FORMAT: &str = "sweep-slurm-result";
+/// `format` of a failure record.
+pub const FAILURE_FORMAT: &str = "sweep-slurm-failure";
+/// The version of both record formats.
+pub const RECORD_VERSION: u32 = 1;
+
+/// Where and how a job ran on the cluster.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// `code_version()` of the worker's `sweep`.
+    pub code_version: String,
+    pub host: String,
+    /// `SLURM_ARRAY_JOB_ID` (or `SLURM_JOB_ID` outside an array); None outside Slurm.
+    pub slurm_job_id: Option<String>,
+    /// `SLURM_ARRAY_TASK_ID`.
+    pub slurm_task_id: Option<String>,
+    /// The manifest's file name and the task number in it.
+    pub manifest: String,
+    pub task: usize,
+    /// Unix seconds: when this attempt started the job, and when it finished.
+    pub started_at: f64,
+    pub finished_at: f64,
+    /// Wall seconds of the engine run in this attempt (the result's `wall_s`).
+    pub wall_s: Option<f64>,
+    /// Simulated time of the checkpoint this attempt resumed from (None: from its start).
+    pub resumed_from: Option<f64>,
+}
+
+/// `DIR/results/KEY.json`: a finished job. Its final state is `KEY.state` beside it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResultRecord {
+    pub format: String,
+    pub version: u32,
+    pub job_key: String,
+    pub label: String,
+    pub provenance: Provenance,
+    pub final_state_sha256: String,
+    pub final_time: f64,
+    pub result: ResultFields,
+}
+
+/// `Finished` without its state bytes; JSON texts are kept as the strings the database stores.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ResultFields {
+    pub phi: Option<f64>,
+    pub phi_err: Option<f64>,
+    pub phi_abs: Option<f64>,
+    pub rolls: Option<i64>,
+    pub convergence_json: Option<String>,
+    pub temperature: Option<f64>,
+    pub kinetic: Option<f64>,
+    pub potential: Option<f64>,
+    pub injected: Option<f64>,
+    pub dissipated: Option<f64>,
+    pub drift_rel: Option<f64>,
+    pub collisions: Option<i64>,
+    pub events: Option<i64>,
+    pub collisions_per_s: Option<f64>,
+    pub wall_s: Option<f64>,
+    pub max_overlap: Option<f64>,
+    pub summary_json: String,
+    pub fields_json: Option<String>,
+    pub phi_series_json: Option<String>,
+    pub series_json: Option<String>,
+}
+
+impl ResultFields {
+    pub fn of(f: &Finished) -> ResultFields {
+        ResultFields {
+            phi: f.phi,
+            phi_err: f.phi_err,
+            phi_abs: f.phi_abs,
+            rolls: f.rolls,
+            convergence_json: f.convergence_json.clone(),
+            temperature: f.temperature,
+            kinetic: f.kinetic,
+            potential: f.potential,
+            injected: f.injected,
+            dissipated: f.dissipated,
+            drift_rel: f.drift_rel,
+            collisions: f.collisions,
+            events: f.events,
+            collisions_per_s: f.collisions_per_s,
+            wall_s: f.wall_s,
+            max_overlap: f.max_overlap,
+            summary_json: f.summary_json.clone(),
+            fields_json: f.fields_json.clone(),
+            phi_series_json: f.phi_series_json.clone(),
+            series_json: f.series_json.clone(),
+        }
+    }
+
+    /// The database's `Finished` with the final state's bytes.
+    pub fn into_finished(self, final_state: Vec<u8>, final_time: f64) -> Finished {
+        Finished {
+            phi: self.phi,
+            phi_err: self.phi_err,
+            phi_abs: self.phi_abs,
+            rolls: self.rolls,
+            convergence_json: self.convergence_json,
+            temperature: self.temperature,
+            kinetic: self.kinetic,
+            potential: self.potential,
+            injected: self.injected,
+            dissipated: self.dissipated,
+            drift_rel: self.drift_rel,
+            collisions: self.collisions,
+            events: self.events,
+            collisions_per_s: self.collisions_per_s,
+            wall_s: self.wall_s,
+            max_overlap: self.max_overlap,
+            summary_json: self.summary_json,
+            fields_json: self.fields_json,
+            phi_series_json: self.phi_series_json,
+            series_json: self.series_json,
+            final_state,
+            final_time,
+        }
+    }
+}
+
+/// `DIR/failed/KEY.json`: a job whose run failed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FailureRecord {
+    pub format: String,
+    pub version: u32,
+    pub job_key: String,
+    pub label: String,
+    pub provenance: Provenance,
+    pub error: String,
+}
+
+/// Writes a finished job: first its state, then the record that names the state's hash, so a
+/// record present means a complete result.
+pub fn write_result(
+    dir: &Path,
+    key: &str,
+    label: &str,
+    provenance: Provenance,
+    f: &Finished,
+) -> anyhow::Result<()> {
+    write_atomically(&super::result_state_path(dir, key), &f.final_state)?;
+    let rec = ResultRecord {
+        format: RESULT_FORMAT.into(),
+        version: RECORD_VERSION,
+        job_key: key.into(),
+        label: label.into(),
+        provenance,
+        final_state_sha256: crate::plan::hex_sha256(&f.final_state),
+        final_time: f.final_time,
+        result: ResultFields::of(f),
+    };
+    let text = serde_json::to_string_pretty(&rec).context("serialising a result record")?;
+    write_atomically(&super::result_path(dir, key), text.as_bytes())?;
+    // A result supersedes an earlier failure of the same job.
+    let _ = std::fs::remove_file(super::failure_path(dir, key));
+    Ok(())
+}
+
+/// Writes a failure record.
+pub fn write_failure(
+    dir: &Path,
+    key: &str,
+    label: &str,
+    provenance: Provenance,
+    error: &str,
+) -> anyhow::Result<()> {
+    let rec = FailureRecord {
+        format: FAILURE_FORMAT.into(),
+        version: RECORD_VERSION,
+        job_key: key.into(),
+        label: label.into(),
+        provenance,
+        error: error.into(),
+    };
+    let text = serde_json::to_string_pretty(&rec).context("serialising a failure record")?;
+    write_atomically(&super::failure_path(dir, key), text.as_bytes())
+}
+
+/// Reads `DIR/results/KEY.json`, checking its format and key.
+pub fn read_result(dir: &Path, key: &str) -> anyhow::Result<ResultRecord> {
+    let p = super::result_path(dir, key);
+    let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
+    let rec: ResultRecord = serde_json::from_str(&text)
+        .with_context(|| format!("`{}` is not a result record", p.display()))?;
+    if rec.format != RESULT_FORMAT || rec.version != RECORD_VERSION {
+        anyhow::bail!(
+            "`{}` has format `{}` version {}, expected `{RESULT_FORMAT}` version {RECORD_VERSION}",
+            p.display(),
+            rec.format,
+            rec.version
+        );
+    }
+    if rec.job_key != key {
+        anyhow::bail!(
+            "`{}` holds the result of job `{}`, not of `{key}`",
+            p.display(),
+            rec.job_key
+        );
+    }
+    Ok(rec)
+}
+
+/// Reads a result's final state, checking it against the record's hash.
+pub fn read_result_state(dir: &Path, rec: &ResultRecord) -> anyhow::Result<Vec<u8>> {
+    read_checked(
+        &super::result_state_path(dir, &rec.job_key),
+        &rec.final_state_sha256,
+    )
+}
+
+/// Reads `DIR/failed/KEY.json`.
+pub fn read_failure(dir: &Path, key: &str) -> anyhow::Result<FailureRecord> {
+    let p = super::failure_path(dir, key);
+    let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
+    let rec: FailureRecord = serde_json::from_str(&text)
+        .with_context(|| format!("`{}` is not a failure record", p.display()))?;
+    if rec.format != FAILURE_FORMAT || rec.job_key != key {
+        anyhow::bail!("`{}` is not the failure record of job `{key}`", p.display());
+    }
+    Ok(rec)
+}

@@ -1,0 +1,364 @@
+//! The Slurm path on a real one-node cluster (`scripts/slurm-local.sh start`): export a sweep
+//! with a chain, submit it with sbatch, cancel the chain's task mid-run, resubmit with
+//! `--missing`, ingest, and compare the database with the one `sweep run` gives locally.
+//!
+//! Without a reachable cluster the test prints why and passes, except under `CI=true`, where
+//! it fails: CI (`.ci/run`) starts the cluster itself.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn sweep() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
+    c.env_remove("RUST_LOG");
+    c
+}
+
+/// Runs `c`, killing it after `limit` (no command of this test may hang it).
+fn bounded(mut c: Command, limit: Duration) -> Output {
+    let what = format!("{c:?}");
+    let mut child: Child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot start {what}: {e}"));
+    let deadline = Instant::now() + limit;
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{what} did not end within {limit:?}\nstderr: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn ok(c: Command) -> String {
+    let what = format!("{c:?}");
+    let out = bounded(c, Duration::from_secs(120));
+    assert!(
+        out.status.success(),
+        "{what}: exit {:?}\nstdout: {}\nstderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap() + &String::from_utf8_lossy(&out.stderr)
+}
+
+fn sweep_ok(args: &[&str], db: &Path) -> String {
+    let mut c = sweep();
+    c.args(args).arg("--db").arg(db);
+    ok(c)
+}
+
+/// Whether a Slurm controller answers with a usable node; under `CI=true` its absence fails.
+fn cluster_ready() -> bool {
+    let why = match Command::new("sinfo")
+        .args(["-h", "-N", "-o", "%T"])
+        .output()
+    {
+        Err(e) => format!("`sinfo` cannot run ({e})"),
+        Ok(o) if !o.status.success() => format!(
+            "`sinfo` failed: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Ok(o) => {
+            let states = String::from_utf8_lossy(&o.stdout).to_string();
+            if states
+                .lines()
+                .any(|s| s.starts_with("idle") || s.starts_with("mixed") || s.starts_with("alloc"))
+            {
+                return true;
+            }
+            format!("no node is up (sinfo: `{}`)", states.trim())
+        }
+    };
+    if std::env::var("CI").as_deref() == Ok("true") {
+        panic!("CI=true but no Slurm cluster is reachable: {why}; `.ci/run` starts one with `scripts/slurm-local.sh start`");
+    }
+    eprintln!("SKIPPED: no Slurm cluster: {why}. Start one with `sudo scripts/slurm-local.sh install && sudo scripts/slurm-local.sh start`.");
+    false
+}
+
+/// Cancels the Slurm job on drop, so a failing test leaves no tasks behind.
+struct Submitted(String);
+impl Drop for Submitted {
+    fn drop(&mut self) {
+        let _ = Command::new("scancel").arg(&self.0).output();
+    }
+}
+
+fn sbatch(script: &Path) -> Submitted {
+    let mut c = Command::new("sbatch");
+    c.arg("--parsable").arg(script);
+    let out = ok(c);
+    let id = out.lines().next().unwrap().split(';').next().unwrap().trim().to_string();
+    assert!(id.chars().all(|c| c.is_ascii_digit()), "sbatch printed `{out}`");
+    Submitted(id)
+}
+
+/// Waits until no task of `job` is queued or running.
+fn wait_gone(job: &Submitted, limit: Duration, dir: &Path) {
+    let deadline = Instant::now() + limit;
+    loop {
+        let out = Command::new("squeue")
+            .args(["-h", "-j", &job.0, "-o", "%i %T"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        if out.status.success() && text.trim().is_empty() {
+            return;
+        }
+        if Instant::now() > deadline {
+            panic!(
+                "Slurm job {} still has tasks after {limit:?}:\n{text}\nlogs:\n{}",
+                job.0,
+                logs(dir)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+fn logs(dir: &Path) -> String {
+    let mut s = String::new();
+    if let Ok(rd) = std::fs::read_dir(dir.join("logs")) {
+        for e in rd.flatten() {
+            s += &format!(
+                "== {}\n{}\n",
+                e.path().display(),
+                std::fs::read_to_string(e.path()).unwrap_or_default()
+            );
+        }
+    }
+    s
+}
+
+/// Results (without wall-clock fields), measurements and final states by job key.
+type Snapshot = Vec<(String, String, String, Vec<u8>)>;
+
+fn snapshot(db: &Path) -> Snapshot {
+    let db = sweep::db::Db::open(db).unwrap();
+    let mut st = db
+        .conn()
+        .prepare(
+            "SELECT j.job_key, j.status, r.summary_json, r.convergence_json,
+                    printf('%!.17g %!.17g %!.17g %d %!.17g %!.17g %!.17g %!.17g %!.17g %!.17g %d %d %!.17g',
+                           r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.kinetic, r.potential,
+                           r.injected, r.dissipated, r.drift_rel, r.collisions, r.events, r.max_overlap),
+                    '[' || coalesce(m.fields_json, 'null') || ',' || coalesce(m.phi_series_json, 'null') || ',' || coalesce(m.series_json, 'null') || ']',
+                    s.bytes
+             FROM jobs j LEFT JOIN results r ON r.job_id = j.id LEFT JOIN measurements m ON m.job_id = j.id
+             LEFT JOIN states s ON s.job_id = j.id AND s.kind = 'final' ORDER BY j.job_key",
+        )
+        .unwrap();
+    let json = |s: Option<String>| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(s.as_deref().unwrap_or("null")).unwrap();
+        strip_wall_clock(&mut v);
+        v.to_string()
+    };
+    st.query_map([], |r| {
+        Ok((
+            r.get::<_, String>(0)?,
+            format!(
+                "{} {} {} {}",
+                r.get::<_, String>(1)?,
+                r.get::<_, Option<String>>(4)?.unwrap_or_default(),
+                json(r.get(2)?),
+                json(r.get(3)?)
+            ),
+            json(r.get(5)?),
+            r.get::<_, Option<Vec<u8>>>(6)?.unwrap_or_default(),
+        ))
+    })
+    .unwrap()
+    .map(|r| r.unwrap())
+    .collect()
+}
+
+/// Removes the wall-clock fields at any depth (the convergence rows carry them too).
+fn strip_wall_clock(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(o) => {
+            for k in ["wall_s", "collisions_per_s", "events_per_s"] {
+                o.remove(k);
+            }
+            o.values_mut().for_each(strip_wall_clock);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(strip_wall_clock),
+        _ => {}
+    }
+}
+
+fn assert_same(a: &Snapshot, b: &Snapshot) {
+    assert_eq!(a.len(), b.len(), "the same number of jobs");
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!(x.0, y.0, "the same jobs");
+        let cut = |s: &str| s.chars().take(300).collect::<String>();
+        assert!(x.1 == y.1, "job {}: results differ:\n  {}\n  {}", x.0, cut(&x.1), cut(&y.1));
+        assert!(x.2 == y.2, "job {}: measurements differ", x.0);
+        assert!(
+            x.3 == y.3,
+            "job {}: final states differ ({} and {} bytes)",
+            x.0,
+            x.3.len(),
+            y.3.len()
+        );
+    }
+}
+
+const SWEEPS: [&str; 2] = ["tiny.toml", "small_chain.toml"];
+
+fn planned(dir: &Path) -> PathBuf {
+    let db = dir.join("sweep.db");
+    let mut c = sweep();
+    c.arg("plan").arg("--db").arg(&db);
+    for f in SWEEPS {
+        c.arg(data(f));
+    }
+    ok(c);
+    db
+}
+
+fn wait_for(what: &str, limit: Duration, dir: &Path, mut cond: impl FnMut() -> bool) {
+    let deadline = Instant::now() + limit;
+    while !cond() {
+        if Instant::now() > deadline {
+            panic!("waited {limit:?} for {what}\nlogs:\n{}", logs(dir));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run() {
+    if !cluster_ready() {
+        return;
+    }
+    let t0 = Instant::now();
+    let tmp = tempfile::tempdir().unwrap();
+    let db = planned(tmp.path());
+    let dir = tmp.path().join("slurm");
+    let dir_s = dir.to_str().unwrap();
+
+    // Export: 4 independent jobs 2 to a task, and the 4-step chain as one task: 3 tasks.
+    let out = sweep_ok(
+        &[
+            "export", "--slurm", dir_s, "--per-task", "2", "--time", "00:10:00",
+            "--signal-lead", "60", "--checkpoint-every", "0.05", "--max-running", "3",
+            "--job-name", "sweep-test",
+        ],
+        &db,
+    );
+    let script = dir.join("sweep-001.sbatch");
+    assert!(out.starts_with(script.to_str().unwrap()), "{out}");
+    let text = std::fs::read_to_string(&script).unwrap();
+    for line in ["#SBATCH --array=0-2%3", "#SBATCH --time=00:10:00", "#SBATCH --signal=B:TERM@60"] {
+        assert!(text.contains(line), "no `{line}` in\n{text}");
+    }
+    let m = sweep::slurm::Manifest::read(&dir.join("manifest-001.json")).unwrap();
+    assert_eq!(m.tasks.len(), 3);
+    let chain = &m.tasks[0].jobs;
+    assert_eq!(chain.len(), 4, "the chain is the first task, all its steps in order");
+    assert!(chain[0].prev.is_none() && chain[1..].iter().all(|j| j.prev.is_some()));
+    assert!(m.tasks[1..].iter().all(|t| t.jobs.len() == 2));
+
+    // Submit, and cancel the chain's task once its second step has a checkpoint.
+    let job = sbatch(&script);
+    let (step0, step1) = (&chain[0].key, &chain[1].key);
+    wait_for(
+        "the chain's first result and its second step's checkpoint",
+        Duration::from_secs(90),
+        &dir,
+        || {
+            sweep::slurm::result_path(&dir, step0).exists()
+                && sweep::slurm::checkpoint_path(&dir, step1).exists()
+        },
+    );
+    ok({
+        let mut c = Command::new("scancel");
+        c.arg(format!("{}_0", job.0));
+        c
+    });
+    wait_gone(&job, Duration::from_secs(120), &dir);
+    let chain_missing: Vec<&str> = chain
+        .iter()
+        .map(|j| j.key.as_str())
+        .filter(|k| !sweep::slurm::result_path(&dir, k).exists())
+        .collect();
+    assert!(
+        !chain_missing.is_empty() && chain_missing[0] == step1.as_str(),
+        "the cancelled task stopped in its second step\nlogs:\n{}",
+        logs(&dir)
+    );
+    assert!(sweep::slurm::checkpoint_path(&dir, step1).exists());
+
+    // Ingest what is there; status names the missing steps.
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(out.contains(&format!("{} results added", 8 - chain_missing.len())), "{out}");
+    let out = sweep_ok(&["status", "--slurm", dir_s, "--missing"], &db);
+    assert!(out.contains("8 jobs exported"), "{out}");
+    assert!(
+        out.contains(&format!("missing   {:>6}  (1 with a checkpoint", chain_missing.len())),
+        "{out}"
+    );
+
+    // Resubmit only the missing steps: one task, resuming at the checkpoint.
+    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing", "--time", "00:10:00", "--signal-lead", "60"], &db);
+    assert!(out.contains("sweep-002.sbatch"), "{out}");
+    let m2 = sweep::slurm::Manifest::read(&dir.join("manifest-002.json")).unwrap();
+    assert_eq!(m2.tasks.len(), 1);
+    let keys: Vec<&str> = m2.keys().collect();
+    assert_eq!(keys, chain_missing);
+    assert!(m2.tasks[0].jobs[0].prev_state.is_some(), "starts from the ingested step's state");
+    let job2 = sbatch(&dir.join("sweep-002.sbatch"));
+    wait_gone(&job2, Duration::from_secs(120), &dir);
+    let resumed = sweep::slurm::results::read_result(&dir, step1).unwrap();
+    assert_eq!(resumed.provenance.manifest, "manifest-002");
+    assert_eq!(resumed.provenance.slurm_job_id.as_deref(), Some(job2.0.as_str()));
+    assert!(
+        resumed.provenance.resumed_from.is_some_and(|t| t > 0.0),
+        "the resubmitted step resumed from its checkpoint: {:?}",
+        resumed.provenance
+    );
+
+    // Ingest is idempotent; nothing is missing any more.
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(out.contains(&format!("{} results added", chain_missing.len())), "{out}");
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(out.contains("0 results added, 8 already in the database"), "{out}");
+    let out = sweep_ok(&["status", "--slurm", dir_s], &db);
+    assert!(out.contains("ingested       8") && out.contains("missing        0"), "{out}");
+    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
+    assert!(out.contains("nothing to export"), "{out}");
+    let slurm_s = t0.elapsed();
+
+    // The same sweep run locally gives the same database, bit for bit.
+    let local = tempfile::tempdir().unwrap();
+    let local_db = planned(local.path());
+    sweep_ok(&["run", "--jobs", "2", "-q"], &local_db);
+    let (a, b) = (snapshot(&db), snapshot(&local_db));
+    assert_eq!(a.len(), 8);
+    assert!(a.iter().all(|r| r.1.starts_with("done") && !r.3.is_empty()));
+    assert_same(&a, &b);
+    eprintln!(
+        "slurm part {:.1} s, whole test {:.1} s",
+        slurm_s.as_secs_f64(),
+        t0.elapsed().as_secs_f64()
+    );
+}

@@ -106,8 +106,19 @@ fn sbatch(script: &Path) -> Submitted {
     let mut c = Command::new("sbatch");
     c.arg("--parsable").arg(script);
     let out = ok(c);
-    let id = out.lines().next().unwrap().split(';').next().unwrap().trim().to_string();
-    assert!(id.chars().all(|c| c.is_ascii_digit()), "sbatch printed `{out}`");
+    let id = out
+        .lines()
+        .next()
+        .unwrap()
+        .split(';')
+        .next()
+        .unwrap()
+        .trim()
+        .to_string();
+    assert!(
+        id.chars().all(|c| c.is_ascii_digit()),
+        "sbatch printed `{out}`"
+    );
     Submitted(id)
 }
 
@@ -210,7 +221,13 @@ fn assert_same(a: &Snapshot, b: &Snapshot) {
     for (x, y) in a.iter().zip(b) {
         assert_eq!(x.0, y.0, "the same jobs");
         let cut = |s: &str| s.chars().take(300).collect::<String>();
-        assert!(x.1 == y.1, "job {}: results differ:\n  {}\n  {}", x.0, cut(&x.1), cut(&y.1));
+        assert!(
+            x.1 == y.1,
+            "job {}: results differ:\n  {}\n  {}",
+            x.0,
+            cut(&x.1),
+            cut(&y.1)
+        );
         assert!(x.2 == y.2, "job {}: measurements differ", x.0);
         assert!(
             x.3 == y.3,
@@ -222,7 +239,7 @@ fn assert_same(a: &Snapshot, b: &Snapshot) {
     }
 }
 
-const SWEEPS: [&str; 2] = ["tiny.toml", "small_chain.toml"];
+const SWEEPS: [&str; 2] = ["tiny.toml", "slurm_chain.toml"];
 
 fn planned(dir: &Path) -> PathBuf {
     let db = dir.join("sweep.db");
@@ -256,25 +273,45 @@ fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run(
     let dir = tmp.path().join("slurm");
     let dir_s = dir.to_str().unwrap();
 
-    // Export: 4 independent jobs 2 to a task, and the 4-step chain as one task: 3 tasks.
+    // Export: 4 independent jobs 2 to a task, and the 3-step chain as one task: 3 tasks.
     let out = sweep_ok(
         &[
-            "export", "--slurm", dir_s, "--per-task", "2", "--time", "00:10:00",
-            "--signal-lead", "60", "--checkpoint-every", "0.05", "--max-running", "3",
-            "--job-name", "sweep-test",
+            "export",
+            "--slurm",
+            dir_s,
+            "--per-task",
+            "2",
+            "--time",
+            "00:10:00",
+            "--signal-lead",
+            "60",
+            "--checkpoint-every",
+            "0.05",
+            "--max-running",
+            "3",
+            "--job-name",
+            "sweep-test",
         ],
         &db,
     );
     let script = dir.join("sweep-001.sbatch");
     assert!(out.starts_with(script.to_str().unwrap()), "{out}");
     let text = std::fs::read_to_string(&script).unwrap();
-    for line in ["#SBATCH --array=0-2%3", "#SBATCH --time=00:10:00", "#SBATCH --signal=B:TERM@60"] {
+    for line in [
+        "#SBATCH --array=0-2%3",
+        "#SBATCH --time=00:10:00",
+        "#SBATCH --signal=B:TERM@60",
+    ] {
         assert!(text.contains(line), "no `{line}` in\n{text}");
     }
     let m = sweep::slurm::Manifest::read(&dir.join("manifest-001.json")).unwrap();
     assert_eq!(m.tasks.len(), 3);
     let chain = &m.tasks[0].jobs;
-    assert_eq!(chain.len(), 4, "the chain is the first task, all its steps in order");
+    assert_eq!(
+        chain.len(),
+        3,
+        "the chain is the first task, all its steps in order"
+    );
     assert!(chain[0].prev.is_none() && chain[1..].iter().all(|j| j.prev.is_some()));
     assert!(m.tasks[1..].iter().all(|t| t.jobs.len() == 2));
 
@@ -310,27 +347,51 @@ fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run(
 
     // Ingest what is there; status names the missing steps.
     let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(out.contains(&format!("{} results added", 8 - chain_missing.len())), "{out}");
-    let out = sweep_ok(&["status", "--slurm", dir_s, "--missing"], &db);
-    assert!(out.contains("8 jobs exported"), "{out}");
     assert!(
-        out.contains(&format!("missing   {:>6}  (1 with a checkpoint", chain_missing.len())),
+        out.contains(&format!("{} results added", 7 - chain_missing.len())),
+        "{out}"
+    );
+    let out = sweep_ok(&["status", "--slurm", dir_s, "--missing"], &db);
+    assert!(out.contains("7 jobs exported"), "{out}");
+    assert!(
+        out.contains(&format!(
+            "missing   {:>6}  (1 with a checkpoint",
+            chain_missing.len()
+        )),
         "{out}"
     );
 
     // Resubmit only the missing steps: one task, resuming at the checkpoint.
-    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing", "--time", "00:10:00", "--signal-lead", "60"], &db);
+    let out = sweep_ok(
+        &[
+            "export",
+            "--slurm",
+            dir_s,
+            "--missing",
+            "--time",
+            "00:10:00",
+            "--signal-lead",
+            "60",
+        ],
+        &db,
+    );
     assert!(out.contains("sweep-002.sbatch"), "{out}");
     let m2 = sweep::slurm::Manifest::read(&dir.join("manifest-002.json")).unwrap();
     assert_eq!(m2.tasks.len(), 1);
     let keys: Vec<&str> = m2.keys().collect();
     assert_eq!(keys, chain_missing);
-    assert!(m2.tasks[0].jobs[0].prev_state.is_some(), "starts from the ingested step's state");
+    assert!(
+        m2.tasks[0].jobs[0].prev_state.is_some(),
+        "starts from the ingested step's state"
+    );
     let job2 = sbatch(&dir.join("sweep-002.sbatch"));
     wait_gone(&job2, Duration::from_secs(120), &dir);
     let resumed = sweep::slurm::results::read_result(&dir, step1).unwrap();
     assert_eq!(resumed.provenance.manifest, "manifest-002");
-    assert_eq!(resumed.provenance.slurm_job_id.as_deref(), Some(job2.0.as_str()));
+    assert_eq!(
+        resumed.provenance.slurm_job_id.as_deref(),
+        Some(job2.0.as_str())
+    );
     assert!(
         resumed.provenance.resumed_from.is_some_and(|t| t > 0.0),
         "the resubmitted step resumed from its checkpoint: {:?}",
@@ -339,11 +400,20 @@ fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run(
 
     // Ingest is idempotent; nothing is missing any more.
     let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(out.contains(&format!("{} results added", chain_missing.len())), "{out}");
+    assert!(
+        out.contains(&format!("{} results added", chain_missing.len())),
+        "{out}"
+    );
     let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(out.contains("0 results added, 8 already in the database"), "{out}");
+    assert!(
+        out.contains("0 results added, 7 already in the database"),
+        "{out}"
+    );
     let out = sweep_ok(&["status", "--slurm", dir_s], &db);
-    assert!(out.contains("ingested       8") && out.contains("missing        0"), "{out}");
+    assert!(
+        out.contains("ingested       7") && out.contains("missing        0"),
+        "{out}"
+    );
     let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
     assert!(out.contains("nothing to export"), "{out}");
     let slurm_s = t0.elapsed();
@@ -353,7 +423,7 @@ fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run(
     let local_db = planned(local.path());
     sweep_ok(&["run", "--jobs", "2", "-q"], &local_db);
     let (a, b) = (snapshot(&db), snapshot(&local_db));
-    assert_eq!(a.len(), 8);
+    assert_eq!(a.len(), 7);
     assert!(a.iter().all(|r| r.1.starts_with("done") && !r.3.is_empty()));
     assert_same(&a, &b);
     eprintln!(

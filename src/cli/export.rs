@@ -61,7 +61,13 @@ pub struct SlurmExportArgs {
     #[arg(long, requires = "slurm", help_heading = "Slurm")]
     pub missing: bool,
     /// Independent jobs per array task (chains are one task each).
-    #[arg(long, value_name = "N", default_value_t = 4, requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 4,
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub per_task: usize,
     /// Most array tasks per manifest (Slurm's default MaxArraySize 1001 allows 1000).
     #[arg(long, value_name = "K", default_value_t = crate::slurm::manifest::DEFAULT_MAX_TASKS, requires = "slurm", help_heading = "Slurm")]
@@ -70,28 +76,69 @@ pub struct SlurmExportArgs {
     #[arg(long, value_name = "NAME", requires = "slurm", help_heading = "Slurm")]
     pub partition: Option<String>,
     /// `#SBATCH --time` of each task (MM, HH:MM:SS, D-HH:MM:SS).
-    #[arg(long, value_name = "LIMIT", default_value = "04:00:00", requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "LIMIT",
+        default_value = "04:00:00",
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub time: String,
     /// `#SBATCH --cpus-per-task`.
-    #[arg(long, value_name = "N", default_value_t = 1, requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub cpus_per_task: u32,
     /// At most this many tasks at once (`--array=0-(K-1)%M`).
-    #[arg(long, value_name = "M", default_value_t = 100, requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 100,
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub max_running: usize,
     /// Seconds before the time limit at which a task is told to checkpoint (`--signal=B:TERM@s`).
-    #[arg(long, value_name = "SECS", default_value_t = 300, requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "SECS",
+        default_value_t = 300,
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub signal_lead: u64,
     /// Wall-clock seconds between checkpoints of a running job on the cluster (0: only on SIGTERM).
-    #[arg(long, value_name = "SECS", default_value_t = 600.0, requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "SECS",
+        default_value_t = 600.0,
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub checkpoint_every: f64,
     /// An extra `#SBATCH` line (repeatable), e.g. `--sbatch '--account=proj42'`.
-    #[arg(long = "sbatch", value_name = "LINE", requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long = "sbatch",
+        value_name = "LINE",
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub sbatch_lines: Vec<String>,
     /// The `sweep` binary the compute nodes run [default: this one].
     #[arg(long, value_name = "PATH", requires = "slurm", help_heading = "Slurm")]
     pub sweep_bin: Option<PathBuf>,
     /// `#SBATCH --job-name`.
-    #[arg(long, value_name = "NAME", default_value = "sweep", requires = "slurm", help_heading = "Slurm")]
+    #[arg(
+        long,
+        value_name = "NAME",
+        default_value = "sweep",
+        requires = "slurm",
+        help_heading = "Slurm"
+    )]
     pub job_name: String,
 }
 
@@ -139,7 +186,8 @@ fn export_slurm(
 ) -> anyhow::Result<ExitCode> {
     let sweep_bin = match &a.sweep_bin {
         Some(p) => p.clone(),
-        None => std::env::current_exe().context("cannot find this `sweep` binary; give `--sweep-bin`")?,
+        None => std::env::current_exe()
+            .context("cannot find this `sweep` binary; give `--sweep-bin`")?,
     };
     let opts = crate::slurm::ExportOptions {
         missing: a.missing,

@@ -30,13 +30,22 @@ pub fn run(args: IngestArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             format!("{} already in the database", r.already),
         ];
         if r.failed > 0 {
-            parts.push(format!("{} failures recorded (see `sweep status`)", r.failed));
+            parts.push(format!(
+                "{} failures recorded (see `sweep status`)",
+                r.failed
+            ));
         }
         if r.running > 0 {
-            parts.push(format!("{} left: a local `sweep run` is running them", r.running));
+            parts.push(format!(
+                "{} left: a local `sweep run` is running them",
+                r.running
+            ));
         }
         if r.unknown > 0 {
-            parts.push(format!("{} for jobs this database does not have", r.unknown));
+            parts.push(format!(
+                "{} for jobs this database does not have",
+                r.unknown
+            ));
         }
         eprintln!("ingest `{}`: {}", args.dir.display(), parts.join(", "));
     }

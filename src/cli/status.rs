@@ -117,7 +117,11 @@ pub fn run(args: StatusArgs) -> anyhow::Result<ExitCode> {
 fn slurm_section(db: &Db, dir: &std::path::Path, list: bool) -> anyhow::Result<String> {
     let s = crate::slurm::survey(db, dir)?;
     let mut out = String::new();
-    let with_ckpt = s.missing.iter().filter(|m| m.checkpoint_t.is_some()).count();
+    let with_ckpt = s
+        .missing
+        .iter()
+        .filter(|m| m.checkpoint_t.is_some())
+        .count();
     let failed = s.missing.iter().filter(|m| m.failed.is_some()).count();
     let _ = writeln!(
         out,
@@ -127,14 +131,22 @@ fn slurm_section(db: &Db, dir: &std::path::Path, list: bool) -> anyhow::Result<S
         s.exported
     );
     let _ = writeln!(out, "  ingested  {:>6}", s.ingested);
-    let _ = writeln!(out, "  waiting   {:>6}  (results not yet loaded: `sweep ingest`)", s.waiting);
+    let _ = writeln!(
+        out,
+        "  waiting   {:>6}  (results not yet loaded: `sweep ingest`)",
+        s.waiting
+    );
     let _ = writeln!(
         out,
         "  missing   {:>6}  ({with_ckpt} with a checkpoint, {failed} failed: `sweep export --slurm DIR --missing`)",
         s.missing.len()
     );
     if s.not_exported > 0 {
-        let _ = writeln!(out, "  {} jobs of the database are in no manifest of this folder", s.not_exported);
+        let _ = writeln!(
+            out,
+            "  {} jobs of the database are in no manifest of this folder",
+            s.not_exported
+        );
     }
     if list {
         for m in &s.missing {

@@ -534,7 +534,7 @@ impl Db {
         finished_at: f64,
     ) -> Result<(), DbError> {
         let e = |e| self.err(e);
-            tx.execute(
+        tx.execute(
             "INSERT INTO results (job_id, phi, phi_err, phi_abs, rolls, convergence_json, temperature, kinetic,
                 potential, injected, dissipated, drift_rel, collisions, events, collisions_per_s, wall_s,
                 max_overlap, summary_json, code_version, host, finished_at)

@@ -34,7 +34,11 @@ pub(crate) fn write_atomically(target: &Path, bytes: &[u8]) -> anyhow::Result<()
     }
     std::fs::rename(&tmp, target).with_context(|| {
         let _ = std::fs::remove_file(&tmp);
-        format!("cannot rename `{}` to `{}`", tmp.display(), target.display())
+        format!(
+            "cannot rename `{}` to `{}`",
+            tmp.display(),
+            target.display()
+        )
     })?;
     // The rename itself is durable once the folder is synced; failing to sync it (some network
     // filesystems refuse to open folders) only risks losing the file in a node crash.

@@ -89,7 +89,10 @@ enum Stored {
 }
 
 /// The job's id and status, read inside the write transaction.
-fn job_of(tx: &rusqlite::Transaction<'_>, key: &str) -> rusqlite::Result<Option<(i64, String, Option<String>)>> {
+fn job_of(
+    tx: &rusqlite::Transaction<'_>,
+    key: &str,
+) -> rusqlite::Result<Option<(i64, String, Option<String>)>> {
     tx.query_row(
         "SELECT id, status, error FROM jobs WHERE job_key = ?1",
         [key],

@@ -155,7 +155,10 @@ pub fn export(db: &Db, dir: &Path, opts: &ExportOptions) -> anyhow::Result<Expor
         );
     }
     if opts.max_tasks == 0 || opts.max_tasks > 1_000_000 {
-        anyhow::bail!("`--max-tasks` {} is out of range 1..=1000000", opts.max_tasks);
+        anyhow::bail!(
+            "`--max-tasks` {} is out of range 1..=1000000",
+            opts.max_tasks
+        );
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
     let dir = dir
@@ -246,7 +249,10 @@ pub fn export(db: &Db, dir: &Path, opts: &ExportOptions) -> anyhow::Result<Expor
     if !single.is_empty() && single.len().div_ceil(per_task) > room {
         per_task = single.len().div_ceil(room);
     }
-    let mut tasks: Vec<Task> = chains.into_values().map(|jobs| Task { task: 0, jobs }).collect();
+    let mut tasks: Vec<Task> = chains
+        .into_values()
+        .map(|jobs| Task { task: 0, jobs })
+        .collect();
     for chunk in single.chunks(per_task) {
         tasks.push(Task {
             task: 0,
@@ -352,7 +358,10 @@ fn next_number(dir: &Path) -> anyhow::Result<u32> {
     let mut n = 0;
     for p in super::manifests_in(dir).with_context(|| format!("cannot list `{}`", dir.display()))? {
         let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-        if let Some(k) = stem.strip_prefix("manifest-").and_then(|k| k.parse::<u32>().ok()) {
+        if let Some(k) = stem
+            .strip_prefix("manifest-")
+            .and_then(|k| k.parse::<u32>().ok())
+        {
             n = n.max(k);
         }
     }
@@ -360,7 +369,12 @@ fn next_number(dir: &Path) -> anyhow::Result<u32> {
 }
 
 /// The sbatch array script for `manifest`.
-pub fn sbatch_script(manifest: &Manifest, manifest_path: &Path, dir: &Path, opts: &ExportOptions) -> String {
+pub fn sbatch_script(
+    manifest: &Manifest,
+    manifest_path: &Path,
+    dir: &Path,
+    opts: &ExportOptions,
+) -> String {
     let k = manifest.tasks.len();
     let mut s = String::new();
     let _ = writeln!(s, "#!/bin/bash");
@@ -370,7 +384,19 @@ pub fn sbatch_script(manifest: &Manifest, manifest_path: &Path, dir: &Path, opts
         manifest.code_version,
         manifest.keys().count()
     );
-    let _ = writeln!(s, "# Submit with `sbatch {}`; afterwards `sweep ingest {}`.", shell_quote(&dir.join(format!("sweep-{}.sbatch", &manifest.name["manifest-".len()..])).display().to_string()), shell_quote(&dir.display().to_string()));
+    let _ = writeln!(
+        s,
+        "# Submit with `sbatch {}`; afterwards `sweep ingest {}`.",
+        shell_quote(
+            &dir.join(format!(
+                "sweep-{}.sbatch",
+                &manifest.name["manifest-".len()..]
+            ))
+            .display()
+            .to_string()
+        ),
+        shell_quote(&dir.display().to_string())
+    );
     let _ = writeln!(s, "#SBATCH --job-name={}", opts.job_name);
     match opts.max_running {
         Some(m) => {
@@ -388,7 +414,12 @@ pub fn sbatch_script(manifest: &Manifest, manifest_path: &Path, dir: &Path, opts
     let _ = writeln!(s, "#SBATCH --signal=B:TERM@{}", opts.signal_lead);
     let _ = writeln!(s, "#SBATCH --requeue");
     let _ = writeln!(s, "#SBATCH --open-mode=append");
-    let _ = writeln!(s, "#SBATCH --output={}/{}/%A_%a.out", dir.display(), super::LOGS);
+    let _ = writeln!(
+        s,
+        "#SBATCH --output={}/{}/%A_%a.out",
+        dir.display(),
+        super::LOGS
+    );
     if let Some(p) = &opts.partition {
         let _ = writeln!(s, "#SBATCH --partition={p}");
     }
@@ -413,8 +444,7 @@ pub fn sbatch_script(manifest: &Manifest, manifest_path: &Path, dir: &Path, opts
 /// Single-quotes `s` for the shell when it needs it.
 fn shell_quote(s: &str) -> String {
     if !s.is_empty()
-        && s
-            .chars()
+        && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,@%".contains(c))
     {
         s.into()

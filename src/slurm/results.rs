@@ -192,7 +192,8 @@ pub fn write_failure(
 /// Reads `DIR/results/KEY.json`, checking its format and key.
 pub fn read_result(dir: &Path, key: &str) -> anyhow::Result<ResultRecord> {
     let p = super::result_path(dir, key);
-    let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
+    let text =
+        std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
     let rec: ResultRecord = serde_json::from_str(&text)
         .with_context(|| format!("`{}` is not a result record", p.display()))?;
     if rec.format != RESULT_FORMAT || rec.version != RECORD_VERSION {
@@ -224,7 +225,8 @@ pub fn read_result_state(dir: &Path, rec: &ResultRecord) -> anyhow::Result<Vec<u
 /// Reads `DIR/failed/KEY.json`.
 pub fn read_failure(dir: &Path, key: &str) -> anyhow::Result<FailureRecord> {
     let p = super::failure_path(dir, key);
-    let text = std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
+    let text =
+        std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
     let rec: FailureRecord = serde_json::from_str(&text)
         .with_context(|| format!("`{}` is not a failure record", p.display()))?;
     if rec.format != FAILURE_FORMAT || rec.job_key != key {

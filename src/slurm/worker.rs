@@ -144,8 +144,9 @@ fn start_of(dir: &Path, job: &ManifestJob) -> anyhow::Result<(JobStart, Option<f
     let state = match &job.prev_state {
         Some(s) => read_checked(&dir.join(&s.path), &s.sha256)?,
         None => {
-            let rec = results::read_result(dir, prev)
-                .with_context(|| format!("the previous chain step `{}` has no result", short(prev)))?;
+            let rec = results::read_result(dir, prev).with_context(|| {
+                format!("the previous chain step `{}` has no result", short(prev))
+            })?;
             results::read_result_state(dir, &rec)?
         }
     };

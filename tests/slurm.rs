@@ -67,11 +67,8 @@ fn sweep_ok(args: &[&str], db: &Path) -> String {
 
 /// Whether a Slurm controller answers with a usable node; under `CI=true` its absence fails.
 fn cluster_ready() -> bool {
-    let why = match Command::new("sinfo")
-        .args(["-h", "-N", "-o", "%T"])
-        .output()
-    {
-        Err(e) => format!("`sinfo` cannot run ({e})"),
+    let why = match sinfo_bounded(Duration::from_secs(30)) {
+        Err(e) => e,
         Ok(o) if !o.status.success() => format!(
             "`sinfo` failed: {}",
             String::from_utf8_lossy(&o.stderr).trim()
@@ -92,6 +89,26 @@ fn cluster_ready() -> bool {
     }
     eprintln!("SKIPPED: no Slurm cluster: {why}. Start one with `sudo scripts/slurm-local.sh install && sudo scripts/slurm-local.sh start`.");
     false
+}
+
+/// `sinfo -h -N -o %T`, given up after `limit` (a controller that is down makes it retry).
+fn sinfo_bounded(limit: Duration) -> Result<Output, String> {
+    let mut child = Command::new("sinfo")
+        .args(["-h", "-N", "-o", "%T"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("`sinfo` cannot run ({e})"))?;
+    let deadline = Instant::now() + limit;
+    while child.try_wait().map_err(|e| e.to_string())?.is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(format!("`sinfo` did not answer within {limit:?}"));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().map_err(|e| e.to_string())
 }
 
 /// Cancels the Slurm job on drop, so a failing test leaves no tasks behind.

@@ -123,6 +123,7 @@ pub struct SlurmExportArgs {
     /// An extra `#SBATCH` line (repeatable), e.g. `--sbatch '--account=proj42'`.
     #[arg(
         long = "sbatch",
+        allow_hyphen_values = true,
         value_name = "LINE",
         requires = "slurm",
         help_heading = "Slurm"

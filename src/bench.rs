@@ -140,10 +140,10 @@ pub fn standard_cases(quick: bool, large: bool) -> Vec<Case> {
 
 fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f64)> {
     let state = engine::initial_state(&case.scene, 1, case.temperature)?;
+    // SWEEP_CELL_WIDTH (in diameters) overrides the automatic cell width, to measure its effect.
     let cell_width = std::env::var("SWEEP_CELL_WIDTH")
         .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(1.0);
+        .and_then(|s| s.parse().ok());
     let opts = engine::EngineOptions {
         epoch: case.epoch,
         cell_width,

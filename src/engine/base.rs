@@ -130,17 +130,29 @@ impl VibratingBase {
         }
     }
 
-    /// Vertical velocity after a collision at time `t` of a disk moving at `vz`: the relative
-    /// velocity reverses (times the restitution) in the base's frame. A disk that is not
-    /// approaching (resting on an accelerating base) leaves with a small relative speed, so
-    /// that the elastic limit of riding the base is approached by micro-bounces.
+    /// Vertical velocity after a collision at time `t` of a disk of radius `a` moving at `vz`,
+    /// under gravity `g`: the relative velocity reverses (times the restitution) in the base's
+    /// frame. The disk always leaves with at least `min_rebound(a, g)` relative speed: a disk
+    /// resting on the floor (or on a base accelerating into it) then hops at the contact
+    /// tolerance instead of colliding again at the same instant, and a disk settling on a lossy
+    /// floor ends in such hops instead of an endless (Zeno) sequence of ever smaller bounces.
     #[inline]
-    pub fn collide(&self, t: f64, vz: f64) -> f64 {
+    pub fn collide(&self, t: f64, vz: f64, a: f64, g: f64) -> f64 {
         let vb = self.velocity(t);
         let u = vz - vb;
-        let min_rebound = MIN_REBOUND * self.amplitude.abs() * self.omega;
         let out = if u < 0.0 { -self.restitution * u } else { 0.0 };
-        vb + out.max(if self.is_moving() { min_rebound } else { 0.0 })
+        vb + out.max(self.min_rebound(a, g))
+    }
+
+    /// The smallest relative speed with which a disk leaves the floor: `MIN_REBOUND` A omega,
+    /// or the speed of a hop to the contact tolerance, sqrt(2 g CONTACT_TOL a), if larger.
+    pub fn min_rebound(&self, a: f64, g: f64) -> f64 {
+        let moving = if self.is_moving() {
+            MIN_REBOUND * self.amplitude.abs() * self.omega
+        } else {
+            0.0
+        };
+        moving.max((2.0 * g * CONTACT_TOL * a).sqrt())
     }
 }
 
@@ -272,7 +284,7 @@ mod tests {
         // Base at z = 0 moving up at A omega = 25; disk at rest on it.
         assert_eq!(contact(&b, 0.5, 0.0, 1.0), Some(0.0));
         // Elastic in the base frame: the disk leaves at 2 v_b.
-        assert!((b.collide(0.0, 0.0) - 50.0).abs() < 1e-12);
+        assert!((b.collide(0.0, 0.0, 0.5, 1.0) - 50.0).abs() < 1e-12);
     }
 
     #[test]

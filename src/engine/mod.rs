@@ -23,4 +23,6 @@ pub use observer::{NoObserver, Observer, Snapshot};
 pub use restitution::Restitution;
 pub use scene::{Floor, Lateral, RestitutionLaw, Scene, Species, Vertical};
 pub use state::{RngState, State, STATE_VERSION};
-pub use system::{build, build_with_queue, Dynamics, Energies, Engine, EngineOptions};
+pub use system::{
+    auto_cell_width, build, build_with_queue, Dynamics, Energies, Engine, EngineOptions,
+};

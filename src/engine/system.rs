@@ -47,8 +47,9 @@ pub struct EngineOptions {
     pub collapse_window: f64,
     /// ... and this many in a row stop the run.
     pub collapse_count: u32,
-    /// Smallest cell width, in largest diameters (>= 1).
-    pub cell_width: f64,
+    /// Smallest cell width, in largest diameters (>= 1). None: chosen from the density (see
+    /// `auto_cell_width`).
+    pub cell_width: Option<f64>,
 }
 
 impl Default for EngineOptions {
@@ -60,9 +61,23 @@ impl Default for EngineOptions {
             max_events_per_epoch: None,
             collapse_window: 1e-12,
             collapse_count: 1000,
-            cell_width: 1.0,
+            cell_width: None,
         }
     }
+}
+
+/// Cells along a periodic axis, at the least (see `Engine::new`).
+pub const MIN_PERIODIC_CELLS: usize = 4;
+
+/// The default cell width, in largest diameters: 0.8 times the square root of the box area per
+/// disk, and at least one diameter.
+// NOTE: measured with callgrind (`sweep bench`, cases of README): dense periodic gases run fastest
+// with one-diameter cells (phi = 0.6: 1.7x faster than 1.5), the dilute driven scenes with about
+// two (paper reference scene: 1.7x faster at 2 than at 1; dense high-gravity scene: 1.4x), where
+// small cells mostly produce crossings. 0.8 sqrt(area per disk) gives 1.3, 0.9, 2.1 and 1.8 there.
+pub fn auto_cell_width(scene: &Scene) -> f64 {
+    let per_disk = (scene.lx * scene.lz / scene.n() as f64).sqrt();
+    (0.8 * per_disk / scene.max_diameter()).max(1.0)
 }
 
 /// What a disk's next interaction is.
@@ -244,9 +259,12 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         }
         let dmax = scene.max_diameter();
         for (axis, l, periodic) in [("lx", scene.lx, PX), ("lz", scene.lz, PZ)] {
-            if periodic && l < 3.0 * dmax {
+            // NOTE: with fewer than 4 cells along a periodic axis every cell neighbours every
+            // other, no crossing ever brings a new pair into view, and a pair predicted with the
+            // wrong periodic image is never predicted again: collisions are missed.
+            if periodic && l < MIN_PERIODIC_CELLS as f64 * dmax * (1.0 + 1e-6) {
                 return Err(SceneError::Invalid(format!(
-                    "a periodic `{axis}` = {l} must be at least 3 diameters"
+                    "a periodic `{axis}` = {l} must be more than {MIN_PERIODIC_CELLS} largest diameters ({dmax})"
                 )));
             }
         }
@@ -284,20 +302,22 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             ),
         };
         let height = scene.lz - z0;
-        let cells = CellGrid::new(
-            n,
-            0.0,
-            scene.lx,
-            z0,
-            height,
-            dmax * options.cell_width.max(1.0),
-            PX,
-            PZ,
-            16 * n + 1024,
-        );
-        if (PX && cells.ncx < 3) || (PZ && cells.ncz < 3) {
+        let mut width = dmax
+            * options
+                .cell_width
+                .unwrap_or_else(|| auto_cell_width(scene))
+                .max(1.0);
+        for (l, periodic) in [(scene.lx, PX), (scene.lz, PZ)] {
+            if periodic {
+                width = width
+                    .min(l / (MIN_PERIODIC_CELLS as f64 * (1.0 + 1e-7)))
+                    .max(dmax);
+            }
+        }
+        let cells = CellGrid::new(n, 0.0, scene.lx, z0, height, width, PX, PZ, 16 * n + 1024);
+        if (PX && cells.ncx < MIN_PERIODIC_CELLS) || (PZ && cells.ncz < MIN_PERIODIC_CELLS) {
             return Err(SceneError::Invalid(format!(
-                "a periodic box needs at least 3 cells of one diameter along each periodic axis (got {} x {})",
+                "a periodic box needs at least {MIN_PERIODIC_CELLS} cells along each periodic axis (got {} x {})",
                 cells.ncx, cells.ncz
             )));
         }
@@ -772,9 +792,11 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         if PZ {
             dz = nearest_image(dz, self.lz);
         }
-        let dist = (dx * dx + dz * dz).sqrt();
-        let (nx, nz) = (dx / dist, dz / dist);
-        let vn = (di.vx - dj.vx) * nx + (di.vz - dj.vz) * nz;
+        let r2 = dx * dx + dz * dz;
+        let dist = r2.sqrt();
+        // b = V_n |d|: the normal is never normalised (see the impulse below).
+        let b = (di.vx - dj.vx) * dx + (di.vz - dj.vz) * dz;
+        let vn = b / dist;
         let now = self.now;
         for k in [i, j] {
             if now - self.last_collision[k] < self.options.collapse_window {
@@ -811,13 +833,17 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let (mi, mj) = (self.mass[i], self.mass[j]);
         let mu = mi * mj / (mi + mj);
         let impulse = -(1.0 + alpha) * mu * vn;
-        let (ji, jj) = (impulse / mi, impulse / mj);
+        // NOTE: the impulse is applied along d / |d|^2 rather than a rounded unit normal: the
+        // rounding of d / |d| made the elastic energy drift upwards by ~1.5e-19 per collision
+        // (docs/VALIDATION.md); the projection b d / |d|^2 has no such bias.
+        let k = -(1.0 + alpha) * mu * b / r2;
+        let (ki, kj) = (k / mi, k / mj);
         let a = &mut self.disks[i];
-        a.vx += ji * nx;
-        a.vz += ji * nz;
+        a.vx += ki * dx;
+        a.vz += ki * dz;
         let d = &mut self.disks[j];
-        d.vx -= jj * nx;
-        d.vz -= jj * nz;
+        d.vx -= kj * dx;
+        d.vz -= kj * dz;
         self.accounts.dissipated += 0.5 * mu * vn * vn * (1.0 - alpha * alpha);
         self.accounts.virial += dist * impulse;
         let (a, d) = (self.disks[i], self.disks[j]);
@@ -850,7 +876,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             Kind::Floor => {
                 let (vx, vz) = (self.disks[i].vx, self.disks[i].vz);
                 let (vx_new, vz_new) = match &self.floor {
-                    Some(FloorModel::Vibrating(b)) => (vx, b.collide(now, vz)),
+                    Some(FloorModel::Vibrating(b)) => {
+                        (vx, b.collide(now, vz, self.disks[i].radius, self.g))
+                    }
                     Some(FloorModel::Thermal { temperature }) => {
                         // Re-emission from the flux-weighted Maxwellian: vz is Rayleigh distributed.
                         let sd = (temperature / m).sqrt();

@@ -11,3 +11,4 @@ pub mod observe;
 pub mod params;
 pub mod plot;
 pub mod run;
+pub mod validate;

@@ -4,6 +4,7 @@
 
 mod bench;
 pub mod simulate;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -30,6 +31,9 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Benchmark the engine: collisions/s and events/s on fixed cases.
     Bench(bench::BenchArgs),
+    /// Run the physics validation suite (each case a short simulation against theory) and
+    /// print a table; exit code 1 when a check fails.
+    Validate(validate::ValidateArgs),
 }
 
 fn init_logging(verbose: u8, quiet: bool) {
@@ -59,6 +63,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bench(a) => bench::run(a),
         Command::Simulate(a) => simulate::run_cmd(a),
+        Command::Validate(a) => validate::run(a),
     };
     match result {
         Ok(code) => code,

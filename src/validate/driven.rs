@@ -12,8 +12,9 @@ use crate::engine::{
 use crate::observe::block_average;
 
 /// One driven layer: base velocity amplitude `a_omega` (omega = 50, g = 1), `layers` = N sigma /
-/// L_x, constant restitution `r`; periodic sides of width `lx`.
-fn layer(
+/// L_x, constant restitution `r`; periodic sides of width `lx`, run for `t_run` after 8
+/// relaxation times. Returns its checks and the closure of the energy accounts.
+pub fn layer(
     a_omega: f64,
     layers: f64,
     r: f64,
@@ -81,7 +82,9 @@ fn layer(
     let bt = block_average(&temps).context("T series")?;
     let c_meas = bt.mean * layers * (1.0 - r * r) / (a_omega * a_omega);
     let c_err = bt.std_err / bt.mean * c_meas;
-    let c_th = 2.0 * 2f64.sqrt() / std::f64::consts::PI;
+    let c_dilute = 2.0 * 2f64.sqrt() / std::f64::consts::PI;
+    let t_enskog = theory::vibrated_layer_temperature_enskog(a_omega, 1.0, g, 1.0, layers, r, lz);
+    let c_th = t_enskog * layers * (1.0 - r * r) / (a_omega * a_omega);
     let injected = a.injected - a0.injected;
     let dissipated = a.dissipated - a0.dissipated;
     let e_end = total_energy(e.as_ref());
@@ -100,14 +103,15 @@ fn layer(
             measured: c_meas,
             error: c_err,
             expected: c_th,
-            // 4 standard errors plus 15% for the leading-order theory: the first neglected terms
-            // are O(N_l (1 - r^2)) (the layer is not isothermal), O(A omega / sqrt(T)) and
-            // the anisotropy of a layer with ~4 N_l pair collisions per base collision.
-            tolerance: 4.0 * c_err + 0.15 * c_th,
+            // 4 standard errors plus 10% for the leading-order theory: the first neglected terms
+            // are O(N_l (1 - r^2)) <= 0.2 (the layer is not isothermal), O((A omega)^2 m / T)
+            // ~ 0.1, and the anisotropy and non-Maxwellian base region of a layer with only
+            // ~2 N_l pair collisions per base collision (Knudsen number ~0.35 / N_l at the base).
+            tolerance: 4.0 * c_err + 0.10 * c_th,
             note: format!(
                 "N = {n}, L_x = {lx}, L_z = {lz:.0}, A = {amplitude}, T = {:.3} +- {:.3} \
-                 (predicted {t_pred:.3}), t = {span:.0}, relaxation time {tau:.0}; \
-                 {} pair and {} floor collisions",
+                 (Enskog-corrected balance {t_enskog:.3}, dilute {t_pred:.3}: C = {c_dilute:.4}), \
+                 t = {span:.0}, relaxation time {tau:.0}; {} pair and {} floor collisions",
                 bt.mean,
                 bt.std_err,
                 a.pair_collisions - a0.pair_collisions,
@@ -140,18 +144,21 @@ fn layer(
 }
 
 pub(super) fn vibrated_layer(effort: Effort) -> anyhow::Result<Vec<Check>> {
+    // Dilute layers (floor area fraction ~0.02): A omega = 2 at N_l = 1, doubled N_l at the same
+    // floor density (A omega = 4), r = 0.9 at A omega = 3; the full suite adds a denser layer
+    // (N_l = 2 at A omega = 1, floor area fraction ~0.3, where the Enskog factors matter).
     let (cases, lx, t_run): (&[(f64, f64, f64)], f64, f64) = match effort {
-        Effort::Quick => (&[(1.0, 1.0, 0.95), (2.0, 1.0, 0.95), (1.0, 2.0, 0.95)], 200.0, 1500.0),
+        Effort::Quick => (&[(2.0, 1.0, 0.95), (4.0, 2.0, 0.95), (3.0, 1.0, 0.9)], 400.0, 4000.0),
         Effort::Full => (
             &[
-                (1.0, 1.0, 0.95),
                 (2.0, 1.0, 0.95),
+                (3.0, 1.0, 0.95),
+                (4.0, 2.0, 0.95),
+                (3.0, 1.0, 0.9),
                 (1.0, 2.0, 0.95),
-                (1.0, 1.0, 0.9),
-                (1.0, 0.5, 0.95),
             ],
             400.0,
-            6000.0,
+            30000.0,
         ),
     };
     let mut checks = vec![];

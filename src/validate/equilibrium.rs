@@ -62,13 +62,14 @@ pub(crate) fn equilibrated(
 /// momentum).
 pub(super) fn equation_of_state(effort: Effort) -> anyhow::Result<Vec<Check>> {
     let (etas, per_disk): (&[f64], f64) = match effort {
-        Effort::Quick => (&[0.1, 0.4, 0.6], 150.0),
-        Effort::Full => (&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6], 800.0),
+        Effort::Quick => (&[0.1, 0.4, 0.6], 4000.0),
+        Effort::Full => (&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6], 40000.0),
     };
     let n = 1000;
     let mut checks = vec![];
     for &eta in etas {
-        let mut e = equilibrated(n, eta, 21, 30.0)?;
+        // 300 collisions per disk melt the lattice that the dense states start from.
+        let mut e = equilibrated(n, eta, 21, 300.0)?;
         let rate = theory::enskog_frequency(eta * 4.0 / PI, 1.0, theory::g_contact(eta), 1.0, 1.0);
         // Intervals of ~1 collision per disk; block averaging takes care of correlations.
         let dt = 1.0 / rate;

@@ -72,8 +72,8 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
         },
     };
     let t_run = match effort {
-        Effort::Quick => 3000.0,
-        Effort::Full => 20000.0,
+        Effort::Quick => 20000.0,
+        Effort::Full => 200000.0,
     };
     let st = barometric_state(&sc, 0.0, temp / g, temp, 5);
     let mut e = build(
@@ -89,7 +89,7 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
     let e0 = total_energy(e.as_ref());
     let (t_start, floor0, lid0) = (e.time(), e.accounts().floor_impulse, e.accounts().lid_impulse);
     // Samples every 1 time unit: temperature, mean height, contact count, floor impulse.
-    let delta = 0.5;
+    let delta = 0.1;
     let (mut temps, mut heights, mut contacts, mut pressures) = (vec![], vec![], vec![], vec![]);
     let mut last_floor = floor0;
     let mut sampler = Sampler::new(t_start + 1.0, 1.0, t_start + t_run + 0.5, |s| {
@@ -101,7 +101,11 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
             .sum();
         temps.push(k / n as f64);
         heights.push(s.z.iter().sum::<f64>() / n as f64);
-        contacts.push(s.z.iter().filter(|&&z| z - 0.5 < delta).count() as f64);
+        // Counts in the strips [0, delta) and [delta, 2 delta) above contact, extrapolated
+        // linearly to contact (the wall's layering varies on the scale of sigma).
+        let c1 = s.z.iter().filter(|&&z| z - 0.5 < delta).count() as f64;
+        let c2 = s.z.iter().filter(|&&z| (delta..2.0 * delta).contains(&(z - 0.5))).count() as f64;
+        contacts.push(1.5 * c1 - 0.5 * c2);
         pressures.push((s.accounts.floor_impulse - last_floor) / lx);
         last_floor = s.accounts.floor_impulse;
     });
@@ -118,12 +122,7 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
     let weighted: Vec<(f64, f64)> = profile.iter().map(|&(z, c)| (z, z * c)).collect();
     let z_mean = theory::trapezoid(&weighted) / theory::trapezoid(&profile);
     let ideal_h = t_meas / g;
-    // Contact density: the count in [a, a + delta], corrected for the decay of n over the strip
-    // with the local scale height of the LDA profile at the floor.
-    let (z1, n1) = (profile[1].0 - profile[0].0, profile[1].1 / profile[0].1);
-    let h_loc = -z1 / n1.ln();
-    let x = delta / h_loc;
-    let n_contact = bc.mean / (lx * delta) * x / (1.0 - (-x).exp());
+    let n_contact = bc.mean / (lx * delta);
     let n_contact_err = bc.std_err / bc.mean * n_contact;
     let p_floor = bp.mean;
     let contact_ratio = p_floor / (t_meas * n_contact);
@@ -162,8 +161,10 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
             tolerance: 4.0 * contact_err,
             note: format!(
                 "P_floor = {p_floor:.5} (impulse/time/length), n_contact = {n_contact:.5} from \
-                 the count within {delta} of the floor; LDA n(a) = {:.5}",
-                profile[0].1
+                 two strips of {delta} above contact; LDA bulk n(a) = {:.5}, times Z = {:.5} \
+                 (the wall's contact value)",
+                profile[0].1,
+                profile[0].1 * theory::liu_z(theory::area_fraction(profile[0].1, 1.0))
             ),
         },
         Check {

@@ -18,6 +18,8 @@ mod equilibrium;
 mod gravity;
 pub mod theory;
 
+pub use driven::layer as vibrated_layer_point;
+
 use std::time::Instant;
 
 use serde::Serialize;
@@ -194,6 +196,29 @@ impl<F: FnMut(&Snapshot<'_>)> Observer for Sampler<F> {
     fn sample(&mut self, s: &Snapshot<'_>) {
         (self.f)(s);
         self.next += self.dt;
+    }
+}
+
+/// Calls `f` with snapshots at the given increasing times.
+pub(crate) struct AtTimes<F: FnMut(&Snapshot<'_>)> {
+    times: Vec<f64>,
+    next: usize,
+    f: F,
+}
+
+impl<F: FnMut(&Snapshot<'_>)> AtTimes<F> {
+    pub(crate) fn new(times: Vec<f64>, f: F) -> Self {
+        AtTimes { times, next: 0, f }
+    }
+}
+
+impl<F: FnMut(&Snapshot<'_>)> Observer for AtTimes<F> {
+    fn next_sample(&self) -> f64 {
+        self.times.get(self.next).copied().unwrap_or(f64::INFINITY)
+    }
+    fn sample(&mut self, s: &Snapshot<'_>) {
+        (self.f)(s);
+        self.next += 1;
     }
 }
 

@@ -159,6 +159,46 @@ pub fn vibrated_layer_temperature(a_omega: f64, n_layers: f64, r: f64, m: f64) -
     2.0 * 2f64.sqrt() / PI * m * a_omega * a_omega / (n_layers * (1.0 - r * r))
 }
 
+/// The same energy balance with the density corrections of Enskog theory on the local-density
+/// profile of `barometric_profile` at temperature T: the base is hit by the contact density
+/// n(a) Z(eta(a)) (contact theorem) instead of n(a), and the collisional loss carries g(sigma)
+/// of the local area fraction: 2 m (A omega)^2 n(a) Z sqrt(T/(2 pi m)) =
+/// sqrt(pi) (1 - r^2) sigma sqrt(T^3/m) integral n^2 g dz. Solved for T by bisection.
+/// Still isothermal, Maxwellian and first order in A omega / sqrt(T/m).
+pub fn vibrated_layer_temperature_enskog(
+    a_omega: f64,
+    m: f64,
+    g: f64,
+    sigma: f64,
+    per_length: f64,
+    r: f64,
+    lz: f64,
+) -> f64 {
+    let balance = |t: f64| {
+        let p = barometric_profile(t, m, g, sigma, per_length, 0.5 * sigma, lz - 0.5 * sigma, 2001);
+        let n_a = p[0].1;
+        let contact = n_a * liu_z(area_fraction(n_a, sigma));
+        let input = 2.0 * m * a_omega * a_omega * contact * (t / (2.0 * PI * m)).sqrt();
+        let n2g: Vec<(f64, f64)> = p
+            .iter()
+            .map(|&(z, n)| (z, n * n * g_contact(area_fraction(n, sigma).max(1e-12))))
+            .collect();
+        let loss = PI.sqrt() * (1.0 - r * r) * sigma * (t * t * t / m).sqrt() * trapezoid(&n2g);
+        input - loss
+    };
+    let t0 = vibrated_layer_temperature(a_omega, per_length * sigma, r, m);
+    let (mut lo, mut hi) = (0.2 * t0, 5.0 * t0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if balance(mid) > 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// The equilibrium density of disk centres in an elastic gas under gravity, in the local density
 /// approximation: hydrostatic balance dP/dz = -m g n with the hard-disk pressure P = n T Z(eta)
 /// (Liu 2020), between the floor contact z_lo and the lid contact z_hi, holding `per_length` disks

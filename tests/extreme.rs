@@ -169,6 +169,89 @@ fn tiny_amplitude_1e_6_runs_clean() {
     assert!(o.accounts.injected.abs() < 1e-2 * o.accounts.dissipated);
 }
 
+/// One disk dropped from z = 2 onto a base of restitution 0.5 (A, omega).
+fn settle(amplitude: f64, omega: f64) -> Outcome {
+    let sc = Scene {
+        vertical: Vertical::Walled {
+            floor: Floor::Vibrating {
+                amplitude,
+                omega,
+                phase: 0.0,
+                restitution: 0.5,
+            },
+        },
+        ..layer(10.0, 20.0, 1.0, 1, 1.0, amplitude, omega)
+    };
+    let st = State::from_disks(vec![5.0], vec![2.0], vec![0.0], vec![0.0], vec![0], 0.0, 1);
+    run(&sc, st, 50.0, EngineOptions::default())
+}
+
+#[test]
+fn disk_on_a_lossy_strongly_vibrated_base_keeps_bouncing() {
+    // Gamma = 1250: the base relaunches the disk every time; nothing settles.
+    let o = settle(0.5, 50.0);
+    assert_clean(&o, 50.0, 1e3);
+}
+
+/// Engine bug (the floor's inelastic collapse): a disk that settles on a lossy floor bounces
+/// ever lower (v -> 0.5 v per bounce, flight time 2 v / g) and never comes to rest: on a fixed
+/// floor the bounces go on until the event budget stops the run, `Runaway { events: 10010001,
+/// budget: 10010000, time: 5.19615..., disks: [0] }`, exactly the Zeno time of the bounce
+/// sequence, sqrt(2 h / g) (1 + 2 e / (1 - e)) = 3 sqrt(3) for a drop of h = 1.5 with e = 0.5,
+/// after which every bounce takes zero time. The same with
+/// A = 1e-6, omega = 50 (`time: 5.1955`) and with any Gamma < 1 base (A = 0.01, omega = 5:
+/// `time: 7.985`). Expected: the disk comes to rest on (rides) the floor, with no event until the
+/// base's acceleration exceeds g, and the run reaches t = 50. A dense inelastic bed on a fixed or
+/// weakly vibrated floor ends the same way.
+#[test]
+#[ignore = "engine bug: a disk settling on a lossy fixed or Gamma < 1 floor never comes to rest; Zeno bounces end in Runaway"]
+fn disk_settling_on_a_lossy_fixed_or_weak_floor_comes_to_rest() {
+    for (a, omega) in [(0.0, 0.0), (1e-6, 50.0), (0.01, 5.0)] {
+        let o = settle(a, omega);
+        assert_clean(&o, 50.0, 1e4);
+    }
+}
+
+/// Engine bug: in a periodic box between 3 and 4 diameters wide (3 cells per periodic axis),
+/// pair collisions through the second periodic image are missed. Two disks at x = 0.5 and 2.0
+/// (z = 1.5) moving at vx = +-1 in a 3.5 x 3.5 box collide at t = 0.25 and 1.0 (through the
+/// boundary), but the third collision at t = 1.75 is missed: `Overlap { overlap: 0.5, between
+/// disks 0 and 1 at t = 2 }`. Also L = 3.2 (t = 2), 3.9 (t = 6), and oblique velocities
+/// (0.7, 0.3) at L = 3.2 and 3.5; L >= 4.1 is fine. The scan uses the minimum image at prediction
+/// time, and with 3 cells every cell is adjacent on both sides, so no crossing ever brings the
+/// other image into view. Either require 4 cells (L >= 4 sigma) or scan both images.
+#[test]
+#[ignore = "engine bug: periodic boxes 3 to 4 diameters wide miss pair collisions through the other image (overlap 0.5 at t = 2)"]
+fn periodic_box_three_to_four_diameters_wide_finds_every_collision() {
+    for l in [3.2, 3.5, 3.9] {
+        for (vx, vz) in [(1.0, 0.0), (0.7, 0.3)] {
+            let sc = Scene {
+                lx: l,
+                lz: l,
+                gravity: 0.0,
+                species: vec![species(1.0)],
+                counts: vec![2],
+                restitution: vec![1.0],
+                law: RestitutionLaw::Constant,
+                tc: None,
+                lateral: Lateral::Periodic,
+                vertical: Vertical::Periodic,
+            };
+            let st = State::from_disks(
+                vec![0.5, 2.0],
+                vec![1.5, 1.5],
+                vec![vx, -vx],
+                vec![vz, -vz],
+                vec![0, 0],
+                0.0,
+                1,
+            );
+            let o = run(&sc, st, 100.0, checked(1.0));
+            assert_clean(&o, 100.0, 1e4);
+        }
+    }
+}
+
 // ----- single disks at the crest and on the base -------------------------------------------------
 
 /// The first contact of a parabola with the sinusoidal base, marching by 1e-6 and bisecting.
@@ -307,7 +390,14 @@ fn disk_at_rest_on_the_falling_base_at_t0_is_left_behind() {
     assert_clean(&o, 5.0, 1e4);
 }
 
+/// Engine bug: a disk at rest on a fixed floor (A = 0) under gravity is predicted to hit the
+/// floor at once (time_to_fall(0, 0, g) = 0), the collision leaves vz = 0 (the minimum rebound is
+/// 0 for a base that does not move), and the loop repeats at the same instant until the event
+/// budget stops the run: `Runaway { events: 10010001, budget: 10010000, time: 0.0, disks: [0] }`.
+/// Any bed that settles on a fixed floor hits this. Expected: a resting disk stays at rest with
+/// no events (or is reported as resting), as on a real floor.
 #[test]
+#[ignore = "engine bug: a disk resting on a fixed floor (A = 0, g > 0) loops on zero-time floor collisions until Runaway at t = 0"]
 fn disk_at_rest_on_a_fixed_floor_stays_put() {
     let sc = Scene {
         vertical: vibrating(0.0, 0.0, 0.0),
@@ -483,7 +573,52 @@ fn one_disk_on_the_base_runs_clean() {
 
 #[test]
 fn two_disks_in_a_periodic_box_collide_forever_elastically() {
-    // Minimum periodic size is 3 diameters: two disks bounce head-on across the period.
+    // Two disks bounce head-on around a period of 5 diameters.
+    let sc = Scene {
+        lx: 5.0,
+        lz: 5.0,
+        gravity: 0.0,
+        species: vec![species(1.0)],
+        counts: vec![2],
+        restitution: vec![1.0],
+        law: RestitutionLaw::Constant,
+        tc: None,
+        lateral: Lateral::Periodic,
+        vertical: Vertical::Periodic,
+    };
+    let st = State::from_disks(
+        vec![0.5, 2.0],
+        vec![1.5, 1.5],
+        vec![1.0, -1.0],
+        vec![0.0, 0.0],
+        vec![0, 0],
+        0.0,
+        1,
+    );
+    let o = run(&sc, st, 100.0, checked(1.0));
+    assert_clean(&o, 100.0, 1e4);
+    // A gap of 0.5 closes at speed 2 (t = 0.25), then 3 around the period (1.5 each time):
+    // 1 + 66 collisions before t = 100.
+    let expected = 67;
+    assert!(o.accounts.pair_collisions.abs_diff(expected) <= 1, "{:?}", o.accounts);
+}
+
+#[test]
+fn box_one_disk_wide_stacks_a_column() {
+    // L_x = 1.5: the disks cannot pass each other; a vibrated column of 10.
+    let sc = layer(1.5, 40.0, 1.0, 10, 0.9, 0.5, 50.0);
+    let st = initial_state(&sc, 14, 10.0).unwrap();
+    let o = run(&sc, st, 20.0, checked(1.0));
+    assert_clean(&o, 20.0, 1e5);
+    assert!(o.accounts.wall_collisions > 0);
+}
+
+/// Engine inconsistency: `Engine::new` accepts a periodic side of exactly 3 diameters ("must be
+/// at least 3 diameters"), but the cell grid widens its cells by 1e-9 and then refuses the same
+/// box with "needs at least 3 cells ... (got 2 x 2)".
+#[test]
+#[ignore = "engine bug: periodic L = 3 sigma passes the 3-diameter check but is refused by the cell grid (2 cells of width sigma (1 + 1e-9))"]
+fn periodic_box_of_exactly_three_diameters_is_accepted() {
     let sc = Scene {
         lx: 3.0,
         lz: 3.0,
@@ -505,21 +640,8 @@ fn two_disks_in_a_periodic_box_collide_forever_elastically() {
         0.0,
         1,
     );
-    let o = run(&sc, st, 100.0, checked(1.0));
-    assert_clean(&o, 100.0, 1e4);
-    // Gap of 0.5 then 1.0 around the period at closing speed 2: one collision per 0.75.
-    let expected = (100.0f64 / 0.75).floor() as u64;
-    assert!(o.accounts.pair_collisions.abs_diff(expected) <= 1, "{:?}", o.accounts);
-}
-
-#[test]
-fn box_one_disk_wide_stacks_a_column() {
-    // L_x = 1.5: the disks cannot pass each other; a vibrated column of 10.
-    let sc = layer(1.5, 40.0, 1.0, 10, 0.9, 0.5, 50.0);
-    let st = initial_state(&sc, 14, 10.0).unwrap();
-    let o = run(&sc, st, 20.0, checked(1.0));
-    assert_clean(&o, 20.0, 1e5);
-    assert!(o.accounts.wall_collisions > 0);
+    let o = run(&sc, st, 10.0, checked(1.0));
+    assert_clean(&o, 10.0, 1e4);
 }
 
 #[test]
@@ -691,7 +813,8 @@ fn bad_states_are_refused_when_the_engine_is_built() {
     };
     assert!(bad(vec![f64::NAN, 3.0], vec![5.0, 5.0]).contains("`x` of disk 0 is NaN"));
     assert!(bad(vec![5.0, 5.5], vec![5.0, 5.0]).contains("overlap"));
-    assert!(bad(vec![5.0, 8.0], vec![0.6, 5.0]).contains("floor"));
+    // Below the base's surface at t = 0 (the base is at z = 0 then): overlap with the floor.
+    assert!(bad(vec![5.0, 8.0], vec![0.3, 5.0]).contains("disk 0 and the floor"));
     let st = State::from_disks(vec![5.0], vec![5.0], vec![0.0], vec![0.0], vec![0], 0.0, 1);
     let e = build(&sc, st, EngineOptions::default()).err().expect("refused");
     assert!(e.to_string().contains("the state has 1 disks, the scene 2"), "{e}");

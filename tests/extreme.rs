@@ -98,12 +98,37 @@ fn checked(epoch: f64) -> EngineOptions {
 /// and fewer than `max_rate` events per disk per unit time.
 #[track_caller]
 fn assert_clean(o: &Outcome, t_end: f64, max_rate: f64) {
-    assert!(o.result.is_ok(), "stopped: {}", o.result.as_ref().unwrap_err());
+    assert!(
+        o.result.is_ok(),
+        "stopped: {}",
+        o.result.as_ref().unwrap_err()
+    );
     assert_eq!(o.t, t_end);
     assert!(o.max_overlap <= 1e-8, "overlap {:e}", o.max_overlap);
-    assert!(o.balance.is_finite() && o.balance.abs() < 1e-9, "energy balance {:e}", o.balance);
+    assert!(
+        o.balance.is_finite() && o.balance.abs() < 1e-9,
+        "energy balance {:e}",
+        o.balance
+    );
     let rate = o.events_per_disk_time();
-    assert!(rate < max_rate, "{rate:e} events per disk per unit time; {:?}", o.accounts);
+    assert!(
+        rate < max_rate,
+        "{rate:e} events per disk per unit time; {:?}",
+        o.accounts
+    );
+    // The figures docs/VALIDATION.md quotes (`cargo test --release --test extreme -- --nocapture`).
+    eprintln!(
+        "clean to t = {t_end}: {} events ({rate:.3e} per disk per unit time), max overlap {:.1e}, \
+         energy balance {:.1e}, collisions pair/floor/wall/lid {}/{}/{}/{}, tc-elastic {}",
+        o.events,
+        o.max_overlap,
+        o.balance,
+        o.accounts.pair_collisions,
+        o.accounts.floor_collisions,
+        o.accounts.wall_collisions,
+        o.accounts.lid_collisions,
+        o.accounts.tc_elastic
+    );
 }
 
 // ----- gravity: very strong, very weak, none ---------------------------------------------------
@@ -289,10 +314,14 @@ struct At {
 
 impl Observer for At {
     fn next_sample(&self) -> f64 {
-        self.times.get(self.seen.len()).copied().unwrap_or(f64::INFINITY)
+        self.times
+            .get(self.seen.len())
+            .copied()
+            .unwrap_or(f64::INFINITY)
     }
     fn sample(&mut self, s: &Snapshot<'_>) {
-        self.seen.push((s.z[0], s.vz[0], s.accounts.floor_collisions));
+        self.seen
+            .push((s.z[0], s.vz[0], s.accounts.floor_collisions));
     }
 }
 
@@ -407,8 +436,15 @@ fn disk_at_rest_on_a_fixed_floor_stays_put() {
     let mut e = build(&sc, st, checked(1.0)).unwrap();
     e.advance_to(10.0, &mut NoObserver).unwrap();
     let s = e.state();
-    assert!((s.z[0] - 0.5).abs() < 1e-12 && s.vz[0].abs() < 1e-12, "{s:?}");
-    assert!(e.events() < 1000, "{} events for a disk at rest", e.events());
+    assert!(
+        (s.z[0] - 0.5).abs() < 1e-12 && s.vz[0].abs() < 1e-12,
+        "{s:?}"
+    );
+    assert!(
+        e.events() < 1000,
+        "{} events for a disk at rest",
+        e.events()
+    );
 }
 
 // ----- strong dissipation: inelastic collapse and its two cures ---------------------------------
@@ -427,17 +463,27 @@ fn constant_r_0_5_dense_layer_collapses_and_says_so() {
     let sc = dense_dissipative_layer(RestitutionLaw::Constant, None);
     let st = initial_state(&sc, 8, 10.0).unwrap();
     let o = run(&sc, st, 20.0, EngineOptions::default());
-    let err = o.result.expect_err("a constant r = 0.5 dense layer collapses");
+    let err = o
+        .result
+        .expect_err("a constant r = 0.5 dense layer collapses");
     let msg = err.to_string();
+    eprintln!("stopped at t = {} after {} events: {msg}", o.t, o.events);
     assert!(
-        matches!(err, EngineError::InelasticCollapse { .. } | EngineError::Runaway { .. }),
+        matches!(
+            err,
+            EngineError::InelasticCollapse { .. } | EngineError::Runaway { .. }
+        ),
         "{msg}"
     );
     assert!(
         msg.contains("inelastic collapse") || msg.contains("runaway"),
         "{msg}"
     );
-    assert!(o.max_overlap <= 1e-8, "no overlap before the stop: {:e}", o.max_overlap);
+    assert!(
+        o.max_overlap <= 1e-8,
+        "no overlap before the stop: {:e}",
+        o.max_overlap
+    );
 }
 
 #[test]
@@ -460,6 +506,7 @@ fn constant_r_0_5_homogeneous_cooling_collapses_and_says_so() {
     let st = initial_state(&sc, 9, 1.0).unwrap();
     let o = run(&sc, st, 1e6, EngineOptions::default());
     let err = o.result.expect_err("collapse");
+    eprintln!("stopped at t = {} after {} events: {err}", o.t, o.events);
     assert!(
         matches!(err, EngineError::InelasticCollapse { .. }),
         "{err}"
@@ -481,7 +528,11 @@ fn tc_cut_off_prevents_the_collapse() {
     let st = initial_state(&sc, 8, 10.0).unwrap();
     let o = run(&sc, st, 20.0, checked(1.0));
     assert_clean(&o, 20.0, 1e5);
-    assert!(o.accounts.tc_elastic > 0, "the cut-off was used: {:?}", o.accounts);
+    assert!(
+        o.accounts.tc_elastic > 0,
+        "the cut-off was used: {:?}",
+        o.accounts
+    );
 }
 
 // ----- geometry: dense packing, size ratio 10, one and two disks, a one-disk-wide box -------------
@@ -600,7 +651,11 @@ fn two_disks_in_a_periodic_box_collide_forever_elastically() {
     // A gap of 0.5 closes at speed 2 (t = 0.25), then 3 around the period (1.5 each time):
     // 1 + 66 collisions before t = 100.
     let expected = 67;
-    assert!(o.accounts.pair_collisions.abs_diff(expected) <= 1, "{:?}", o.accounts);
+    assert!(
+        o.accounts.pair_collisions.abs_diff(expected) <= 1,
+        "{:?}",
+        o.accounts
+    );
 }
 
 #[test]
@@ -651,8 +706,13 @@ fn periodic_box_narrower_than_three_disks_is_refused() {
         ..layer(1.5, 40.0, 1.0, 10, 0.9, 0.5, 50.0)
     };
     let st = initial_state(&sc, 14, 10.0).unwrap();
-    let err = build(&sc, st, EngineOptions::default()).err().expect("refused");
-    assert!(err.to_string().contains("must be at least 3 diameters"), "{err}");
+    let err = build(&sc, st, EngineOptions::default())
+        .err()
+        .expect("refused");
+    assert!(
+        err.to_string().contains("must be at least 3 diameters"),
+        "{err}"
+    );
 }
 
 // ----- long runs (10^7 events here; 10^9 in `sweep validate --long`) -----------------------------
@@ -684,7 +744,10 @@ fn elastic_gas_under_gravity_drifts_at_round_off_over_1e7_events() {
         drift.push((e.events(), (en.kinetic + en.potential - e0) / e0));
     }
     let &(events, d) = drift.last().unwrap();
-    eprintln!("dE/E = {d:e} after {events} events ({:e} per event)", d / events as f64);
+    eprintln!(
+        "dE/E = {d:e} after {events} events ({:e} per event)",
+        d / events as f64
+    );
     assert!(d.abs() < f64::EPSILON * events as f64, "drift {d:e}");
     assert!(e.max_overlap() <= 1e-8);
 }
@@ -756,38 +819,110 @@ fn the_good_file_is_accepted() {
 #[test]
 fn extreme_inputs_are_refused_with_a_clear_message() {
     let cases: &[(String, &str)] = &[
-        (with("species", "count", "0"), "the scene has no disks (N = 0)"),
-        (with("species", "count", "-3"), "invalid value: integer `-3`"),
-        (with("species", "diameter", "-1.0"), "`species[0].diameter` = -1 is out of range"),
-        (with("species", "mass", "0.0"), "`species[0].mass` = 0 is out of range"),
+        (
+            with("species", "count", "0"),
+            "the scene has no disks (N = 0)",
+        ),
+        (
+            with("species", "count", "-3"),
+            "invalid value: integer `-3`",
+        ),
+        (
+            with("species", "diameter", "-1.0"),
+            "`species[0].diameter` = -1 is out of range",
+        ),
+        (
+            with("species", "mass", "0.0"),
+            "`species[0].mass` = 0 is out of range",
+        ),
         (with("box", "lx", "-20.0"), "`lx` = -20 is out of range"),
         (with("box", "lz", "0.0"), "`lz` = 0 is out of range"),
-        (with("restitution", "r11", "1.2"), "`r11` = 1.2 is out of range: allowed 0 < r <= 1"),
-        (with("restitution", "r11", "0.0"), "`r11` = 0 is out of range"),
+        (
+            with("restitution", "r11", "1.2"),
+            "`r11` = 1.2 is out of range: allowed 0 < r <= 1",
+        ),
+        (
+            with("restitution", "r11", "0.0"),
+            "`r11` = 0 is out of range",
+        ),
         (with("box", "lx", "0.5"), "does not fit in the 0.5 x 20 box"),
-        (with("species", "diameter", "25.0"), "does not fit in the 20 x 20 box"),
-        (with("base", "omega", "0.0"), "`omega` = 0 is out of range: allowed > 0 when amplitude > 0"),
-        (with("base", "amplitude", "-0.5"), "`amplitude` = -0.5 is out of range"),
+        (
+            with("species", "diameter", "25.0"),
+            "does not fit in the 20 x 20 box",
+        ),
+        (
+            with("base", "omega", "0.0"),
+            "`omega` = 0 is out of range: allowed > 0 when amplitude > 0",
+        ),
+        (
+            with("base", "amplitude", "-0.5"),
+            "`amplitude` = -0.5 is out of range",
+        ),
         (with("base", "amplitude", "10.0"), "the base stroke 2A = 20"),
-        (with("base", "restitution", "1.5"), "`base_restitution` = 1.5 is out of range"),
+        (
+            with("base", "restitution", "1.5"),
+            "`base_restitution` = 1.5 is out of range",
+        ),
         // NaN and infinities, which TOML can spell.
         (with("box", "lx", "nan"), "`lx` = NaN is out of range"),
         (with("box", "lz", "inf"), "`lz` = inf is out of range"),
-        (with("", "gravity", "nan"), "`gravity` = NaN is out of range"),
-        (with("", "gravity", "-1.0"), "`gravity` = -1 is out of range"),
-        (with("base", "amplitude", "nan"), "`amplitude` = NaN is out of range"),
-        (with("base", "omega", "nan"), "`omega` = NaN is out of range"),
-        (with("base", "phase", "nan"), "`phase` = NaN is out of range"),
-        (with("species", "mass", "nan"), "`species[0].mass` = NaN is out of range"),
-        (with("restitution", "r11", "nan"), "`r11` = NaN is out of range"),
-        (with("restitution", "tc", "nan"), "`tc` = NaN is out of range"),
-        (with("restitution", "v0", "-1.0"), "`v0` = -1 is out of range"),
-        (with("run", "t_end", "nan"), "`run.t_end` = NaN is out of range"),
-        (with("run", "epoch", "0.0"), "`run.epoch` = 0 is out of range"),
-        (with("init", "temperature", "nan"), "`init.temperature` = NaN is out of range"),
-        (with("box", "lateral", "\"sideways\""), "unknown variant `sideways`"),
+        (
+            with("", "gravity", "nan"),
+            "`gravity` = NaN is out of range",
+        ),
+        (
+            with("", "gravity", "-1.0"),
+            "`gravity` = -1 is out of range",
+        ),
+        (
+            with("base", "amplitude", "nan"),
+            "`amplitude` = NaN is out of range",
+        ),
+        (
+            with("base", "omega", "nan"),
+            "`omega` = NaN is out of range",
+        ),
+        (
+            with("base", "phase", "nan"),
+            "`phase` = NaN is out of range",
+        ),
+        (
+            with("species", "mass", "nan"),
+            "`species[0].mass` = NaN is out of range",
+        ),
+        (
+            with("restitution", "r11", "nan"),
+            "`r11` = NaN is out of range",
+        ),
+        (
+            with("restitution", "tc", "nan"),
+            "`tc` = NaN is out of range",
+        ),
+        (
+            with("restitution", "v0", "-1.0"),
+            "`v0` = -1 is out of range",
+        ),
+        (
+            with("run", "t_end", "nan"),
+            "`run.t_end` = NaN is out of range",
+        ),
+        (
+            with("run", "epoch", "0.0"),
+            "`run.epoch` = 0 is out of range",
+        ),
+        (
+            with("init", "temperature", "nan"),
+            "`init.temperature` = NaN is out of range",
+        ),
+        (
+            with("box", "lateral", "\"sideways\""),
+            "unknown variant `sideways`",
+        ),
         (with("box", "lx2", "1.0"), "unknown field `lx2`"),
-        (with("restitution", "r22", "0.9"), "`restitution.r22` and `r12` need a second [[species]]"),
+        (
+            with("restitution", "r22", "0.9"),
+            "`restitution.r22` and `r12` need a second [[species]]",
+        ),
     ];
     for (text, expected) in cases {
         let msg = refusal(text);
@@ -809,16 +944,41 @@ fn bad_states_are_refused_when_the_engine_is_built() {
     let sc = layer(10.0, 20.0, 1.0, 2, 1.0, 0.5, 50.0);
     let bad = |x: Vec<f64>, z: Vec<f64>| {
         let st = State::from_disks(x, z, vec![0.0; 2], vec![0.0; 2], vec![0, 0], 0.0, 1);
-        build(&sc, st, EngineOptions::default()).err().expect("refused").to_string()
+        build(&sc, st, EngineOptions::default())
+            .err()
+            .expect("refused")
+            .to_string()
     };
     assert!(bad(vec![f64::NAN, 3.0], vec![5.0, 5.0]).contains("`x` of disk 0 is NaN"));
     assert!(bad(vec![5.0, 5.5], vec![5.0, 5.0]).contains("overlap"));
     // Below the base's surface at t = 0 (the base is at z = 0 then): overlap with the floor.
     assert!(bad(vec![5.0, 8.0], vec![0.3, 5.0]).contains("disk 0 and the floor"));
     let st = State::from_disks(vec![5.0], vec![5.0], vec![0.0], vec![0.0], vec![0], 0.0, 1);
-    let e = build(&sc, st, EngineOptions::default()).err().expect("refused");
-    assert!(e.to_string().contains("the state has 1 disks, the scene 2"), "{e}");
-    let st = State::from_disks(vec![3.0, 6.0], vec![5.0, 5.0], vec![0.0; 2], vec![0.0; 2], vec![0, 0], 0.0, 1);
-    let e = build(&sc, st, EngineOptions { epoch: 0.0, ..EngineOptions::default() }).err().expect("refused");
+    let e = build(&sc, st, EngineOptions::default())
+        .err()
+        .expect("refused");
+    assert!(
+        e.to_string().contains("the state has 1 disks, the scene 2"),
+        "{e}"
+    );
+    let st = State::from_disks(
+        vec![3.0, 6.0],
+        vec![5.0, 5.0],
+        vec![0.0; 2],
+        vec![0.0; 2],
+        vec![0, 0],
+        0.0,
+        1,
+    );
+    let e = build(
+        &sc,
+        st,
+        EngineOptions {
+            epoch: 0.0,
+            ..EngineOptions::default()
+        },
+    )
+    .err()
+    .expect("refused");
     assert!(e.to_string().contains("`epoch` = 0 is out of range"), "{e}");
 }

@@ -214,11 +214,7 @@ fn mixture_case(n: usize, eta: f64, mass2: f64, r: f64, replicas: usize) -> anyh
              from 1 to 1e-2: {early_mean:.4} +- {early_err:.4}, from 1e-2 to 1e-4: \
              {middle_mean:.4} +- {middle_err:.4}; a2 of the species {:.4} +- {:.4}, {:.4} +- \
              {:.4}; chi = {chi:.4}; L = {:.1}, L_c ~ {l_c:.1}",
-            a2[0].0,
-            a2[0].1,
-            a2[1].0,
-            a2[1].1,
-            sc.lx
+            a2[0].0, a2[0].1, a2[1].0, a2[1].1, sc.lx
         ),
     })
 }

@@ -148,7 +148,11 @@ pub(super) fn vibrated_layer(effort: Effort) -> anyhow::Result<Vec<Check>> {
     // floor density (A omega = 4), r = 0.9 at A omega = 3; the full suite adds a denser layer
     // (N_l = 2 at A omega = 1, floor area fraction ~0.3, where the Enskog factors matter).
     let (cases, lx, t_run): (&[(f64, f64, f64)], f64, f64) = match effort {
-        Effort::Quick => (&[(2.0, 1.0, 0.95), (4.0, 2.0, 0.95), (3.0, 1.0, 0.9)], 400.0, 4000.0),
+        Effort::Quick => (
+            &[(2.0, 1.0, 0.95), (4.0, 2.0, 0.95), (3.0, 1.0, 0.9)],
+            400.0,
+            4000.0,
+        ),
         Effort::Full => (
             &[
                 (2.0, 1.0, 0.95),

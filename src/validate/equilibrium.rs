@@ -76,7 +76,8 @@ pub(super) fn equation_of_state(effort: Effort) -> anyhow::Result<Vec<Check>> {
         let intervals = per_disk.round() as usize;
         let k = e.energies().kinetic;
         let (mut zs, mut ratios) = (Vec::new(), Vec::new());
-        let (w_start, c_start, t_start) = (e.accounts().virial, e.accounts().pair_collisions, e.time());
+        let (w_start, c_start, t_start) =
+            (e.accounts().virial, e.accounts().pair_collisions, e.time());
         let t_rel = k / (n as f64 - 1.0);
         for _ in 0..intervals {
             let (w0, c0, t0) = (e.accounts().virial, e.accounts().pair_collisions, e.time());
@@ -89,7 +90,10 @@ pub(super) fn equation_of_state(effort: Effort) -> anyhow::Result<Vec<Check>> {
             ratios.push(dw / dc / (PI * t_rel).sqrt());
         }
         let drift = (e.energies().kinetic - k) / k;
-        ensure!(drift.abs() < 1e-10, "kinetic energy drifted by {drift:e} at eta = {eta}");
+        ensure!(
+            drift.abs() < 1e-10,
+            "kinetic energy drifted by {drift:e} at eta = {eta}"
+        );
         let bz = block_average(&zs).context("Z series")?;
         let br = block_average(&ratios).context("rate series")?;
         let span = e.time() - t_start;
@@ -100,7 +104,9 @@ pub(super) fn equation_of_state(effort: Effort) -> anyhow::Result<Vec<Check>> {
         // finite-size correction of an N = 1000 NVE box (bounded by (Z - 1) / N).
         let tol = 4.0 * bz.std_err + 0.002 * expected + (expected - 1.0) / n as f64;
         // Error growth with simulated time: the standard error from the first 1/4 of the series.
-        let quarter = block_average(&zs[..zs.len() / 4]).map(|b| b.std_err).unwrap_or(f64::NAN);
+        let quarter = block_average(&zs[..zs.len() / 4])
+            .map(|b| b.std_err)
+            .unwrap_or(f64::NAN);
         checks.push(Check {
             name: format!("Z(eta={eta})"),
             measured: z_all,

@@ -87,24 +87,30 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
     e.advance_to(300.0, &mut NoObserver)
         .context("equilibrating")?;
     let e0 = total_energy(e.as_ref());
-    let (t_start, floor0, lid0) = (e.time(), e.accounts().floor_impulse, e.accounts().lid_impulse);
+    let (t_start, floor0, lid0) = (
+        e.time(),
+        e.accounts().floor_impulse,
+        e.accounts().lid_impulse,
+    );
     // Samples every 1 time unit: temperature, mean height, contact count, floor impulse.
     let delta = 0.1;
     let (mut temps, mut heights, mut contacts, mut pressures) = (vec![], vec![], vec![], vec![]);
     let mut last_floor = floor0;
     let mut sampler = Sampler::new(t_start + 1.0, 1.0, t_start + t_run + 0.5, |s| {
-        let k: f64 = s
-            .vx
-            .iter()
-            .zip(s.vz)
-            .map(|(a, b)| 0.5 * (a * a + b * b))
-            .sum();
+        let k: f64 =
+            s.vx.iter()
+                .zip(s.vz)
+                .map(|(a, b)| 0.5 * (a * a + b * b))
+                .sum();
         temps.push(k / n as f64);
         heights.push(s.z.iter().sum::<f64>() / n as f64);
         // Counts in the strips [0, delta) and [delta, 2 delta) above contact, extrapolated
         // linearly to contact (the wall's layering varies on the scale of sigma).
         let c1 = s.z.iter().filter(|&&z| z - 0.5 < delta).count() as f64;
-        let c2 = s.z.iter().filter(|&&z| (delta..2.0 * delta).contains(&(z - 0.5))).count() as f64;
+        let c2 =
+            s.z.iter()
+                .filter(|&&z| (delta..2.0 * delta).contains(&(z - 0.5)))
+                .count() as f64;
         contacts.push(1.5 * c1 - 0.5 * c2);
         pressures.push((s.accounts.floor_impulse - last_floor) / lx);
         last_floor = s.accounts.floor_impulse;
@@ -118,7 +124,8 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
     let t_meas = bt.mean;
 
     // The LDA profile at the measured temperature.
-    let profile = theory::barometric_profile(t_meas, 1.0, g, 1.0, n as f64 / lx, 0.5, lz - 0.5, 4001);
+    let profile =
+        theory::barometric_profile(t_meas, 1.0, g, 1.0, n as f64 / lx, 0.5, lz - 0.5, 4001);
     let weighted: Vec<(f64, f64)> = profile.iter().map(|&(z, c)| (z, z * c)).collect();
     let z_mean = theory::trapezoid(&weighted) / theory::trapezoid(&profile);
     let ideal_h = t_meas / g;
@@ -149,7 +156,8 @@ pub(super) fn barometric(effort: Effort) -> anyhow::Result<Vec<Check>> {
                 "N = {n}, L_x = {lx} (periodic), L_z = {lz}, g = {g}, T = {t_meas:.4} +- {:.1e}, \
                  t = {span:.0}; ideal gas <z> = {:.3}; floor area fraction {:.3}",
                 bt.std_err,
-                0.5 + ideal_h * (1.0 - ((lz - 1.0) / ideal_h) / (((lz - 1.0) / ideal_h).exp() - 1.0)),
+                0.5 + ideal_h
+                    * (1.0 - ((lz - 1.0) / ideal_h) / (((lz - 1.0) / ideal_h).exp() - 1.0)),
                 theory::area_fraction(profile[0].1, 1.0)
             ),
         },

@@ -89,7 +89,8 @@ pub fn suite() -> Vec<Case> {
     vec![
         Case {
             name: "hard-disk-eos",
-            source: "Z = PA/(NT) from the collision virial vs H. Liu, arXiv:2010.10624 (2020) eq. 1 \
+            source:
+                "Z = PA/(NT) from the collision virial vs H. Liu, arXiv:2010.10624 (2020) eq. 1 \
                      (Henderson, Mol. Phys. 30, 971 (1975) in the note); collision rate vs its \
                      exact relation nu = 4 (Z - 1) sqrt(T/(pi m)) / sigma (docs/VALIDATION.md)",
             quick: true,

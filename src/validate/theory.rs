@@ -65,7 +65,8 @@ pub fn sonine_a2(r: f64, d: f64) -> f64 {
 /// average; a disk takes part in omega_E / 2 collisions' worth of losses) and the first Sonine
 /// correction (van Noije & Ernst 1998). Then 1/t0 = slope * sqrt(T0).
 pub fn haff_slope(n: f64, sigma: f64, g: f64, m: f64, r: f64) -> f64 {
-    (1.0 - r * r) * PI.sqrt() * n * sigma * g / (2.0 * m.sqrt()) * (1.0 + 3.0 * sonine_a2(r, 2.0) / 16.0)
+    (1.0 - r * r) * PI.sqrt() * n * sigma * g / (2.0 * m.sqrt())
+        * (1.0 + 3.0 * sonine_a2(r, 2.0) / 16.0)
 }
 
 /// The box side above which the transverse (shear) mode of the HCS is unstable and vortices and
@@ -175,7 +176,16 @@ pub fn vibrated_layer_temperature_enskog(
     lz: f64,
 ) -> f64 {
     let balance = |t: f64| {
-        let p = barometric_profile(t, m, g, sigma, per_length, 0.5 * sigma, lz - 0.5 * sigma, 2001);
+        let p = barometric_profile(
+            t,
+            m,
+            g,
+            sigma,
+            per_length,
+            0.5 * sigma,
+            lz - 0.5 * sigma,
+            2001,
+        );
         let n_a = p[0].1;
         let contact = n_a * liu_z(area_fraction(n_a, sigma));
         let input = 2.0 * m * a_omega * a_omega * contact * (t / (2.0 * PI * m)).sqrt();
@@ -295,11 +305,17 @@ mod tests {
         let zeta = mix.cooling_rate(0, [t, t]);
         // zeta = (1 - r^2)/2 * omega_E.
         let expected = 0.5 * (1.0 - r * r) * enskog_frequency(n, 1.0, 1.0, t, 1.0);
-        assert!((zeta - expected).abs() < 1e-12 * expected, "{zeta} vs {expected}");
+        assert!(
+            (zeta - expected).abs() < 1e-12 * expected,
+            "{zeta} vs {expected}"
+        );
         assert!((mix.hcs_temperature_ratio() - 1.0).abs() < 1e-9);
         // Elastic: energy flows from hot to cold and the total is conserved.
         let el = Mixture { r: [1.0; 4], ..mix };
-        let (z1, z2) = (el.cooling_rate(0, [2.0, 1.0]), el.cooling_rate(1, [2.0, 1.0]));
+        let (z1, z2) = (
+            el.cooling_rate(0, [2.0, 1.0]),
+            el.cooling_rate(1, [2.0, 1.0]),
+        );
         assert!(z1 > 0.0 && z2 < 0.0);
         assert!((z1 * 2.0 + z2 * 1.0).abs() < 1e-12);
     }

@@ -2,7 +2,7 @@
 //! theory it compares with must have its known limits. The density scan of the vibrated layer that
 //! docs/VALIDATION.md reports is an ignored test that prints its figures.
 
-use sweep::validate::{run_case, suite, theory, vibrated_layer_point, Effort};
+use sweep::validate::{mixture_point, run_case, suite, theory, vibrated_layer_point, Effort};
 
 /// Runs the quick case `name` and fails with its table rows when a check fails.
 fn check(name: &str) {
@@ -100,6 +100,26 @@ fn vibrated_layer_density_scan() {
         println!(
             "A omega = {a_omega}: C = {:.4} +- {:.4}, Enskog-corrected {:.4}, dilute 0.9003 | {}",
             c.measured, c.error, c.expected, c.note
+        );
+    }
+}
+
+/// The finite-N bias of the mixture's T1/T2 (docs/VALIDATION.md, section 3): the small systems
+/// that fit under L_c at eta = 0.05 against the large ones at eta = 0.01, same replicas. Run with
+/// `cargo test --release --test validate -- --ignored mixture_finite_n --nocapture`.
+#[test]
+#[ignore = "a report for docs/VALIDATION.md (about 2 minutes), not a pass/fail check"]
+fn mixture_finite_n_scan() {
+    for (n, eta, m2, r) in [
+        (300, 0.05, 4.0, 0.9),
+        (1200, 0.01, 4.0, 0.9),
+        (160, 0.05, 10.0, 0.8),
+        (800, 0.01, 10.0, 0.8),
+    ] {
+        let c = mixture_point(n, eta, m2, r, 100).unwrap();
+        println!(
+            "N = {n}, eta = {eta}, m2 = {m2}, r = {r}: T1/T2 = {:.4} +- {:.4}, Maxwellian theory {:.4}",
+            c.measured, c.error, c.expected
         );
     }
 }

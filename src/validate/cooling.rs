@@ -112,7 +112,15 @@ fn mixture_scene(n: usize, eta: f64, mass2: f64, r: f64) -> Scene {
     }
 }
 
-fn mixture_case(n: usize, eta: f64, mass2: f64, r: f64, replicas: usize) -> anyhow::Result<Check> {
+/// One mixture measurement: N disks (half each), area fraction eta, masses 1 and `mass2`, one r
+/// for all pairs, `replicas` seeds.
+pub fn mixture_case(
+    n: usize,
+    eta: f64,
+    mass2: f64,
+    r: f64,
+    replicas: usize,
+) -> anyhow::Result<Check> {
     let sc = mixture_scene(n, eta, mass2, r);
     let sc_el = Scene {
         restitution: vec![1.0; 4],

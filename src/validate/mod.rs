@@ -18,6 +18,7 @@ mod equilibrium;
 mod gravity;
 pub mod theory;
 
+pub use cooling::mixture_case as mixture_point;
 pub use driven::layer as vibrated_layer_point;
 
 use std::time::Instant;

@@ -275,7 +275,7 @@ mod tests {
         assert!((liu_z(eta) - series).abs() < 1e-8);
         assert!((henderson_z(eta) - series).abs() < 1e-8);
         // Henderson's g(sigma) is (1 - 7 eta/16)/(1 - eta)^2, and so is the mixture chi for one size.
-        let e = 0.3;
+        let e: f64 = 0.3;
         let g_h = (1.0 - 7.0 * e / 16.0) / (1.0 - e).powi(2);
         assert!((g_contact_from_z(e, henderson_z(e)) - g_h).abs() < 1e-14);
         let n = e * 4.0 / PI;
@@ -326,6 +326,7 @@ mod tests {
         assert!((trapezoid(&p) - 0.01).abs() < 1e-9);
         let h = 10.0;
         let n0 = 0.01 / (h * (1.0 - (-10.0f64).exp()));
-        assert!((p[0].1 - n0).abs() < 1e-6 * n0, "{} vs {n0}", p[0].1);
+        // The trapezoidal normalisation errs by ~dz^2 / (12 h^2) = 2e-6 at dz = 0.05.
+        assert!((p[0].1 - n0).abs() < 1e-5 * n0, "{} vs {n0}", p[0].1);
     }
 }

@@ -15,3 +15,4 @@ pub mod plan;
 pub mod plot;
 pub mod run;
 pub mod slurm;
+pub mod validate;

@@ -13,6 +13,7 @@ mod run;
 pub mod simulate;
 mod status;
 mod worker;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -46,6 +47,9 @@ enum Command {
     Export(export::ExportArgs),
     Worker(worker::WorkerArgs),
     Ingest(ingest::IngestArgs),
+    /// Run the physics validation suite (each case a short simulation against theory) and
+    /// print a table; exit code 1 when a check fails.
+    Validate(validate::ValidateArgs),
 }
 
 fn init_logging(verbose: u8, quiet: bool) {
@@ -83,6 +87,7 @@ pub fn main() -> ExitCode {
         Command::Export(a) => export::run(a, quiet),
         Command::Worker(a) => worker::run(a, quiet),
         Command::Ingest(a) => ingest::run(a, quiet),
+        Command::Validate(a) => validate::run(a),
     };
     match result {
         Ok(code) => code,

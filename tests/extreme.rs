@@ -218,61 +218,64 @@ fn disk_on_a_lossy_strongly_vibrated_base_keeps_bouncing() {
     assert_clean(&o, 50.0, 1e3);
 }
 
-/// Engine bug (the floor's inelastic collapse): a disk that settles on a lossy floor bounces
-/// ever lower (v -> 0.5 v per bounce, flight time 2 v / g) and never comes to rest: on a fixed
-/// floor the bounces go on until the event budget stops the run, `Runaway { events: 10010001,
-/// budget: 10010000, time: 5.19615..., disks: [0] }`, exactly the Zeno time of the bounce
-/// sequence, sqrt(2 h / g) (1 + 2 e / (1 - e)) = 3 sqrt(3) for a drop of h = 1.5 with e = 0.5,
-/// after which every bounce takes zero time. The same with
-/// A = 1e-6, omega = 50 (`time: 5.1955`) and with any Gamma < 1 base (A = 0.01, omega = 5:
-/// `time: 7.985`). Expected: the disk comes to rest on (rides) the floor, with no event until the
-/// base's acceleration exceeds g, and the run reaches t = 50. A dense inelastic bed on a fixed or
-/// weakly vibrated floor ends the same way.
+/// A disk settling on a lossy floor bounces ever lower (v -> 0.5 v per bounce); in exact
+/// arithmetic the bounces pile up at the Zeno time 3 sqrt(3) = 5.196 of the sequence. The floor
+/// gives every disk at least `VibratingBase::min_rebound` = sqrt(2 g CONTACT_TOL a) of relative
+/// speed (1e-5 here), so the sequence ends in hops at the contact tolerance, g / (2 v_min) =
+/// 5e4 per unit time, and the run reaches t = 50 with every joule accounted for. (Before that
+/// floor the run ended in `Runaway` at t = 5.19615, the Zeno time.) The same on a base that
+/// barely moves (A = 1e-6) or accelerates less than g (A = 0.01, omega = 5).
 #[test]
-#[ignore = "engine bug: a disk settling on a lossy fixed or Gamma < 1 floor never comes to rest; Zeno bounces end in Runaway"]
-fn disk_settling_on_a_lossy_fixed_or_weak_floor_comes_to_rest() {
+fn disk_settling_on_a_lossy_fixed_or_weak_floor_ends_in_hops_at_the_contact_tolerance() {
     for (a, omega) in [(0.0, 0.0), (1e-6, 50.0), (0.01, 5.0)] {
         let o = settle(a, omega);
-        assert_clean(&o, 50.0, 1e4);
+        assert_clean(&o, 50.0, 1e5);
     }
 }
 
-/// Engine bug: in a periodic box between 3 and 4 diameters wide (3 cells per periodic axis),
-/// pair collisions through the second periodic image are missed. Two disks at x = 0.5 and 2.0
-/// (z = 1.5) moving at vx = +-1 in a 3.5 x 3.5 box collide at t = 0.25 and 1.0 (through the
-/// boundary), but the third collision at t = 1.75 is missed: `Overlap { overlap: 0.5, between
-/// disks 0 and 1 at t = 2 }`. Also L = 3.2 (t = 2), 3.9 (t = 6), and oblique velocities
-/// (0.7, 0.3) at L = 3.2 and 3.5; L >= 4.1 is fine. The scan uses the minimum image at prediction
-/// time, and with 3 cells every cell is adjacent on both sides, so no crossing ever brings the
-/// other image into view. Either require 4 cells (L >= 4 sigma) or scan both images.
+/// A periodic box between 3 and 4 diameters wide has 3 cells per periodic axis; every cell is
+/// then adjacent to every other on both sides, no crossing ever brings the other periodic image
+/// into view, and collisions through it were missed (disks at x = 0.5 and 2.0 moving at +-1 in a
+/// 3.5 box overlapped by 0.5 at t = 2). Such boxes are now refused, naming the size; from 4
+/// diameters on every collision is found.
 #[test]
-#[ignore = "engine bug: periodic boxes 3 to 4 diameters wide miss pair collisions through the other image (overlap 0.5 at t = 2)"]
-fn periodic_box_three_to_four_diameters_wide_finds_every_collision() {
-    for l in [3.2, 3.5, 3.9] {
-        for (vx, vz) in [(1.0, 0.0), (0.7, 0.3)] {
-            let sc = Scene {
-                lx: l,
-                lz: l,
-                gravity: 0.0,
-                species: vec![species(1.0)],
-                counts: vec![2],
-                restitution: vec![1.0],
-                law: RestitutionLaw::Constant,
-                tc: None,
-                lateral: Lateral::Periodic,
-                vertical: Vertical::Periodic,
-            };
-            let st = State::from_disks(
-                vec![0.5, 2.0],
-                vec![1.5, 1.5],
-                vec![vx, -vx],
-                vec![vz, -vz],
-                vec![0, 0],
-                0.0,
-                1,
+fn periodic_boxes_narrower_than_four_diameters_are_refused_and_wider_ones_find_every_collision() {
+    let scene = |l: f64| Scene {
+        lx: l,
+        lz: l,
+        gravity: 0.0,
+        species: vec![species(1.0)],
+        counts: vec![2],
+        restitution: vec![1.0],
+        law: RestitutionLaw::Constant,
+        tc: None,
+        lateral: Lateral::Periodic,
+        vertical: Vertical::Periodic,
+    };
+    for (vx, vz) in [(1.0, 0.0), (0.7, 0.3)] {
+        let st = State::from_disks(
+            vec![0.5, 2.0],
+            vec![1.5, 1.5],
+            vec![vx, -vx],
+            vec![vz, -vz],
+            vec![0, 0],
+            0.0,
+            1,
+        );
+        for l in [3.0, 3.2, 3.5, 3.9] {
+            let err = build(&scene(l), st.clone(), checked(1.0))
+                .err()
+                .expect("refused");
+            assert!(
+                err.to_string()
+                    .contains("must be more than 4 largest diameters"),
+                "{err}"
             );
-            let o = run(&sc, st, 100.0, checked(1.0));
+        }
+        for l in [4.1, 4.5, 5.5] {
+            let o = run(&scene(l), st.clone(), 100.0, checked(1.0));
             assert_clean(&o, 100.0, 1e4);
+            assert!(o.accounts.pair_collisions > 10);
         }
     }
 }
@@ -419,31 +422,30 @@ fn disk_at_rest_on_the_falling_base_at_t0_is_left_behind() {
     assert_clean(&o, 5.0, 1e4);
 }
 
-/// Engine bug: a disk at rest on a fixed floor (A = 0) under gravity is predicted to hit the
-/// floor at once (time_to_fall(0, 0, g) = 0), the collision leaves vz = 0 (the minimum rebound is
-/// 0 for a base that does not move), and the loop repeats at the same instant until the event
-/// budget stops the run: `Runaway { events: 10010001, budget: 10010000, time: 0.0, disks: [0] }`.
-/// Any bed that settles on a fixed floor hits this. Expected: a resting disk stays at rest with
-/// no events (or is reported as resting), as on a real floor.
+/// A disk at rest on a fixed floor (A = 0) under gravity: the contact at once leaves it with
+/// the minimum rebound sqrt(2 g CONTACT_TOL a) = 1e-5, so it hops 1e-10 high, 5e4 times per unit
+/// time, and stays where it is. (Before the minimum rebound applied to fixed floors, it looped
+/// on zero-time collisions until `Runaway` at t = 0.)
 #[test]
-#[ignore = "engine bug: a disk resting on a fixed floor (A = 0, g > 0) loops on zero-time floor collisions until Runaway at t = 0"]
-fn disk_at_rest_on_a_fixed_floor_stays_put() {
+fn disk_at_rest_on_a_fixed_floor_hops_in_place() {
     let sc = Scene {
         vertical: vibrating(0.0, 0.0, 0.0),
         ..layer(10.0, 20.0, 1.0, 1, 1.0, 0.0, 0.0)
     };
     let st = State::from_disks(vec![5.0], vec![0.5], vec![0.0], vec![0.0], vec![0], 0.0, 1);
+    let o = run(&sc, st.clone(), 10.0, checked(1.0));
+    assert_clean(&o, 10.0, 1e5);
     let mut e = build(&sc, st, checked(1.0)).unwrap();
     e.advance_to(10.0, &mut NoObserver).unwrap();
     let s = e.state();
     assert!(
-        (s.z[0] - 0.5).abs() < 1e-12 && s.vz[0].abs() < 1e-12,
+        (s.z[0] - 0.5).abs() < 1e-9 && s.vz[0].abs() <= 1.0001e-5,
         "{s:?}"
     );
     assert!(
-        e.events() < 1000,
-        "{} events for a disk at rest",
-        e.events()
+        e.accounts().injected < 1e-9,
+        "hopping injects only {:e}",
+        e.accounts().injected
     );
 }
 
@@ -668,39 +670,8 @@ fn box_one_disk_wide_stacks_a_column() {
     assert!(o.accounts.wall_collisions > 0);
 }
 
-/// Engine inconsistency: `Engine::new` accepts a periodic side of exactly 3 diameters ("must be
-/// at least 3 diameters"), but the cell grid widens its cells by 1e-9 and then refuses the same
-/// box with "needs at least 3 cells ... (got 2 x 2)".
 #[test]
-#[ignore = "engine bug: periodic L = 3 sigma passes the 3-diameter check but is refused by the cell grid (2 cells of width sigma (1 + 1e-9))"]
-fn periodic_box_of_exactly_three_diameters_is_accepted() {
-    let sc = Scene {
-        lx: 3.0,
-        lz: 3.0,
-        gravity: 0.0,
-        species: vec![species(1.0)],
-        counts: vec![2],
-        restitution: vec![1.0],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    };
-    let st = State::from_disks(
-        vec![0.5, 2.0],
-        vec![1.5, 1.5],
-        vec![1.0, -1.0],
-        vec![0.0, 0.0],
-        vec![0, 0],
-        0.0,
-        1,
-    );
-    let o = run(&sc, st, 10.0, checked(1.0));
-    assert_clean(&o, 10.0, 1e4);
-}
-
-#[test]
-fn periodic_box_narrower_than_three_disks_is_refused() {
+fn periodic_box_narrower_than_four_disks_is_refused() {
     let sc = Scene {
         lateral: Lateral::Periodic,
         ..layer(1.5, 40.0, 1.0, 10, 0.9, 0.5, 50.0)
@@ -710,7 +681,7 @@ fn periodic_box_narrower_than_three_disks_is_refused() {
         .err()
         .expect("refused");
     assert!(
-        err.to_string().contains("must be at least 3 diameters"),
+        err.to_string().contains("must be more than 4 largest diameters"),
         "{err}"
     );
 }

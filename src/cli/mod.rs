@@ -12,8 +12,8 @@ mod resume;
 mod run;
 pub mod simulate;
 mod status;
-mod worker;
 mod validate;
+mod worker;
 
 use std::process::ExitCode;
 

@@ -8,6 +8,7 @@ pub mod cli;
 pub mod config;
 pub mod db;
 pub mod engine;
+pub mod figures;
 pub mod observe;
 pub mod orchestrate;
 pub mod params;

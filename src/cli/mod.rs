@@ -6,6 +6,7 @@
 mod bench;
 mod export;
 mod plan;
+mod plot;
 mod resume;
 mod run;
 pub mod simulate;
@@ -41,6 +42,8 @@ enum Command {
     Resume(resume::ResumeArgs),
     Status(status::StatusArgs),
     Export(export::ExportArgs),
+    /// Draw the paper's figures from the database (SVG and PNG).
+    Plot(plot::PlotArgs),
 }
 
 fn init_logging(verbose: u8, quiet: bool) {
@@ -76,6 +79,7 @@ pub fn main() -> ExitCode {
         Command::Resume(a) => resume::run(a, verbose, quiet),
         Command::Status(a) => status::run(a),
         Command::Export(a) => export::run(a, quiet),
+        Command::Plot(a) => plot::run(a, quiet),
     };
     match result {
         Ok(code) => code,

@@ -620,7 +620,7 @@ pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Draw
             })
             .collect();
         let s = format!("{dir}/{}", Kind::PhaseDiagram.name());
-        let mut fig = PhaseDiagram::new(points)
+        let mut fig = PhaseDiagram::new(points.clone())
             .map_err(plot_err(&s))?
             .with_legend_title("rolls")
             .with_title(format!(
@@ -635,12 +635,14 @@ pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Draw
             let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
             lo > 0.0 && hi / lo > 20.0
         };
-        if span(|j| j.f_r) {
+        let (log_x, log_y) = (span(|j| j.f_r), span(|j| j.r_big));
+        if log_x {
             fig = fig.with_log_x().map_err(plot_err(&s))?;
         }
-        if span(|j| j.r_big) {
+        if log_y {
             fig = fig.with_log_y().map_err(plot_err(&s))?;
         }
+        fig = fig.with_legend(emptiest_corner(&points, log_x, log_y));
         out.push(Drawn {
             kind: Kind::PhaseDiagram,
             stem: s,
@@ -654,6 +656,33 @@ pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Draw
         &format!("{dir}/{}", Kind::Hysteresis.name()),
     )?);
     Ok(out)
+}
+
+/// The legend corner whose quadrant of the plot holds the fewest points.
+fn emptiest_corner(points: &[PhasePoint], log_x: bool, log_y: bool) -> LegendPosition {
+    let t = |v: f64, log: bool| if log { v.log10() } else { v };
+    let mid = |get: fn(&PhasePoint) -> f64, log: bool| {
+        let v: Vec<f64> = points.iter().map(|p| t(get(p), log)).collect();
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lo + hi)
+    };
+    let (mx, my) = (mid(|p| p.x, log_x), mid(|p| p.y, log_y));
+    let count = |right: bool, top: bool| {
+        points
+            .iter()
+            .filter(|p| (t(p.x, log_x) > mx) == right && (t(p.y, log_y) > my) == top)
+            .count()
+    };
+    [
+        (LegendPosition::TopRight, count(true, true)),
+        (LegendPosition::TopLeft, count(false, true)),
+        (LegendPosition::BottomRight, count(true, false)),
+        (LegendPosition::BottomLeft, count(false, false)),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, n)| n)
+    .map_or(LegendPosition::TopRight, |(p, _)| p)
 }
 
 /// The x value plotted for a job of a chain along `parameter`: the paper's numbers (R for a

@@ -658,31 +658,39 @@ pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Draw
     Ok(out)
 }
 
-/// The legend corner whose quadrant of the plot holds the fewest points.
+/// The legend corner with the fewest points within 35 % of the axis spans of it (the legend
+/// box's typical size), ties broken by the fewest points in its quadrant.
 fn emptiest_corner(points: &[PhasePoint], log_x: bool, log_y: bool) -> LegendPosition {
     let t = |v: f64, log: bool| if log { v.log10() } else { v };
-    let mid = |get: fn(&PhasePoint) -> f64, log: bool| {
+    let range = |get: fn(&PhasePoint) -> f64, log: bool| {
         let v: Vec<f64> = points.iter().map(|p| t(get(p), log)).collect();
         let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        0.5 * (lo + hi)
+        (lo, (hi - lo).max(1e-12))
     };
-    let (mx, my) = (mid(|p| p.x, log_x), mid(|p| p.y, log_y));
-    let count = |right: bool, top: bool| {
+    let ((x0, wx), (y0, wy)) = (range(|p| p.x, log_x), range(|p| p.y, log_y));
+    // Coordinates scaled to [0, 1], measured from the chosen corner.
+    let count = |right: bool, top: bool, reach: f64| {
         points
             .iter()
-            .filter(|p| (t(p.x, log_x) > mx) == right && (t(p.y, log_y) > my) == top)
+            .filter(|p| {
+                let u = (t(p.x, log_x) - x0) / wx;
+                let v = (t(p.y, log_y) - y0) / wy;
+                let du = if right { 1.0 - u } else { u };
+                let dv = if top { 1.0 - v } else { v };
+                du <= reach && dv <= reach
+            })
             .count()
     };
     [
-        (LegendPosition::TopRight, count(true, true)),
-        (LegendPosition::TopLeft, count(false, true)),
-        (LegendPosition::BottomRight, count(true, false)),
-        (LegendPosition::BottomLeft, count(false, false)),
+        (LegendPosition::TopRight, true, true),
+        (LegendPosition::TopLeft, false, true),
+        (LegendPosition::BottomRight, true, false),
+        (LegendPosition::BottomLeft, false, false),
     ]
     .into_iter()
-    .min_by_key(|&(_, n)| n)
-    .map_or(LegendPosition::TopRight, |(p, _)| p)
+    .min_by_key(|&(_, right, top)| (count(right, top, 0.35), count(right, top, 0.5)))
+    .map_or(LegendPosition::TopRight, |(p, _, _)| p)
 }
 
 /// The x value plotted for a job of a chain along `parameter`: the paper's numbers (R for a

@@ -8,6 +8,7 @@ mod bench;
 mod export;
 mod ingest;
 mod plan;
+mod plot;
 mod resume;
 mod run;
 pub mod simulate;
@@ -50,6 +51,8 @@ enum Command {
     /// Run the physics validation suite (each case a short simulation against theory) and
     /// print a table; exit code 1 when a check fails.
     Validate(validate::ValidateArgs),
+    /// Draw the paper's figures from the database (SVG and PNG).
+    Plot(plot::PlotArgs),
 }
 
 fn init_logging(verbose: u8, quiet: bool) {
@@ -88,6 +91,7 @@ pub fn main() -> ExitCode {
         Command::Worker(a) => worker::run(a, quiet),
         Command::Ingest(a) => ingest::run(a, quiet),
         Command::Validate(a) => validate::run(a),
+        Command::Plot(a) => plot::run(a, quiet),
     };
     match result {
         Ok(code) => code,

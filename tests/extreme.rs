@@ -681,7 +681,8 @@ fn periodic_box_narrower_than_four_disks_is_refused() {
         .err()
         .expect("refused");
     assert!(
-        err.to_string().contains("must be more than 4 largest diameters"),
+        err.to_string()
+            .contains("must be more than 4 largest diameters"),
         "{err}"
     );
 }

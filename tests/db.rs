@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use sweep::db::{schema, Db, DbError, Finished, StartBlob};
+use sweep::db::{schema, Db, DbError, Finished, ResultFields, StartBlob};
 use sweep::plan::{plan_file, plan_text, Plan};
 
 fn data(name: &str) -> PathBuf {
@@ -30,15 +30,17 @@ fn count(db: &Db, sql: &str) -> i64 {
 
 fn finished(phi: f64, state: Vec<u8>) -> Finished {
     Finished {
-        phi: Some(phi),
-        phi_err: Some(0.01),
-        phi_abs: Some(phi.abs()),
-        rolls: Some(1),
-        summary_json: format!("{{\"phi\":{phi}}}"),
-        fields_json: Some("{\"rho\":[1,2]}".into()),
+        result: ResultFields {
+            phi: Some(phi),
+            phi_err: Some(0.01),
+            phi_abs: Some(phi.abs()),
+            rolls: Some(1),
+            summary_json: format!("{{\"phi\":{phi}}}"),
+            fields_json: Some("{\"rho\":[1,2]}".into()),
+            ..ResultFields::default()
+        },
         final_state: state,
         final_time: 10.0,
-        ..Finished::default()
     }
 }
 

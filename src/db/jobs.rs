@@ -58,9 +58,10 @@ pub enum StartBlob {
     },
 }
 
-/// A finished run, ready to be written in one transaction.
-#[derive(Clone, Debug, Default)]
-pub struct Finished {
+/// The result and measurement rows of a finished run; JSON texts are kept as the strings the
+/// database stores (a Slurm worker writes them to its result files as they are).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ResultFields {
     pub phi: Option<f64>,
     pub phi_err: Option<f64>,
     pub phi_abs: Option<f64>,
@@ -81,6 +82,12 @@ pub struct Finished {
     pub fields_json: Option<String>,
     pub phi_series_json: Option<String>,
     pub series_json: Option<String>,
+}
+
+/// A finished run, ready to be written in one transaction.
+#[derive(Clone, Debug, Default)]
+pub struct Finished {
+    pub result: ResultFields,
     pub final_state: Vec<u8>,
     pub final_time: f64,
 }
@@ -534,6 +541,7 @@ impl Db {
         finished_at: f64,
     ) -> Result<(), DbError> {
         let e = |e| self.err(e);
+        let f = &f.result;
         tx.execute(
             "INSERT INTO results (job_id, phi, phi_err, phi_abs, rolls, convergence_json, temperature, kinetic,
                 potential, injected, dissipated, drift_rel, collisions, events, collisions_per_s, wall_s,

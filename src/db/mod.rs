@@ -16,7 +16,7 @@ use std::time::Duration;
 use rusqlite::{Connection, ErrorCode, OpenFlags};
 use thiserror::Error;
 
-pub use jobs::{Claimed, Finished, InsertReport, ReclaimReport, StartBlob};
+pub use jobs::{Claimed, Finished, InsertReport, ReclaimReport, ResultFields, StartBlob};
 pub use query::{FailedJob, PointRow, RunningJob, Status, SweepCounts, Table};
 pub use states::INLINE_LIMIT;
 

@@ -395,10 +395,10 @@ fn run_claimed(
         match outcome {
             Ok(JobOutcome::Finished(f)) => {
                 store_finished(db, job, owner, &f)?;
-                tracing::info!(job = %short(&job.key), "{}: done, Phi = {:?}, rolls = {:?}", job.label, f.phi, f.rolls);
+                tracing::info!(job = %short(&job.key), "{}: done, Phi = {:?}, rolls = {:?}", job.label, f.result.phi, f.result.rolls);
                 return Ok(Ended::Done {
-                    phi: f.phi,
-                    rolls: f.rolls,
+                    phi: f.result.phi,
+                    rolls: f.result.rolls,
                 });
             }
             Ok(JobOutcome::Interrupted { time, checkpoint }) => {

@@ -8,7 +8,7 @@ use std::time::Duration;
 use serde_json::Value;
 
 use crate::config::{RunConfig, SceneFile};
-use crate::db::Finished;
+use crate::db::{Finished, ResultFields};
 
 /// Where a job starts.
 #[derive(Clone, Debug)]
@@ -101,7 +101,7 @@ pub fn finished_from_json(
     let energy = summary.get("energy").cloned().unwrap_or(Value::Null);
     let kinetic = f(&energy, "kinetic");
     let json = |v: Option<&Value>| v.filter(|v| !v.is_null()).map(|v| v.to_string());
-    Finished {
+    let result = ResultFields {
         phi: f(summary, "phi"),
         phi_err: f(summary, "phi_err"),
         phi_abs: f(summary, "phi_abs"),
@@ -123,6 +123,9 @@ pub fn finished_from_json(
         fields_json: measurement.and_then(|m| json(m.get("fields"))),
         phi_series_json: measurement.and_then(|m| json(m.get("phi_series"))),
         series_json: measurement.and_then(|m| json(m.get("series"))),
+    };
+    Finished {
+        result,
         final_state,
         final_time,
     }

@@ -121,7 +121,7 @@ fn store_result(db: &Db, rec: results::ResultRecord, state: Vec<u8>) -> Result<S
     }
     let p = &rec.provenance;
     let final_time = rec.final_time;
-    let f = rec.result.clone().into_finished(state, final_time);
+    let f = super::results::into_finished(rec.result.clone(), state, final_time);
     db.insert_result(&tx, job_id, &f, &p.code_version, &p.host, p.finished_at)?;
     let put = db.put_state(&tx, job_id, "final", final_time, &f.final_state)?;
     let stored = (|| {

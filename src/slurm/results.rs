@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
 use super::files::{read_checked, write_atomically};
-use crate::db::Finished;
+use crate::db::{Finished, ResultFields};
 
 /// `format` of a result record.
 pub const RESULT_FORMAT: &str = "sweep-slurm-result";
@@ -51,83 +51,12 @@ pub struct ResultRecord {
     pub result: ResultFields,
 }
 
-/// `Finished` without its state bytes; JSON texts are kept as the strings the database stores.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ResultFields {
-    pub phi: Option<f64>,
-    pub phi_err: Option<f64>,
-    pub phi_abs: Option<f64>,
-    pub rolls: Option<i64>,
-    pub convergence_json: Option<String>,
-    pub temperature: Option<f64>,
-    pub kinetic: Option<f64>,
-    pub potential: Option<f64>,
-    pub injected: Option<f64>,
-    pub dissipated: Option<f64>,
-    pub drift_rel: Option<f64>,
-    pub collisions: Option<i64>,
-    pub events: Option<i64>,
-    pub collisions_per_s: Option<f64>,
-    pub wall_s: Option<f64>,
-    pub max_overlap: Option<f64>,
-    pub summary_json: String,
-    pub fields_json: Option<String>,
-    pub phi_series_json: Option<String>,
-    pub series_json: Option<String>,
-}
-
-impl ResultFields {
-    pub fn of(f: &Finished) -> ResultFields {
-        ResultFields {
-            phi: f.phi,
-            phi_err: f.phi_err,
-            phi_abs: f.phi_abs,
-            rolls: f.rolls,
-            convergence_json: f.convergence_json.clone(),
-            temperature: f.temperature,
-            kinetic: f.kinetic,
-            potential: f.potential,
-            injected: f.injected,
-            dissipated: f.dissipated,
-            drift_rel: f.drift_rel,
-            collisions: f.collisions,
-            events: f.events,
-            collisions_per_s: f.collisions_per_s,
-            wall_s: f.wall_s,
-            max_overlap: f.max_overlap,
-            summary_json: f.summary_json.clone(),
-            fields_json: f.fields_json.clone(),
-            phi_series_json: f.phi_series_json.clone(),
-            series_json: f.series_json.clone(),
-        }
-    }
-
-    /// The database's `Finished` with the final state's bytes.
-    pub fn into_finished(self, final_state: Vec<u8>, final_time: f64) -> Finished {
-        Finished {
-            phi: self.phi,
-            phi_err: self.phi_err,
-            phi_abs: self.phi_abs,
-            rolls: self.rolls,
-            convergence_json: self.convergence_json,
-            temperature: self.temperature,
-            kinetic: self.kinetic,
-            potential: self.potential,
-            injected: self.injected,
-            dissipated: self.dissipated,
-            drift_rel: self.drift_rel,
-            collisions: self.collisions,
-            events: self.events,
-            collisions_per_s: self.collisions_per_s,
-            wall_s: self.wall_s,
-            max_overlap: self.max_overlap,
-            summary_json: self.summary_json,
-            fields_json: self.fields_json,
-            phi_series_json: self.phi_series_json,
-            series_json: self.series_json,
-            final_state,
-            final_time,
-        }
+/// The database's `Finished` from a result file's fields and the final state's bytes.
+pub fn into_finished(result: ResultFields, final_state: Vec<u8>, final_time: f64) -> Finished {
+    Finished {
+        result,
+        final_state,
+        final_time,
     }
 }
 
@@ -160,7 +89,7 @@ pub fn write_result(
         provenance,
         final_state_sha256: crate::plan::hex_sha256(&f.final_state),
         final_time: f.final_time,
-        result: ResultFields::of(f),
+        result: f.result.clone(),
     };
     let text = serde_json::to_string_pretty(&rec).context("serialising a result record")?;
     write_atomically(&super::result_path(dir, key), text.as_bytes())?;

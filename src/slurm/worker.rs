@@ -215,13 +215,13 @@ fn run_one(
                 let prov = Provenance {
                     started_at,
                     finished_at: crate::db::now(),
-                    wall_s: f.wall_s,
+                    wall_s: f.result.wall_s,
                     resumed_from,
                     ..base.clone()
                 };
                 results::write_result(dir, &job.key, &job.label, prov, &f)?;
                 let _ = std::fs::remove_file(&ckpt_path);
-                tracing::info!(job = %short(&job.key), "{}: done, Phi = {:?}, rolls = {:?}", job.label, f.phi, f.rolls);
+                tracing::info!(job = %short(&job.key), "{}: done, Phi = {:?}, rolls = {:?}", job.label, f.result.phi, f.result.rolls);
                 return Ok(Ran::Done);
             }
             Ok(JobOutcome::Interrupted { time, checkpoint }) => {

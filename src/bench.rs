@@ -41,7 +41,6 @@ pub struct Row {
 
 /// Elastic disks in a fully periodic box, no gravity.
 pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case {
-    let l = (n as f64 * PI / 4.0 / phi).sqrt();
     // At T = 1 the collision rate per disk is about 2 sqrt(pi) n sigma g(sigma) (Enskog);
     // time enough for the requested number of collisions per disk.
     let density = phi * 4.0 / PI;
@@ -50,21 +49,7 @@ pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case
     let timed = timed_collisions_per_disk * 2.0 / rate;
     Case {
         name: format!("periodic-elastic n={n} phi={phi}"),
-        scene: Scene {
-            lx: l,
-            lz: l,
-            gravity: 0.0,
-            species: vec![Species {
-                diameter: 1.0,
-                mass: 1.0,
-            }],
-            counts: vec![n],
-            restitution: vec![1.0],
-            law: RestitutionLaw::Constant,
-            tc: None,
-            lateral: Lateral::Periodic,
-            vertical: Vertical::Periodic,
-        },
+        scene: Scene::periodic_box(n, phi, 1.0),
         temperature: 1.0,
         warmup: 0.2 * timed,
         timed,

@@ -1,7 +1,7 @@
 //! Engine against exact cases: each event type, conservation laws, determinism, save and resume,
 //! and the hard-disk equation of state.
 
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::FRAC_PI_2;
 
 use sweep::engine::*;
 
@@ -49,8 +49,7 @@ fn fixed_floor() -> Vertical {
 }
 
 fn periodic_box(n: usize, phi: f64) -> Scene {
-    let l = (n as f64 * PI / 4.0 / phi).sqrt();
-    one_species(l, l, 0.0, n, 1.0, Lateral::Periodic, Vertical::Periodic)
+    Scene::periodic_box(n, phi, 1.0)
 }
 
 fn checked() -> EngineOptions {

@@ -89,6 +89,27 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// `n` equal disks (sigma = m = 1) at area fraction `eta` in a fully periodic square with no
+    /// gravity and constant restitution `r`: the homogeneous gas of benchmarks and validation.
+    pub fn periodic_box(n: usize, eta: f64, r: f64) -> Scene {
+        let l = (n as f64 * std::f64::consts::PI / 4.0 / eta).sqrt();
+        Scene {
+            lx: l,
+            lz: l,
+            gravity: 0.0,
+            species: vec![Species {
+                diameter: 1.0,
+                mass: 1.0,
+            }],
+            counts: vec![n],
+            restitution: vec![r],
+            law: RestitutionLaw::Constant,
+            tc: None,
+            lateral: Lateral::Periodic,
+            vertical: Vertical::Periodic,
+        }
+    }
+
     /// Total number of disks.
     pub fn n(&self) -> usize {
         self.counts.iter().sum()

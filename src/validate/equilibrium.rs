@@ -6,30 +6,12 @@ use std::f64::consts::PI;
 use anyhow::{ensure, Context};
 
 use super::{theory, total_energy, Check, Effort};
-use crate::engine::{
-    build, initial_state, Dynamics, EngineOptions, Lateral, NoObserver, RestitutionLaw, Scene,
-    Species, Vertical,
-};
+use crate::engine::{build, initial_state, Dynamics, EngineOptions, NoObserver, Scene};
 use crate::observe::block_average;
 
-/// N equal elastic disks (sigma = m = 1) at area fraction `eta` in a periodic square.
+/// N equal disks (sigma = m = 1) at area fraction `eta` in a periodic square.
 pub(crate) fn periodic_box(n: usize, eta: f64, r: f64) -> Scene {
-    let l = (n as f64 * PI / 4.0 / eta).sqrt();
-    Scene {
-        lx: l,
-        lz: l,
-        gravity: 0.0,
-        species: vec![Species {
-            diameter: 1.0,
-            mass: 1.0,
-        }],
-        counts: vec![n],
-        restitution: vec![r],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    }
+    Scene::periodic_box(n, eta, r)
 }
 
 /// An equilibrated elastic periodic box: built, run for `collisions_per_disk` collisions.

@@ -21,38 +21,72 @@ pub trait EventQueue: Send {
 }
 
 /// A complete D-ary tournament tree: every node holds the (time, disk) of the earliest leaf
-/// below it, so the root is the minimum and an update walks one path to the root.
-// NOTE: nodes carry the time itself rather than an index into a time array, so a level of the
-// walk reads D adjacent nodes instead of D random places. Wider nodes mean fewer levels: the
-// disk just processed is the winner on its whole path, so every update of it walks to the root
-// (measured with `sweep bench --queues`; figures in README).
+/// below it, so the root is the minimum and an update walks one path towards the root.
+///
+/// Times are stored as order-preserving integer keys (`key`), so a level's comparison of its D
+/// children is a branch-free integer minimum over one cache line rather than a chain of
+/// unpredictable float branches. The walk up stops as soon as a node cannot change: when the
+/// updated child neither beats the node nor held its winner.
+// NOTE: measured with `sweep bench --queues` (figures in README). The disk just processed is the
+// winner on its whole path and its time grows, so most updates rescan every level; the early
+// stops serve the partner of a collision and disks whose time falls.
 pub struct TournamentTree<const D: usize = 8> {
-    /// levels[0] are the leaves (padded to a power of D), the last level is the root.
-    levels: Vec<Vec<(f64, u32)>>,
+    /// Keys of every node, level by level from the leaves (padded to a power of D) to the root.
+    keys: Vec<u64>,
+    /// The disk each node's key belongs to.
+    winner: Vec<u32>,
+    /// Where each level starts in `keys` and `winner`; the last level is the root alone.
+    start: Vec<usize>,
 }
 
 /// The binary tournament tree (D = 2).
 pub type BinaryTournamentTree = TournamentTree<2>;
 
+/// Maps a time to an integer with the same order (the IEEE total order: negative times below
+/// positive ones, NaN above infinity, so a NaN time is never the minimum).
+#[inline(always)]
+fn key(t: f64) -> u64 {
+    let b = t.to_bits();
+    if b >> 63 == 1 {
+        !b
+    } else {
+        b | 1 << 63
+    }
+}
+
+/// The inverse of `key`.
+#[inline(always)]
+fn time(k: u64) -> f64 {
+    f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
+}
+
 impl<const D: usize> TournamentTree<D> {
+    const LOG_D: u32 = D.trailing_zeros();
+
+    /// The earliest of the D children starting at `first`: (key, winner). Ties go to the first.
     #[inline(always)]
-    fn earliest(children: &[(f64, u32)]) -> (f64, u32) {
-        let mut w = children[0];
-        for &c in &children[1..] {
-            // Strict `<` keeps the lower index on ties.
-            if c.0 < w.0 {
-                w = c;
-            }
+    fn earliest(&self, first: usize) -> (u64, u32) {
+        let keys: &[u64; D] = self.keys[first..first + D].try_into().unwrap();
+        let mut best = keys[0];
+        let mut at = 0;
+        #[allow(clippy::needless_range_loop)]
+        for c in 1..D {
+            // Written as selects so that it compiles to conditional moves, not branches.
+            let earlier = keys[c] < best;
+            best = if earlier { keys[c] } else { best };
+            at = if earlier { c } else { at };
         }
-        w
+        (best, self.winner[first + at])
     }
 
     fn rebuild_internal(&mut self) {
-        for l in 1..self.levels.len() {
-            let (lower, upper) = self.levels.split_at_mut(l);
-            let below = &lower[l - 1];
-            for (p, node) in upper[0].iter_mut().enumerate() {
-                *node = Self::earliest(&below[p * D..p * D + D]);
+        for l in 1..self.start.len() {
+            let (below, here) = (self.start[l - 1], self.start[l]);
+            let len = self.start.get(l + 1).copied().unwrap_or(here + 1) - here;
+            for p in 0..len {
+                let (k, w) = self.earliest(below + p * D);
+                self.keys[here + p] = k;
+                self.winner[here + p] = w;
             }
         }
     }
@@ -61,49 +95,72 @@ impl<const D: usize> TournamentTree<D> {
 impl<const D: usize> EventQueue for TournamentTree<D> {
     fn with_len(n: usize) -> Self {
         assert!(D >= 2 && D.is_power_of_two(), "D is a power of two >= 2");
-        let mut width = 1;
-        while width < n.max(1) {
+        let mut width = D;
+        while width < n {
             width *= D;
         }
-        let mut levels = vec![(0..width)
-            .map(|k| (f64::INFINITY, k as u32))
-            .collect::<Vec<_>>()];
-        while levels.last().unwrap().len() > 1 {
-            let len = levels.last().unwrap().len() / D;
-            levels.push(vec![(f64::INFINITY, 0); len]);
+        let mut start = vec![];
+        let mut total = 0;
+        let mut len = width;
+        loop {
+            start.push(total);
+            total += len;
+            if len == 1 {
+                break;
+            }
+            len /= D;
         }
-        let mut tree = TournamentTree { levels };
+        let mut winner = vec![0; total];
+        for (k, w) in winner[..width].iter_mut().enumerate() {
+            *w = k as u32;
+        }
+        let mut tree = TournamentTree {
+            keys: vec![key(f64::INFINITY); total],
+            winner,
+            start,
+        };
         tree.rebuild_internal();
         tree
     }
 
     #[inline]
     fn set(&mut self, i: usize, t: f64) {
-        self.levels[0][i].0 = t;
-        let mut k = i;
-        for l in 1..self.levels.len() {
-            let p = k / D;
-            let w = Self::earliest(&self.levels[l - 1][p * D..p * D + D]);
-            let node = &mut self.levels[l][p];
-            // NOTE: when the parent already holds this very entry, nothing above can change.
-            if node.1 == w.1 && node.0.to_bits() == w.0.to_bits() {
-                break;
-            }
-            *node = w;
-            k = p;
+        let mut child = (key(t), i as u32);
+        self.keys[i] = child.0;
+        let mut pos = i;
+        for l in 1..self.start.len() {
+            let parent = pos >> Self::LOG_D;
+            let node = self.start[l] + parent;
+            let old = (self.keys[node], self.winner[node]);
+            let new = if child < old {
+                // The changed child beats every other child, which were all >= the old winner.
+                child
+            } else if (old.1 as usize) >> (Self::LOG_D * (l as u32 - 1)) != pos {
+                // The winner came from another child, which did not change.
+                return;
+            } else {
+                let w = self.earliest(self.start[l - 1] + parent * D);
+                if w == old {
+                    return;
+                }
+                w
+            };
+            self.keys[node] = new.0;
+            self.winner[node] = new.1;
+            child = new;
+            pos = parent;
         }
     }
 
     #[inline]
     fn min(&mut self) -> (usize, f64) {
-        let (t, i) = self.levels.last().unwrap()[0];
-        (i as usize, t)
+        let root = self.keys.len() - 1;
+        (self.winner[root] as usize, time(self.keys[root]))
     }
 
     fn clear(&mut self) {
-        for (k, leaf) in self.levels[0].iter_mut().enumerate() {
-            *leaf = (f64::INFINITY, k as u32);
-        }
+        let leaves = self.start[1];
+        self.keys[..leaves].fill(key(f64::INFINITY));
         self.rebuild_internal();
     }
 }
@@ -181,8 +238,7 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    fn agrees_with_linear_scan<Q: EventQueue>() {
-        let n = 37;
+    fn agrees_with_linear_scan<Q: EventQueue>(n: usize) {
         let mut q = Q::with_len(n);
         let mut times = vec![f64::INFINITY; n];
         let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -215,15 +271,43 @@ mod tests {
 
     #[test]
     fn tournament_trees_are_priority_queues() {
-        agrees_with_linear_scan::<TournamentTree<2>>();
-        agrees_with_linear_scan::<TournamentTree<4>>();
-        agrees_with_linear_scan::<TournamentTree<8>>();
-        agrees_with_linear_scan::<TournamentTree<16>>();
+        for n in [1, 7, 37, 700] {
+            agrees_with_linear_scan::<TournamentTree<2>>(n);
+            agrees_with_linear_scan::<TournamentTree<4>>(n);
+            agrees_with_linear_scan::<TournamentTree<8>>(n);
+            agrees_with_linear_scan::<TournamentTree<16>>(n);
+        }
     }
 
     #[test]
     fn lazy_heap_is_a_priority_queue() {
-        agrees_with_linear_scan::<LazyHeap>();
+        agrees_with_linear_scan::<LazyHeap>(37);
+    }
+
+    #[test]
+    fn keys_order_times_and_invert() {
+        let times = [
+            f64::NEG_INFINITY,
+            -2.5,
+            -1e-300,
+            0.0,
+            5e-324,
+            1e-300,
+            0.5,
+            1.0,
+            3.0e10,
+            f64::INFINITY,
+        ];
+        for w in times.windows(2) {
+            assert!(key(w[0]) < key(w[1]), "{} < {}", w[0], w[1]);
+        }
+        for t in times {
+            assert_eq!(time(key(t)).to_bits(), t.to_bits());
+        }
+        assert!(
+            key(f64::NAN) > key(f64::INFINITY),
+            "a NaN time is never the minimum"
+        );
     }
 
     #[test]

@@ -12,6 +12,13 @@
 //! current epoch; at each epoch boundary all disks are moved to the boundary, clocks reset to 0,
 //! and the cell lists and queue are rebuilt from the disks alone, so a state saved there and
 //! resumed continues bit for bit like the uninterrupted run.
+//!
+//! Numbering. Inside the engine disks are renumbered at every rebuild so that the disks of one
+//! cell are adjacent in memory (cell by cell, and by their index in the state within a cell): a
+//! prediction then reads a few cache lines instead of one per neighbour. The order depends only
+//! on the positions and the state's indices, so a resumed run renumbers exactly as the
+//! uninterrupted one did. Everything that leaves the engine (states, snapshots, energies, error
+//! messages) uses the state's numbering.
 
 use std::f64::consts::TAU;
 
@@ -192,7 +199,13 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
     lz: f64,
     floor: Option<FloorModel>,
     disks: Vec<Disk>,
+    /// Index in the state of each disk (the engine's own numbering changes at every rebuild).
+    ext: Vec<u32>,
+    /// The engine's index of each disk of the state: the inverse of `ext`.
+    int: Vec<u32>,
     species: Vec<u8>,
+    /// Species of each disk of the state, in the state's order (for snapshots).
+    species_ext: Vec<u8>,
     mass: Vec<f64>,
     sched: Vec<Schedule>,
     count: Vec<u32>,
@@ -367,6 +380,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                 .map(|&s| species_mass[s as usize])
                 .collect(),
             species: state.species.clone(),
+            species_ext: state.species.clone(),
+            ext: (0..n as u32).collect(),
+            int: (0..n as u32).collect(),
             disks,
             sched: vec![UNSCHEDULED; n],
             count: vec![0; n],
@@ -803,7 +819,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                 self.rapid[k] += 1;
                 if self.rapid[k] > self.options.collapse_count {
                     return Err(EngineError::InelasticCollapse {
-                        disks: vec![i, j],
+                        disks: vec![self.ext[i] as usize, self.ext[j] as usize],
                         count: self.rapid[k] as u64,
                         window: self.options.collapse_window,
                         time: self.time + now,
@@ -850,7 +866,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         if !(a.vx.is_finite() && a.vz.is_finite() && d.vx.is_finite() && d.vz.is_finite()) {
             return Err(EngineError::NonFinite {
                 site: "pair collision",
-                disk: i,
+                disk: self.ext[i] as usize,
                 time: self.time + now,
             });
         }
@@ -898,7 +914,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                 if !(vz_new.is_finite() && vx_new.is_finite()) {
                     return Err(EngineError::NonFinite {
                         site: "floor collision",
-                        disk: i,
+                        disk: self.ext[i] as usize,
                         time: self.time + now,
                     });
                 }
@@ -910,8 +926,48 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
 
     // ----- epochs -----------------------------------------------------------------------------
 
-    /// Rebuilds the cell lists and the queue from the disks alone (index order throughout).
+    /// Renumbers the disks cell by cell (row-major cells; by state index within a cell).
+    fn renumber(&mut self) {
+        let n = self.disks.len();
+        let ncells = self.cells.ncx * self.cells.ncz;
+        // A counting sort over the disks in the state's order: stable, so within a cell the
+        // order is the state's, whatever the engine's numbering was before.
+        let mut start = vec![0u32; ncells + 1];
+        let mut cell_of = vec![0u32; n];
+        for e in 0..n {
+            let i = self.int[e] as usize;
+            let (cx, cz) = self.cells.locate(self.disks[i].x, self.disks[i].z);
+            let c = self.cells.index(cx, cz);
+            cell_of[e] = c as u32;
+            start[c + 1] += 1;
+        }
+        for c in 0..ncells {
+            start[c + 1] += start[c];
+        }
+        let mut order = vec![0u32; n];
+        for e in 0..n {
+            let c = cell_of[e] as usize;
+            order[start[c] as usize] = self.int[e];
+            start[c] += 1;
+        }
+        // The disk with new index k is the one with old index order[k].
+        fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&o| v[o as usize]).collect();
+        }
+        permute(&mut self.disks, &order);
+        permute(&mut self.ext, &order);
+        permute(&mut self.species, &order);
+        permute(&mut self.mass, &order);
+        permute(&mut self.last_collision, &order);
+        for (k, &e) in self.ext.iter().enumerate() {
+            self.int[e as usize] = k as u32;
+        }
+    }
+
+    /// Rebuilds the cell lists and the queue from the disks alone (index order throughout),
+    /// after renumbering them.
     fn rebuild(&mut self) {
+        self.renumber();
         self.cells.clear();
         for i in 0..self.disks.len() {
             let (x, z) = (self.disks[i].x, self.disks[i].z);
@@ -944,7 +1000,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             if !(d.x.is_finite() && d.z.is_finite() && d.vx.is_finite() && d.vz.is_finite()) {
                 return Err(EngineError::NonFinite {
                     site: "epoch boundary",
-                    disk: i,
+                    disk: self.ext[i] as usize,
                     time: self.time + tau,
                 });
             }
@@ -963,6 +1019,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let mut idx: Vec<usize> = (0..self.disks.len()).collect();
         idx.sort_by_key(|&i| std::cmp::Reverse(self.epoch_disk_events[i]));
         idx.truncate(5);
+        let idx = idx.into_iter().map(|i| self.ext[i] as usize).collect();
         EngineError::Runaway {
             events: self.epoch_events,
             budget: self.budget,
@@ -1002,16 +1059,17 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                         }
                         let o = a + self.disks[ju].radius - (dx * dx + dz * dz).sqrt();
                         if o > worst.0 {
-                            worst = (o, format!("disks {i} and {ju}"));
+                            worst = (o, format!("disks {} and {}", self.ext[i], self.ext[ju]));
                         }
                     }
                     j = self.cells.next_in_cell(j);
                 }
             }
         }
+        let ext_i = self.ext[i];
         let mut wall = |o: f64, what: &str| {
             if o > worst.0 {
-                worst = (o, format!("disk {i} and the {what}"));
+                worst = (o, format!("disk {} and the {what}", ext_i));
             }
         };
         if !PX {
@@ -1042,19 +1100,20 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         Ok(())
     }
 
+    /// The disks now, in the state's order.
     fn fill_snapshot(&mut self) {
-        for i in 0..self.disks.len() {
-            let (mut x, mut z, vx, vz) = self.at(i, self.now);
+        for e in 0..self.disks.len() {
+            let (mut x, mut z, vx, vz) = self.at(self.int[e] as usize, self.now);
             if PX {
                 x = x.rem_euclid(self.lx);
             }
             if PZ {
                 z = z.rem_euclid(self.lz);
             }
-            self.snap[0][i] = x;
-            self.snap[1][i] = z;
-            self.snap[2][i] = vx;
-            self.snap[3][i] = vz;
+            self.snap[0][e] = x;
+            self.snap[1][e] = z;
+            self.snap[2][e] = vx;
+            self.snap[3][e] = vz;
         }
     }
 }
@@ -1085,7 +1144,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
                     z,
                     vx,
                     vz,
-                    species: &self.species,
+                    species: &self.species_ext,
                     masses: &self.species_mass,
                     floor_z,
                     accounts: &self.accounts,
@@ -1118,8 +1177,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
             Vec::with_capacity(n),
             Vec::with_capacity(n),
         );
-        for i in 0..n {
-            let (mut xi, mut zi, vxi, vzi) = self.at(i, self.now);
+        for e in 0..n {
+            let (mut xi, mut zi, vxi, vzi) = self.at(self.int[e] as usize, self.now);
             if PX {
                 xi = xi.rem_euclid(self.lx);
             }
@@ -1142,8 +1201,12 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
             z,
             vx,
             vz,
-            species: self.species.clone(),
-            last_collision: self.last_collision.iter().map(|t| t - self.now).collect(),
+            species: self.species_ext.clone(),
+            last_collision: self
+                .int
+                .iter()
+                .map(|&i| self.last_collision[i as usize] - self.now)
+                .collect(),
             rng: RngState::capture(&self.rng),
             accounts: self.accounts.clone(),
         }
@@ -1155,7 +1218,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
 
     fn energies(&self) -> Energies {
         let (mut kinetic, mut potential) = (0.0, 0.0);
-        for i in 0..self.disks.len() {
+        for &i in &self.int {
+            let i = i as usize;
             let (_, z, vx, vz) = self.at(i, self.now);
             kinetic += 0.5 * self.mass[i] * (vx * vx + vz * vz);
             potential += self.mass[i] * self.g * z;

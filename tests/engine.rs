@@ -693,3 +693,39 @@ fn inelastic_collapse_is_detected_and_named() {
     }
     assert!(err.to_string().contains("inelastic collapse"), "{err}");
 }
+
+#[test]
+fn disks_keep_their_state_index_across_the_internal_renumbering() {
+    // The engine renumbers its disks cell by cell at every epoch boundary; states and snapshots
+    // must still list them in the state's order. Over a short interval every disk of the state
+    // moves continuously: a numbering mixed up anywhere shows as a jump of many diameters.
+    let sc = driven_mixture();
+    let opts = EngineOptions {
+        epoch: 0.01,
+        ..EngineOptions::default()
+    };
+    let mut e = build(&sc, initial_state(&sc, 4, 20.0).unwrap(), opts).unwrap();
+    let times: Vec<f64> = (1..200).map(|k| k as f64 * 0.0049).collect();
+    let mut rec = Recorder::at(&times);
+    e.advance_to(1.0, &mut rec).unwrap();
+    let species = e.state().species.clone();
+    assert_eq!(species, initial_state(&sc, 4, 20.0).unwrap().species);
+    for w in rec.seen.windows(2) {
+        let dt = w[1].0 - w[0].0;
+        for k in 0..sc.n() {
+            let (dx, dz) = (w[1].1[k] - w[0].1[k], w[1].2[k] - w[0].2[k]);
+            // Speeds stay below ~50 here (T = 20, base speed 25): a disk moves < 0.5 in dt.
+            assert!(
+                (dx * dx + dz * dz).sqrt() < 100.0 * dt,
+                "disk {k} jumped by ({dx}, {dz}) in {dt}"
+            );
+        }
+    }
+    // Each snapshot lists the same disks as the state at the end (species per index).
+    let end = e.state();
+    let last = rec.seen.last().unwrap();
+    let dt = 1.0 - last.0;
+    for k in 0..sc.n() {
+        assert!((end.x[k] - last.1[k]).abs() < 100.0 * dt + 1e-9);
+    }
+}

@@ -76,15 +76,20 @@ impl Default for EngineOptions {
 /// Cells along a periodic axis, at the least (see `Engine::new`).
 pub const MIN_PERIODIC_CELLS: usize = 4;
 
-/// The default cell width, in largest diameters: 0.8 times the square root of the box area per
+/// The default cell width, in largest diameters: 0.4 times the square root of the box area per
 /// disk, and at least one diameter.
-// NOTE: measured with callgrind (`sweep bench`, cases of README): dense periodic gases run fastest
-// with one-diameter cells (phi = 0.6: 1.7x faster than 1.5), the dilute driven scenes with about
-// two (paper reference scene: 1.7x faster at 2 than at 1; dense high-gravity scene: 1.4x), where
-// small cells mostly produce crossings. 0.8 sqrt(area per disk) gives 1.3, 0.9, 2.1 and 1.8 there.
+// NOTE: measured by wall time (`SWEEP_CELL_WIDTH=w sweep bench`, disks renumbered by cell):
+// one-diameter cells are fastest for the periodic gas at phi = 0.3 (1.25x faster than 1.3,
+// 1.6x than 2) and at 0.6, and for the paper's driven scenes, whose gas is denser than the box
+// average (reference scene 1.4x faster at 1 than at 2.1; dense high-gravity scene 2.0x). Only
+// dilute gases want wider cells (phi = 0.05: best at 2-3, 1.4x faster than 1; phi = 0.01: best
+// at 5 or more). 0.4 sqrt(area per disk) gives 1 for every case of `sweep bench`, 1.6 at
+// phi = 0.05 and 3.5 at phi = 0.01. An earlier rule (0.8, chosen by instruction counts before
+// the renumbering) favoured wider cells; cache misses and mispredicted branches, not
+// instructions, set the speed here.
 pub fn auto_cell_width(scene: &Scene) -> f64 {
     let per_disk = (scene.lx * scene.lz / scene.n() as f64).sqrt();
-    (0.8 * per_disk / scene.max_diameter()).max(1.0)
+    (0.4 * per_disk / scene.max_diameter()).max(1.0)
 }
 
 /// What a disk's next interaction is.

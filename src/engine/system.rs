@@ -128,6 +128,24 @@ struct Schedule {
     cross_dir: u8,
 }
 
+/// Everything the event loop keeps per disk besides its flight, in one cache line: touching a
+/// disk's books is one memory access, whatever the event.
+#[derive(Clone, Copy, Debug)]
+#[repr(align(64))]
+struct Book {
+    sched: Schedule,
+    /// Time of the disk's last pair collision (relative to the epoch; may be negative).
+    last_collision: f64,
+    /// Velocity changes of this disk in the epoch: a pair prediction against it is stale when
+    /// the count has moved on.
+    count: u32,
+    /// Consecutive pair collisions within `collapse_window` of each other.
+    rapid: u32,
+    /// Events of this disk in the epoch (to name the disks of a runaway).
+    epoch_events: u32,
+    species: u8,
+}
+
 const UNSCHEDULED: Schedule = Schedule {
     t_int: f64::INFINITY,
     t_cross: f64::INFINITY,
@@ -208,15 +226,9 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
     ext: Vec<u32>,
     /// The engine's index of each disk of the state: the inverse of `ext`.
     int: Vec<u32>,
-    species: Vec<u8>,
     /// Species of each disk of the state, in the state's order (for snapshots).
     species_ext: Vec<u8>,
-    mass: Vec<f64>,
-    sched: Vec<Schedule>,
-    count: Vec<u32>,
-    last_collision: Vec<f64>,
-    rapid: Vec<u32>,
-    epoch_disk_events: Vec<u32>,
+    books: Vec<Book>,
     cells: CellGrid,
     /// Rows 0..floor_rows can hold a disk touching the floor.
     floor_rows: usize,
@@ -379,21 +391,20 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             lx: scene.lx,
             lz: scene.lz,
             floor,
-            mass: state
-                .species
-                .iter()
-                .map(|&s| species_mass[s as usize])
+            books: (0..n)
+                .map(|i| Book {
+                    sched: UNSCHEDULED,
+                    last_collision: state.last_collision[i],
+                    count: 0,
+                    rapid: 0,
+                    epoch_events: 0,
+                    species: state.species[i],
+                })
                 .collect(),
-            species: state.species.clone(),
             species_ext: state.species.clone(),
             ext: (0..n as u32).collect(),
             int: (0..n as u32).collect(),
             disks,
-            sched: vec![UNSCHEDULED; n],
-            count: vec![0; n],
-            last_collision: state.last_collision.clone(),
-            rapid: vec![0; n],
-            epoch_disk_events: vec![0; n],
             cells,
             floor_rows,
             queue: Q::with_len(n),
@@ -421,6 +432,11 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     }
 
     // ----- kinematics -------------------------------------------------------------------------
+
+    #[inline(always)]
+    fn mass(&self, i: usize) -> f64 {
+        self.species_mass[self.books[i].species as usize]
+    }
 
     /// Position and velocity of disk `i` at local time `t`.
     #[inline(always)]
@@ -634,11 +650,11 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         cross_dir: u8,
     ) {
         let partner_count = if partner != NONE {
-            self.count[partner as usize]
+            self.books[partner as usize].count
         } else {
             0
         };
-        self.sched[i] = Schedule {
+        self.books[i].sched = Schedule {
             t_int,
             t_cross,
             partner,
@@ -661,11 +677,11 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             self.now = t;
             self.events += 1;
             self.epoch_events += 1;
-            self.epoch_disk_events[i] += 1;
+            self.books[i].epoch_events += 1;
             if self.epoch_events > self.budget {
                 return Err(self.runaway());
             }
-            let s = self.sched[i];
+            let s = self.books[i].sched;
             if s.t_cross <= s.t_int {
                 self.cross(i, s.cross_dir);
                 continue;
@@ -673,7 +689,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             match s.kind {
                 Kind::Pair => {
                     let j = s.partner as usize;
-                    if self.count[j] != s.partner_count {
+                    if self.books[j].count != s.partner_count {
                         self.accounts.stale_events += 1;
                         self.predict(i);
                     } else {
@@ -773,7 +789,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                 }
             }
         }
-        let s = self.sched[i];
+        let s = self.books[i].sched;
         let mut best = (s.t_int, s.kind);
         let mut fresh_pair = NONE;
         if pair.0 < best.0 {
@@ -785,7 +801,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         self.predict_floor(i, p, best.0.min(t_cross), &mut best);
         if best.0 == s.t_int && best.1 == s.kind && fresh_pair == NONE {
             // The old interaction stands, with the partner counter it was predicted against.
-            self.sched[i] = Schedule {
+            self.books[i].sched = Schedule {
                 t_cross,
                 cross_dir,
                 ..s
@@ -820,26 +836,29 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let vn = b / dist;
         let now = self.now;
         for k in [i, j] {
-            if now - self.last_collision[k] < self.options.collapse_window {
-                self.rapid[k] += 1;
-                if self.rapid[k] > self.options.collapse_count {
+            let book = &mut self.books[k];
+            if now - book.last_collision < self.options.collapse_window {
+                book.rapid += 1;
+                if book.rapid > self.options.collapse_count {
                     return Err(EngineError::InelasticCollapse {
                         disks: vec![self.ext[i] as usize, self.ext[j] as usize],
-                        count: self.rapid[k] as u64,
+                        count: book.rapid as u64,
                         window: self.options.collapse_window,
                         time: self.time + now,
                     });
                 }
             } else {
-                self.rapid[k] = 0;
+                book.rapid = 0;
             }
         }
         let elastic_by_tc = self.tc > 0.0
-            && (now - self.last_collision[i] < self.tc || now - self.last_collision[j] < self.tc);
-        self.last_collision[i] = now;
-        self.last_collision[j] = now;
-        self.count[i] = self.count[i].wrapping_add(1);
-        self.count[j] = self.count[j].wrapping_add(1);
+            && (now - self.books[i].last_collision < self.tc
+                || now - self.books[j].last_collision < self.tc);
+        for k in [i, j] {
+            let book = &mut self.books[k];
+            book.last_collision = now;
+            book.count = book.count.wrapping_add(1);
+        }
         self.accounts.pair_collisions += 1;
         if vn >= 0.0 {
             // Touching and already separating (round-off at a grazing contact): nothing to do.
@@ -849,9 +868,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             self.accounts.tc_elastic += 1;
             1.0
         } else {
-            self.restitution.alpha(self.species[i], self.species[j], vn)
+            self.restitution
+                .alpha(self.books[i].species, self.books[j].species, vn)
         };
-        let (mi, mj) = (self.mass[i], self.mass[j]);
+        let (mi, mj) = (self.mass(i), self.mass(j));
         let mu = mi * mj / (mi + mj);
         let impulse = -(1.0 + alpha) * mu * vn;
         // NOTE: the impulse is applied along d / |d|^2 rather than a rounded unit normal: the
@@ -880,8 +900,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
 
     fn collide_boundary(&mut self, i: usize, kind: Kind) -> Result<(), EngineError> {
         self.bring_to_now(i);
-        self.count[i] = self.count[i].wrapping_add(1);
-        let m = self.mass[i];
+        self.books[i].count = self.books[i].count.wrapping_add(1);
+        let m = self.mass(i);
         let now = self.now;
         match kind {
             Kind::WallLeft | Kind::WallRight => {
@@ -961,9 +981,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         }
         permute(&mut self.disks, &order);
         permute(&mut self.ext, &order);
-        permute(&mut self.species, &order);
-        permute(&mut self.mass, &order);
-        permute(&mut self.last_collision, &order);
+        permute(&mut self.books, &order);
         for (k, &e) in self.ext.iter().enumerate() {
             self.int[e as usize] = k as u32;
         }
@@ -979,9 +997,12 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             let (cx, cz) = self.cells.locate(x, z);
             self.cells.insert(i, cx, cz);
         }
-        self.count.iter_mut().for_each(|c| *c = 0);
-        self.rapid.iter_mut().for_each(|c| *c = 0);
-        self.epoch_disk_events.iter_mut().for_each(|c| *c = 0);
+        for book in &mut self.books {
+            book.sched = UNSCHEDULED;
+            book.count = 0;
+            book.rapid = 0;
+            book.epoch_events = 0;
+        }
         self.epoch_events = 0;
         self.queue.clear();
         for i in 0..self.disks.len() {
@@ -1009,7 +1030,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                     time: self.time + tau,
                 });
             }
-            self.last_collision[i] -= tau;
+            self.books[i].last_collision -= tau;
         }
         if let Some(FloorModel::Vibrating(b)) = &mut self.floor {
             b.phase = (b.phase + b.omega * tau).rem_euclid(TAU);
@@ -1022,7 +1043,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
 
     fn runaway(&self) -> EngineError {
         let mut idx: Vec<usize> = (0..self.disks.len()).collect();
-        idx.sort_by_key(|&i| std::cmp::Reverse(self.epoch_disk_events[i]));
+        idx.sort_by_key(|&i| std::cmp::Reverse(self.books[i].epoch_events));
         idx.truncate(5);
         let idx = idx.into_iter().map(|i| self.ext[i] as usize).collect();
         EngineError::Runaway {
@@ -1210,7 +1231,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
             last_collision: self
                 .int
                 .iter()
-                .map(|&i| self.last_collision[i as usize] - self.now)
+                .map(|&i| self.books[i as usize].last_collision - self.now)
                 .collect(),
             rng: RngState::capture(&self.rng),
             accounts: self.accounts.clone(),
@@ -1226,8 +1247,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
         for &i in &self.int {
             let i = i as usize;
             let (_, z, vx, vz) = self.at(i, self.now);
-            kinetic += 0.5 * self.mass[i] * (vx * vx + vz * vz);
-            potential += self.mass[i] * self.g * z;
+            kinetic += 0.5 * self.mass(i) * (vx * vx + vz * vz);
+            potential += self.mass(i) * self.g * z;
         }
         Energies { kinetic, potential }
     }

@@ -3,6 +3,28 @@
 
 pub const NONE: u32 = u32::MAX;
 
+/// Where a disk is filed: its cell, the cell's column and row, and its neighbours in the cell's
+/// list, side by side so that filing or looking up a disk touches one place.
+// NOTE: stored rather than computed, the column and row save two integer divisions per lookup
+// (~10% of the event loop).
+#[derive(Clone, Copy, Debug)]
+pub struct Link {
+    pub next: u32,
+    pub prev: u32,
+    /// The cell the disk is filed in (its logical cell; within round-off of its position).
+    pub cell: u32,
+    pub col: u32,
+    pub row: u32,
+}
+
+const UNFILED: Link = Link {
+    next: NONE,
+    prev: NONE,
+    cell: NONE,
+    col: 0,
+    row: 0,
+};
+
 /// Geometry of the grid and the lists of disks per cell.
 #[derive(Clone, Debug)]
 pub struct CellGrid {
@@ -15,14 +37,7 @@ pub struct CellGrid {
     pub periodic_x: bool,
     pub periodic_z: bool,
     head: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
-    /// The cell each disk is filed in (its logical cell; within round-off of its position).
-    pub cell: Vec<u32>,
-    /// Column and row of `cell`, kept beside it.
-    // NOTE: storing them saves two integer divisions per lookup (~10% of the event loop).
-    pub col: Vec<u32>,
-    pub row: Vec<u32>,
+    links: Vec<Link>,
 }
 
 impl CellGrid {
@@ -55,11 +70,7 @@ impl CellGrid {
                     periodic_x,
                     periodic_z,
                     head: vec![NONE; ncx * ncz],
-                    next: vec![NONE; n],
-                    prev: vec![NONE; n],
-                    cell: vec![NONE; n],
-                    col: vec![0; n],
-                    row: vec![0; n],
+                    links: vec![UNFILED; n],
                 };
             }
             width *= 1.25;
@@ -81,40 +92,50 @@ impl CellGrid {
     /// Column and row of disk `i`'s cell.
     #[inline(always)]
     pub fn of(&self, i: usize) -> (usize, usize) {
-        (self.col[i] as usize, self.row[i] as usize)
+        let l = &self.links[i];
+        (l.col as usize, l.row as usize)
+    }
+
+    /// Row of disk `i`'s cell.
+    #[inline(always)]
+    pub fn row_of(&self, i: usize) -> usize {
+        self.links[i].row as usize
     }
 
     pub fn clear(&mut self) {
-        self.head.iter_mut().for_each(|h| *h = NONE);
-        self.cell.iter_mut().for_each(|c| *c = NONE);
+        self.head.fill(NONE);
+        self.links.fill(UNFILED);
     }
 
     #[inline]
     pub fn insert(&mut self, i: usize, cx: usize, cz: usize) {
         let c = self.index(cx, cz);
-        self.col[i] = cx as u32;
-        self.row[i] = cz as u32;
         let h = self.head[c];
-        self.next[i] = h;
-        self.prev[i] = NONE;
+        self.links[i] = Link {
+            next: h,
+            prev: NONE,
+            cell: c as u32,
+            col: cx as u32,
+            row: cz as u32,
+        };
         if h != NONE {
-            self.prev[h as usize] = i as u32;
+            self.links[h as usize].prev = i as u32;
         }
         self.head[c] = i as u32;
-        self.cell[i] = c as u32;
     }
 
     #[inline]
     pub fn remove(&mut self, i: usize) {
-        let c = self.cell[i] as usize;
-        let (p, n) = (self.prev[i], self.next[i]);
-        if p != NONE {
-            self.next[p as usize] = n;
+        let Link {
+            next, prev, cell, ..
+        } = self.links[i];
+        if prev != NONE {
+            self.links[prev as usize].next = next;
         } else {
-            self.head[c] = n;
+            self.head[cell as usize] = next;
         }
-        if n != NONE {
-            self.prev[n as usize] = p;
+        if next != NONE {
+            self.links[next as usize].prev = prev;
         }
     }
 
@@ -125,7 +146,7 @@ impl CellGrid {
 
     #[inline]
     pub fn next_in_cell(&self, i: u32) -> u32 {
-        self.next[i as usize]
+        self.links[i as usize].next
     }
 
     /// Column `cx + d` (d in -1..=1), wrapped when periodic, None past a wall.

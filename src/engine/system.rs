@@ -574,7 +574,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         horizon: f64,
         best: &mut (f64, Kind),
     ) {
-        let cz = self.cells.row[i] as usize;
+        let cz = self.cells.row_of(i);
         if cz >= self.floor_rows {
             return;
         }

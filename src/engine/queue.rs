@@ -71,10 +71,11 @@ impl<const D: usize> TournamentTree<D> {
         let mut at = 0;
         #[allow(clippy::needless_range_loop)]
         for c in 1..D {
-            // Written as selects so that it compiles to conditional moves, not branches.
-            let earlier = keys[c] < best;
-            best = if earlier { keys[c] } else { best };
-            at = if earlier { c } else { at };
+            // Selects by masks rather than `if`, which the compiler turned into branches (a
+            // mispredicted one per level and update, measured with callgrind --branch-sim).
+            let mask = ((keys[c] < best) as u64).wrapping_neg();
+            best = (keys[c] & mask) | (best & !mask);
+            at = (c & mask as usize) | (at & !mask as usize);
         }
         (best, self.winner[first + at])
     }

@@ -39,23 +39,39 @@ pub struct Row {
     pub repeats_wall_s: Vec<f64>,
 }
 
-/// Elastic disks in a fully periodic box, no gravity.
+/// Elastic disks in a fully periodic box, no gravity, timed over `timed_collisions_per_disk`
+/// collisions per disk after a warm-up of one epoch.
 pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case {
     // At T = 1 the collision rate per disk is about 2 sqrt(pi) n sigma g(sigma) (Enskog);
     // time enough for the requested number of collisions per disk.
     let density = phi * 4.0 / PI;
     let g_contact = (1.0 - 7.0 * phi / 16.0) / (1.0 - phi).powi(2);
     let rate = 2.0 * PI.sqrt() * density * g_contact;
-    let timed = timed_collisions_per_disk * 2.0 / rate;
+    let per_collision = 2.0 / rate;
+    // NOTE: the epoch is the same number of collisions per disk at every N. Each boundary
+    // rebuilds everything (about one prediction per disk) and renumbers the disks by cell, so
+    // its length trades rebuild cost against memory locality (disks drift from their sorted
+    // order); epochs scaled with the timed length, as they once were, gave each N a different
+    // mix. Measured trade-off in README (SWEEP_EPOCH_COLLISIONS overrides it).
+    let per_epoch = std::env::var("SWEEP_EPOCH_COLLISIONS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(PERIODIC_EPOCH_COLLISIONS);
+    let epoch = per_epoch * per_collision;
+    // Whole epochs: the timed interval starts at the end of the warm-up epoch.
+    let timed = (timed_collisions_per_disk / per_epoch).ceil().max(1.0) * epoch;
     Case {
         name: format!("periodic-elastic n={n} phi={phi}"),
         scene: Scene::periodic_box(n, phi, 1.0),
         temperature: 1.0,
-        warmup: 0.2 * timed,
+        warmup: epoch,
         timed,
-        epoch: timed / 4.0,
+        epoch,
     }
 }
+
+/// Epoch length of the periodic cases, in collisions per disk (`per_collision` units).
+pub const PERIODIC_EPOCH_COLLISIONS: f64 = 10.0;
 
 /// The paper's driven scene: a box of side `l` on a base with A = 0.5, omega = 50.
 pub fn driven_case(name: &str, n: usize, lx: f64, lz: f64, g: f64, r: f64, timed: f64) -> Case {
@@ -100,7 +116,7 @@ pub fn standard_cases(quick: bool, large: bool) -> Vec<Case> {
         periodic_case(100_000, 0.6, 20.0 * k),
     ];
     if large {
-        cases.push(periodic_case(1_000_000, 0.3, 5.0 * k));
+        cases.push(periodic_case(1_000_000, 0.3, 10.0 * k));
     }
     cases.push(driven_case(
         "paper reference (N=1800, L=113, g=1, r=0.96)",

@@ -207,7 +207,7 @@ pub fn overhead_rows(repeats: usize, quick: bool) -> anyhow::Result<Vec<Row>> {
     use crate::config::RunConfig;
     use crate::observe::ObservablesSpec;
     use crate::run::{run, RunControl, RunOutcome, Start};
-    let t = if quick { 2.0 } else { 20.0 };
+    let t = if quick { 2.0 } else { 100.0 };
     let case = driven_case(
         "paper reference, bare engine",
         1800,

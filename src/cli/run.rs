@@ -91,7 +91,7 @@ pub struct RunArgs {
     /// Sweep files to plan before running (as `sweep plan` does).
     #[arg(value_name = "SWEEP_FILE")]
     pub files: Vec<PathBuf>,
-    /// Plan and run the embedded demonstration: no roll, one roll, two rolls (about 30 s here).
+    /// Plan and run the embedded demonstration: no roll, one roll, two rolls (about 10 s here).
     #[arg(long)]
     pub demo: bool,
     #[command(flatten)]

@@ -958,22 +958,25 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         // A counting sort over the disks in the state's order: stable, so within a cell the
         // order is the state's, whatever the engine's numbering was before.
         let mut start = vec![0u32; ncells + 1];
-        let mut cell_of = vec![0u32; n];
-        for e in 0..n {
-            let i = self.int[e] as usize;
-            let (cx, cz) = self.cells.locate(self.disks[i].x, self.disks[i].z);
-            let c = self.cells.index(cx, cz);
-            cell_of[e] = c as u32;
-            start[c + 1] += 1;
-        }
+        let cell_of: Vec<u32> = self
+            .int
+            .iter()
+            .map(|&i| {
+                let d = &self.disks[i as usize];
+                let (cx, cz) = self.cells.locate(d.x, d.z);
+                let c = self.cells.index(cx, cz);
+                start[c + 1] += 1;
+                c as u32
+            })
+            .collect();
         for c in 0..ncells {
             start[c + 1] += start[c];
         }
         let mut order = vec![0u32; n];
-        for e in 0..n {
-            let c = cell_of[e] as usize;
-            order[start[c] as usize] = self.int[e];
-            start[c] += 1;
+        for (&c, &i) in cell_of.iter().zip(&self.int) {
+            let slot = &mut start[c as usize];
+            order[*slot as usize] = i;
+            *slot += 1;
         }
         // The disk with new index k is the one with old index order[k].
         fn permute<T: Copy>(v: &mut Vec<T>, order: &[u32]) {

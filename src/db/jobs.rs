@@ -200,13 +200,8 @@ impl Db {
     /// Records a plan: the sweep, its chains and its jobs, in one transaction. Jobs already in
     /// the database (same identity) are linked to the sweep, not added again.
     pub fn insert_plan(&mut self, plan: &Plan) -> Result<InsertReport, DbError> {
-        let path = self.path.clone();
-        let busy = self.busy;
-        let e = |e| DbError::classify(&path, e, busy);
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(e)?;
+        let e = |e| self.err(e);
+        let tx = self.immediate()?;
         let existing: Option<i64> = tx
             .query_row(
                 "SELECT id FROM sweeps WHERE path = ?1 AND content_hash = ?2",
@@ -296,14 +291,9 @@ impl Db {
     /// Claims the next runnable job for `owner`: pending, and in a chain only once its
     /// predecessor is done. Chain jobs go first (they are the longest serial work).
     pub fn claim(&mut self, owner: &str, lease: Duration) -> Result<Option<Claimed>, DbError> {
-        let path = self.path.clone();
-        let busy = self.busy;
-        let e = |e| DbError::classify(&path, e, busy);
+        let e = |e| self.err(e);
         let t = now();
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(e)?;
+        let tx = self.immediate()?;
         let row = tx
             .query_row(
                 &format!(
@@ -402,6 +392,14 @@ impl Db {
         Ok(())
     }
 
+    /// Begins an IMMEDIATE transaction: the write lock is taken at BEGIN, so what the
+    /// transaction reads and writes is one atomic step (and a busy database fails here, with the
+    /// error classified like every other).
+    fn immediate(&self) -> Result<rusqlite::Transaction<'_>, DbError> {
+        rusqlite::Transaction::new_unchecked(&self.conn, TransactionBehavior::Immediate)
+            .map_err(|e| self.err(e))
+    }
+
     /// Runs `f` in an immediate transaction after checking `owner` still runs `job_id`.
     fn owned_tx<T>(
         &mut self,
@@ -411,8 +409,7 @@ impl Db {
     ) -> Result<T, DbError> {
         // IMMEDIATE: take the write lock before reading the owner, so the check and the writes
         // are one atomic step.
-        let tx = rusqlite::Transaction::new_unchecked(&self.conn, TransactionBehavior::Immediate)
-            .map_err(|e| self.err(e))?;
+        let tx = self.immediate()?;
         let row: Option<(Option<String>, String, String)> = tx
             .query_row(
                 "SELECT owner, status, job_key FROM jobs WHERE id = ?1",
@@ -443,14 +440,9 @@ impl Db {
         jobs: &[(i64, Option<f64>)],
         lease: Duration,
     ) -> Result<Vec<i64>, DbError> {
-        let path = self.path.clone();
-        let busy = self.busy;
-        let e = |e| DbError::classify(&path, e, busy);
+        let e = |e| self.err(e);
         let t = now();
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(e)?;
+        let tx = self.immediate()?;
         let mut lost = Vec::new();
         for &(id, progress) in jobs {
             let n = tx
@@ -646,14 +638,9 @@ impl Db {
     /// interrupted jobs, and with `retry_failed` failed ones. Their checkpoints are kept.
     pub fn reclaim(&mut self, retry_failed: bool) -> Result<ReclaimReport, DbError> {
         let host = hostname();
-        let path = self.path.clone();
-        let busy = self.busy;
-        let e = |e| DbError::classify(&path, e, busy);
+        let e = |e| self.err(e);
         let t = now();
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)
-            .map_err(e)?;
+        let tx = self.immediate()?;
         let mut report = ReclaimReport::default();
         let running: Vec<(i64, Option<String>, Option<f64>)> = {
             let mut st = tx

@@ -9,6 +9,7 @@ pub mod config;
 pub mod db;
 pub mod engine;
 pub mod figures;
+pub mod hugepages;
 pub mod observe;
 pub mod orchestrate;
 pub mod params;

@@ -2,6 +2,12 @@
 
 use std::process::ExitCode;
 
+use sweep::hugepages::HugePages;
+
+#[global_allocator]
+static ALLOCATOR: HugePages = HugePages;
+
 fn main() -> ExitCode {
+    HugePages::configure_from_env();
     sweep::cli::main()
 }

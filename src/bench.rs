@@ -106,6 +106,47 @@ pub fn driven_case(name: &str, n: usize, lx: f64, lz: f64, g: f64, r: f64, timed
     }
 }
 
+/// The sizes of `sweep bench --scaling`: elastic disks at area fraction 0.3, N from 10^4 to
+/// 10^6 (`quick`: up to 10^5, one epoch each).
+pub fn scaling_cases(quick: bool) -> Vec<Case> {
+    let sizes: &[usize] = if quick {
+        &[10_000, 30_000, 100_000]
+    } else {
+        &[10_000, 30_000, 100_000, 300_000, 1_000_000]
+    };
+    sizes
+        .iter()
+        .map(|&n| periodic_case(n, 0.3, if quick { 1.0 } else { 20.0 }))
+        .collect()
+}
+
+/// One line of the scaling table: the cost per collision at `n` against the smallest size.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScalingRow {
+    pub n: usize,
+    pub ns_per_collision: f64,
+    /// Cost per collision over the cost at the smallest N.
+    pub cost_ratio: f64,
+    /// ln N / ln N_0: the ratio allowed by a cost that grows as log N.
+    pub log_n_ratio: f64,
+}
+
+/// The cost per collision of each row, relative to the first (the smallest N).
+pub fn scaling_table(rows: &[Row]) -> Vec<ScalingRow> {
+    let Some(first) = rows.first() else {
+        return vec![];
+    };
+    let cost = |r: &Row| 1e9 / r.collisions_per_s;
+    rows.iter()
+        .map(|r| ScalingRow {
+            n: r.n,
+            ns_per_collision: cost(r),
+            cost_ratio: cost(r) / cost(first),
+            log_n_ratio: (r.n as f64).ln() / (first.n as f64).ln(),
+        })
+        .collect()
+}
+
 /// The cases of `sweep bench` (`quick` shortens them for a smoke run).
 pub fn standard_cases(quick: bool, large: bool) -> Vec<Case> {
     let k = if quick { 0.1 } else { 1.0 };
@@ -275,4 +316,65 @@ pub fn overhead_rows(repeats: usize, quick: bool) -> anyhow::Result<Vec<Row>> {
         });
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(n: usize, collisions_per_s: f64) -> Row {
+        Row {
+            name: format!("n={n}"),
+            queue: "tournament-8".into(),
+            n,
+            area_fraction: 0.3,
+            periodic: true,
+            collisions: 1000,
+            events: 2000,
+            wall_s: 1000.0 / collisions_per_s,
+            collisions_per_s,
+            events_per_s: 2.0 * collisions_per_s,
+            repeats_wall_s: vec![],
+        }
+    }
+
+    #[test]
+    fn scaling_is_relative_to_the_smallest_size() {
+        let t = scaling_table(&[row(10_000, 2e6), row(100_000, 1e6), row(1_000_000, 5e5)]);
+        assert_eq!(t.len(), 3);
+        assert_eq!(t[0].ns_per_collision, 500.0);
+        assert_eq!(t[0].cost_ratio, 1.0);
+        assert_eq!(t[0].log_n_ratio, 1.0);
+        assert_eq!(t[1].cost_ratio, 2.0);
+        assert!((t[1].log_n_ratio - 1.25).abs() < 1e-12);
+        assert_eq!(t[2].cost_ratio, 4.0);
+        assert!((t[2].log_n_ratio - 1.5).abs() < 1e-12);
+        assert!(scaling_table(&[]).is_empty());
+    }
+
+    #[test]
+    fn a_measured_case_counts_its_collisions_and_keeps_the_json_keys() {
+        let case = periodic_case(400, 0.3, 2.0);
+        let r = measure_default(&case, 1).unwrap();
+        // Two collisions per disk are requested (rounded up to whole epochs of ten):
+        // about 400 * 10 / 2 pair collisions, each involving two disks.
+        assert!(r.collisions > 1000 && r.collisions < 4000, "{}", r.collisions);
+        assert!(r.events >= r.collisions);
+        assert_eq!((r.n, r.periodic), (400, true));
+        assert!((r.area_fraction - 0.3).abs() < 1e-12);
+        let json = serde_json::to_value(&r).unwrap();
+        for key in [
+            "name",
+            "n",
+            "area_fraction",
+            "periodic",
+            "collisions",
+            "events",
+            "wall_s",
+            "collisions_per_s",
+            "events_per_s",
+        ] {
+            assert!(json.get(key).is_some(), "missing `{key}`");
+        }
+    }
 }

@@ -4,7 +4,9 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use crate::bench::{measure_alternatives, measure_default, standard_cases, Row};
+use crate::bench::{
+    measure_alternatives, measure_default, scaling_cases, scaling_table, standard_cases, Row,
+};
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
@@ -26,6 +28,10 @@ pub struct BenchArgs {
     /// Compare the bare engine with `run()` without and with observables (the measurement cost).
     #[arg(long)]
     overhead: bool,
+    /// Cost per collision against N (10^4 to 10^6, area fraction 0.3), relative to N = 10^4 and
+    /// to the log N bound; needs about 1 GB and several minutes.
+    #[arg(long, conflicts_with_all = ["overhead", "queues", "large"])]
+    scaling: bool,
     /// Only cases whose name contains this text.
     #[arg(long)]
     only: Option<String>,
@@ -49,6 +55,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     let cases = if args.overhead {
         vec![]
+    } else if args.scaling {
+        scaling_cases(args.quick)
     } else {
         standard_cases(args.quick, args.large)
     };
@@ -64,21 +72,32 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
         for r in measured {
             if !args.json {
-                println!(
-                    "{:<58} {:>15} {:>8} {:>6.3} {:>12.3e} {:>12.3e} {:>8.2}",
-                    r.name,
-                    r.queue,
-                    r.n,
-                    r.area_fraction,
-                    r.collisions_per_s,
-                    r.events_per_s,
-                    r.wall_s
-                );
+                print_row(&r);
             }
             rows.push(r);
         }
     }
-    if args.json {
+    if args.scaling {
+        let table = scaling_table(&rows);
+        if args.json {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&serde_json::json!({ "cases": rows, "scaling": table }))?
+            );
+        } else {
+            println!();
+            println!(
+                "{:>8} {:>14} {:>18} {:>18}",
+                "N", "ns/collision", "cost / cost(N0)", "ln N / ln N0"
+            );
+            for s in table {
+                println!(
+                    "{:>8} {:>14.1} {:>18.2} {:>18.2}",
+                    s.n, s.ns_per_collision, s.cost_ratio, s.log_n_ratio
+                );
+            }
+        }
+    } else if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     }
     Ok(ExitCode::SUCCESS)

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Instructions, branches and mispredicted branches per pair collision, counted by callgrind
+# (deterministic: the same binary and inputs give the same counts whatever the machine is doing).
+#
+# For each N, elastic disks at area fraction 0.3 in a periodic box (T = 1, epochs of about ten
+# collisions per disk, no observables) are run twice, to t = 8.34 and t = 16.68; the difference of
+# the two runs is the cost of the events in between, free of start-up and placement costs.
+#
+# Usage: scripts/instructions-per-collision.sh [N ...]   (default: 10000 100000; ~10 min)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+bin="$PWD/target/release/sweep"
+sizes=("$@")
+[ ${#sizes[@]} -gt 0 ] || sizes=(10000 100000)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+printf '%8s %14s %14s %16s %12s\n' N instr/coll branches/coll mispredicts/coll events/coll
+for n in "${sizes[@]}"; do
+    side=$(python3 -c "import math; print(repr(math.sqrt($n * math.pi / 4 / 0.3)))")
+    declare -A ir=() br=() bm=() coll=() ev=()
+    for t in 8.34 16.68; do
+        cat > "$work/p.toml" <<EOF
+gravity = 0.0
+[box]
+lx = $side
+lz = $side
+lateral = "periodic"
+[base]
+kind = "periodic"
+[[species]]
+count = $n
+[restitution]
+r11 = 1.0
+[init]
+temperature = 1.0
+seed = 1
+[run]
+t_end = $t
+epoch = 4.17
+EOF
+        valgrind --tool=callgrind --branch-sim=yes --callgrind-out-file="$work/cg.out" \
+            "$bin" simulate "$work/p.toml" > "$work/out.json" 2> "$work/err.txt"
+        read -r ir[$t] br[$t] bm[$t] < <(awk '/^totals:/ {print $2, $3, $4}' "$work/cg.out")
+        read -r coll[$t] ev[$t] < <(python3 -c \
+            "import json; d = json.load(open('$work/out.json')); print(d['collisions'], d['events'])")
+    done
+    python3 - "$n" "${ir[8.34]}" "${ir[16.68]}" "${br[8.34]}" "${br[16.68]}" \
+        "${bm[8.34]}" "${bm[16.68]}" "${coll[8.34]}" "${coll[16.68]}" "${ev[8.34]}" "${ev[16.68]}" <<'EOF'
+import sys
+n, *v = sys.argv[1:]
+v = [int(x) for x in v]
+d = [v[k + 1] - v[k] for k in range(0, len(v), 2)]
+c = d[3]
+print(f"{n:>8} {d[0] / c:>14.0f} {d[1] / c:>14.0f} {d[2] / c:>16.1f} {d[4] / c:>12.3f}")
+EOF
+    unset ir br bm coll ev
+done

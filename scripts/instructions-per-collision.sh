@@ -3,16 +3,20 @@
 # (deterministic: the same binary and inputs give the same counts whatever the machine is doing).
 #
 # For each N, elastic disks at area fraction 0.3 in a periodic box (T = 1, epochs of about ten
-# collisions per disk, no observables) are run twice, to t = 8.34 and t = 16.68; the difference of
+# collisions per disk, no observables) are run twice, to t = T1 and t = T2 (8.34 and 16.68: two
+# epochs apart, unless set); the difference of
 # the two runs is the cost of the events in between, free of start-up and placement costs.
 #
 # Usage: scripts/instructions-per-collision.sh [N ...]   (default: 10000 100000; ~10 min)
+# T1=4.17 T2=8.34 scripts/instructions-per-collision.sh 1000000   (one epoch apart; ~30 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
 bin="$PWD/target/release/sweep"
 sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(10000 100000)
+t1=${T1:-8.34}
+t2=${T2:-16.68}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
@@ -20,7 +24,7 @@ printf '%8s %14s %14s %16s %12s\n' N instr/coll branches/coll mispredicts/coll e
 for n in "${sizes[@]}"; do
     side=$(python3 -c "import math; print(repr(math.sqrt($n * math.pi / 4 / 0.3)))")
     declare -A ir=() br=() bm=() coll=() ev=()
-    for t in 8.34 16.68; do
+    for t in "$t1" "$t2"; do
         cat > "$work/p.toml" <<EOF
 gravity = 0.0
 [box]
@@ -46,8 +50,8 @@ EOF
         read -r coll[$t] ev[$t] < <(python3 -c \
             "import json; d = json.load(open('$work/out.json')); print(d['collisions'], d['events'])")
     done
-    python3 - "$n" "${ir[8.34]}" "${ir[16.68]}" "${br[8.34]}" "${br[16.68]}" \
-        "${bm[8.34]}" "${bm[16.68]}" "${coll[8.34]}" "${coll[16.68]}" "${ev[8.34]}" "${ev[16.68]}" <<'EOF'
+    python3 - "$n" "${ir[$t1]}" "${ir[$t2]}" "${br[$t1]}" "${br[$t2]}" \
+        "${bm[$t1]}" "${bm[$t2]}" "${coll[$t1]}" "${coll[$t2]}" "${ev[$t1]}" "${ev[$t2]}" <<'EOF'
 import sys
 n, *v = sys.argv[1:]
 v = [int(x) for x in v]

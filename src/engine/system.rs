@@ -1272,3 +1272,19 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
         &self.scene
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn per_disk_records_keep_their_sizes() {
+        // README ("Cost per collision against N") counts the bytes per disk from these sizes; at
+        // large N each record is a cache miss per event, and one that outgrows its cache line
+        // costs a second one.
+        assert_eq!(std::mem::size_of::<Disk>(), 48);
+        assert_eq!(std::mem::size_of::<Book>(), 64);
+        assert_eq!(std::mem::align_of::<Book>(), 64);
+        assert_eq!(std::mem::size_of::<super::super::cells::Link>(), 20);
+    }
+}

@@ -1,4 +1,5 @@
-//! The `sweep` binary: parses the command line and maps errors to exit codes.
+//! The `sweep` binary: installs the huge-page allocator, parses the command line and maps errors
+//! to exit codes.
 
 use std::process::ExitCode;
 

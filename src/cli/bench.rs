@@ -29,7 +29,8 @@ pub struct BenchArgs {
     #[arg(long)]
     overhead: bool,
     /// Cost per collision against N (10^4 to 10^6, area fraction 0.3), relative to N = 10^4 and
-    /// to the log N bound; needs about 1 GB and several minutes.
+    /// to the log N bound; needs about 1 GB and several minutes. With --json: an object with
+    /// `cases` (the rows) and `scaling` (the table).
     #[arg(long, conflicts_with_all = ["overhead", "queues", "large"])]
     scaling: bool,
     /// Only cases whose name contains this text.

@@ -1,14 +1,15 @@
 //! A global allocator that asks Linux to back large allocations with transparent huge pages.
 //!
 //! The engine's per-disk arrays are read at random (the next event can be anywhere in the box),
-//! so from N ~ 10^5 on nearly every access misses the TLB with 4 KiB pages. Allocations of at
-//! least [`THRESHOLD`] bytes are rounded up to whole 2 MiB pages, aligned to 2 MiB and marked
-//! `MADV_HUGEPAGE` before their first touch (at most one page is wasted per block), so the kernel faults them in as 2 MiB pages when it can (with THP in `madvise` or
-//! `always` mode; with `never` the hint is a no-op). Smaller allocations go straight to the
-//! system allocator. Only memory placement changes: results are the same bits either way.
+//! and a TLB of 4 KiB pages covers a few MiB, far less than those arrays at N >= 10^5.
+//! Allocations of at least [`THRESHOLD`] bytes are rounded up to whole 2 MiB pages, aligned to
+//! 2 MiB and marked `MADV_HUGEPAGE` before their first touch, so that the kernel faults them in
+//! as 2 MiB pages when it can (THP in `madvise` or `always` mode; with `never` the hint does
+//! nothing). The rounding costs at most one 2 MiB page per block. Smaller allocations go straight
+//! to the system allocator. Only where memory sits changes: results are the same bits either way.
 //!
-//! The binary installs it (`src/main.rs`); `SWEEP_HUGE_PAGES=0` turns the hint off, so its effect
-//! can be measured (README, "Speed").
+//! The binary installs it (`src/main.rs`); `SWEEP_HUGE_PAGES=0` turns the hint off, so that its
+//! effect can be measured (README, "Speed").
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -32,8 +33,8 @@ impl HugePages {
 }
 
 /// The layout a large block is really allocated with (whole 2 MiB pages, 2 MiB aligned), or None
-/// for a small one.
-/// It depends on the size alone, so `dealloc` recomputes the same layout that `alloc` used.
+/// for a small one. It depends on the layout alone, so `dealloc` recomputes the layout that
+/// `alloc` used.
 fn large(layout: Layout) -> Option<Layout> {
     if layout.size() < THRESHOLD {
         return None;

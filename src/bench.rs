@@ -358,7 +358,11 @@ mod tests {
         let r = measure_default(&case, 1).unwrap();
         // Two collisions per disk are requested (rounded up to whole epochs of ten):
         // about 400 * 10 / 2 pair collisions, each involving two disks.
-        assert!(r.collisions > 1000 && r.collisions < 4000, "{}", r.collisions);
+        assert!(
+            r.collisions > 1000 && r.collisions < 4000,
+            "{}",
+            r.collisions
+        );
         assert!(r.events >= r.collisions);
         assert_eq!((r.n, r.periodic), (400, true));
         assert!((r.area_fraction - 0.3).abs() < 1e-12);

@@ -83,7 +83,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         if args.json {
             println!(
                 "{}",
-                serde_json::to_string_pretty(&serde_json::json!({ "cases": rows, "scaling": table }))?
+                serde_json::to_string_pretty(
+                    &serde_json::json!({ "cases": rows, "scaling": table })
+                )?
             );
         } else {
             println!();

@@ -69,8 +69,11 @@ impl CellGrid {
                     wz: lz / ncz as f64,
                     periodic_x,
                     periodic_z,
-                    head: vec![NONE; ncx * ncz],
-                    links: vec![UNFILED; n],
+                    // One more than the cells: the last stays empty (`empty_cell`).
+                    head: vec![NONE; ncx * ncz + 1],
+                    // One more than the disks: the last is never filed, so that `next_or_none`
+                    // can read a link for NONE.
+                    links: vec![UNFILED; n + 1],
                 };
             }
             width *= 1.25;
@@ -139,6 +142,13 @@ impl CellGrid {
         }
     }
 
+    /// A cell that never holds a disk: what a scan of a fixed number of cells reads in place
+    /// of a neighbour beyond a wall.
+    #[inline(always)]
+    pub fn empty_cell(&self) -> usize {
+        self.head.len() - 1
+    }
+
     #[inline]
     pub fn first(&self, c: usize) -> u32 {
         self.head[c]
@@ -147,6 +157,14 @@ impl CellGrid {
     #[inline]
     pub fn next_in_cell(&self, i: u32) -> u32 {
         self.links[i as usize].next
+    }
+
+    /// As `next_in_cell`, and NONE after NONE: a read, without a branch, for scans that do not
+    /// know whether they hold a disk.
+    #[inline(always)]
+    pub fn next_or_none(&self, i: u32) -> u32 {
+        let unfiled = (self.links.len() - 1) as u32;
+        self.links[i.min(unfiled) as usize].next
     }
 
     /// Column `cx + d` (d in -1..=1), wrapped when periodic, None past a wall.
@@ -202,6 +220,14 @@ mod tests {
             k = g.next_in_cell(k);
         }
         assert_eq!(seen, vec![0]);
+        assert_eq!(g.first(g.empty_cell()), NONE);
+        assert_eq!(g.empty_cell(), g.ncx * g.ncz);
+        // Disks 1 and 3 share cell 1 (3 filed last, so first); NONE follows NONE.
+        let c1 = g.index(1, 0);
+        assert_eq!(g.first(c1), 3);
+        assert_eq!(g.next_or_none(3), 1);
+        assert_eq!(g.next_or_none(1), NONE);
+        assert_eq!(g.next_or_none(NONE), NONE);
         assert_eq!(g.column(0, -1), Some(2));
         assert_eq!(g.row(0, -1), None);
         assert_eq!(g.locate(-5.0, 99.0), (0, 2));

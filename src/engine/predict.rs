@@ -24,9 +24,70 @@ pub fn predict_disk_disk(dx: f64, dz: f64, dvx: f64, dvz: f64, sigma: f64) -> Op
     Some(c / (disc.sqrt() - b))
 }
 
+/// `predict_disk_disk` without branches: the delay, or infinity for no contact. The event loop
+/// scans its neighbours with this one: whether a neighbour approaches or misses is a coin toss
+/// to the branch predictor, and a mispredicted branch costs more than the square root and the
+/// division it would skip. Agrees bit for bit with `predict_disk_disk` (tested).
+#[inline(always)]
+pub fn contact_delay(dx: f64, dz: f64, dvx: f64, dvz: f64, sigma: f64) -> f64 {
+    let b = dx * dvx + dz * dvz;
+    let v2 = dvx * dvx + dvz * dvz;
+    let c = dx * dx + dz * dz - sigma * sigma;
+    let disc = b * b - v2 * c;
+    let root = c / (disc.sqrt() - b);
+    // The same tests as `predict_disk_disk`, combined as masks: selects written as `if` on
+    // floats are turned back into branches when one side is a division.
+    let mask = |yes: bool| (yes as u64).wrapping_neg();
+    let touching = mask(c <= 0.0);
+    let approaching = mask(!(b >= 0.0));
+    let meets = touching | mask(!(disc < 0.0));
+    let delay = root.to_bits() & !touching; // 0.0 when touching
+    f64::from_bits(
+        (delay & approaching & meets) | (f64::INFINITY.to_bits() & !(approaching & meets)),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    fn agree(dx: f64, dz: f64, dvx: f64, dvz: f64, s: f64) {
+        let reference = predict_disk_disk(dx, dz, dvx, dvz, s).unwrap_or(f64::INFINITY);
+        assert_eq!(
+            contact_delay(dx, dz, dvx, dvz, s).to_bits(),
+            reference.to_bits(),
+            "({dx}, {dz}, {dvx}, {dvz}, {s})"
+        );
+    }
+
+    #[test]
+    fn branch_free_delay_agrees_on_the_edge_cases() {
+        for (dx, dz, dvx, dvz, s) in [
+            (3.0, 0.0, -2.0, 0.0, 1.0),
+            (1.0, 0.0, 1.0, 0.0, 1.0),
+            (1.0, 0.0, -1.0, 0.0, 1.0),
+            (0.999, 0.0, -1.0, 0.0, 1.0),
+            (0.999, 0.0, 1.0, 0.0, 1.0),
+            (5.0, 0.0, 0.0, 0.0, 1.0),
+            (3.0, 1.0 - 1e-12, -1.0, 0.0, 1.0),
+            (3.0, 1.0 + 1e-12, -1.0, 0.0, 1.0),
+            (1.0 + 1e-12, 0.0, -1.0, 0.0, 1.0),
+            (0.0, 0.0, 0.0, 0.0, 1.0),
+        ] {
+            agree(dx, dz, dvx, dvz, s);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn branch_free_delay_agrees_everywhere(
+            dx in -4.0f64..4.0, dz in -4.0f64..4.0,
+            dvx in -3.0f64..3.0, dvz in -3.0f64..3.0, s in 0.5f64..2.0,
+        ) {
+            agree(dx, dz, dvx, dvz, s);
+        }
+    }
 
     #[test]
     fn head_on_pair() {

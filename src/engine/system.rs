@@ -32,7 +32,7 @@ use super::error::{EngineError, SceneError};
 use super::flight::{time_to_fall, time_to_rise};
 use super::init::gaussian_pair;
 use super::observer::{Observer, Snapshot};
-use super::predict::predict_disk_disk;
+use super::predict::contact_delay;
 use super::queue::{EventQueue, TournamentTree};
 use super::restitution::Restitution;
 use super::scene::{Floor, Lateral, Scene, Vertical};
@@ -473,34 +473,64 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
 
     // ----- prediction -------------------------------------------------------------------------
 
-    /// Earliest contact of disk `i` (at (x, z, vx, vz) now) with the disks in cell `c`.
+    /// Keeps in `best` the earlier of itself and the contact of disk `i` (at (x, z, vx, vz) now)
+    /// with disk `j`. The strict comparison keeps the first of equal times.
     #[inline(always)]
-    fn scan_cell(&self, i: usize, c: usize, p: (f64, f64, f64, f64), best: &mut (f64, u32)) {
+    fn consider(&self, i: usize, j: u32, p: (f64, f64, f64, f64), best: &mut (f64, u32)) {
         let (x, z, vx, vz) = p;
-        let ri = self.disks[i].radius;
-        let mut j = self.cells.first(c);
-        while j != NONE {
-            let ju = j as usize;
-            if ju != i {
-                let d = &self.disks[ju];
-                let dt = self.now - d.t;
-                let mut dx = x - (d.x + d.vx * dt);
-                let mut dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
-                let dvz = vz - (d.vz - self.g * dt);
-                if PX {
-                    dx = nearest_image(dx, self.lx);
+        let d = &self.disks[j as usize];
+        let dt = self.now - d.t;
+        let mut dx = x - (d.x + d.vx * dt);
+        let mut dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
+        let dvz = vz - (d.vz - self.g * dt);
+        if PX {
+            dx = nearest_image(dx, self.lx);
+        }
+        if PZ {
+            dz = nearest_image(dz, self.lz);
+        }
+        let sigma = self.disks[i].radius + d.radius;
+        let t = self.now + contact_delay(dx, dz, vx - d.vx, dvz, sigma);
+        // A select by masks: as a branch this comparison is mispredicted about half the time.
+        let better = ((t < best.0) as u64).wrapping_neg();
+        best.0 = f64::from_bits((t.to_bits() & better) | (best.0.to_bits() & !better));
+        best.1 = (j & better as u32) | (best.1 & !better as u32);
+    }
+
+    /// Earliest contact of disk `i` with the disks in `cells`. The first disk of every cell is
+    /// gathered without a branch (cells hold about 0.4 disks at area fraction 0.3, so whether a
+    /// cell is empty is a coin toss to the branch predictor), the rarer further ones by a loop.
+    /// Candidates are considered heads first, then the rest cell by cell; of equal times the
+    /// first considered wins.
+    #[inline(always)]
+    fn scan_cells<const K: usize>(
+        &self,
+        i: usize,
+        cells: [usize; K],
+        p: (f64, f64, f64, f64),
+        best: &mut (f64, u32),
+    ) {
+        let mut heads = [NONE; K];
+        let mut second = [NONE; K];
+        let mut n = 0;
+        let me = i as u32;
+        for k in 0..K {
+            let h = self.cells.first(cells[k]);
+            heads[n] = h;
+            n += ((h != NONE) & (h != me)) as usize;
+            second[k] = self.cells.next_or_none(h);
+        }
+        for &j in &heads[..n] {
+            self.consider(i, j, p, best);
+        }
+        for &h in &second {
+            let mut j = h;
+            while j != NONE {
+                if j != me {
+                    self.consider(i, j, p, best);
                 }
-                if PZ {
-                    dz = nearest_image(dz, self.lz);
-                }
-                if let Some(tau) = predict_disk_disk(dx, dz, vx - d.vx, dvz, ri + d.radius) {
-                    let t = self.now + tau;
-                    if t < best.0 {
-                        *best = (t, j);
-                    }
-                }
+                j = self.cells.next_in_cell(j);
             }
-            j = self.cells.next_in_cell(j);
         }
     }
 
@@ -609,23 +639,24 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         if cx > 0 && cx + 1 < ncx && cz > 0 && cz + 1 < self.cells.ncz {
             // NOTE: interior cells (most of them) index their neighbours directly, without the
             // wrap and wall tests of the general path.
-            let below = self.cells.index(cx - 1, cz - 1);
-            for base in [below, below + ncx, below + 2 * ncx] {
-                for c in base..base + 3 {
-                    self.scan_cell(i, c, p, &mut pair);
-                }
-            }
+            let b = self.cells.index(cx - 1, cz - 1);
+            let (m, t) = (b + ncx, b + 2 * ncx);
+            let around = [b, b + 1, b + 2, m, m + 1, m + 2, t, t + 1, t + 2];
+            self.scan_cells(i, around, p, &mut pair);
         } else {
-            for dz in -1..=1isize {
+            // At the edges: wrapped neighbours, and the empty cell beyond a wall.
+            let mut around = [self.cells.empty_cell(); 9];
+            for (k, dz) in (-1..=1isize).enumerate() {
                 let Some(row) = self.cells.row(cz, dz) else {
                     continue;
                 };
-                for dx in -1..=1isize {
+                for (l, dx) in (-1..=1isize).enumerate() {
                     if let Some(col) = self.cells.column(cx, dx) {
-                        self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+                        around[3 * k + l] = self.cells.index(col, row);
                     }
                 }
             }
+            self.scan_cells(i, around, p, &mut pair);
         }
         let mut best = if pair.1 != NONE {
             (pair.0, Kind::Pair)
@@ -770,11 +801,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             } else {
                 (self.cells.index(ax - 1, az), 1)
             };
-            for k in 0..3 {
-                self.scan_cell(i, first + k * step, p, &mut pair);
-            }
+            self.scan_cells(i, [first, first + step, first + 2 * step], p, &mut pair);
         } else {
-            for k in -1..=1isize {
+            let mut fresh = [self.cells.empty_cell(); 3];
+            for (slot, k) in fresh.iter_mut().zip(-1..=1isize) {
                 let cell = if dx != 0 {
                     self.cells
                         .column(ncx_new, dx)
@@ -785,9 +815,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                         .zip(self.cells.row(ncz_new, dz))
                 };
                 if let Some((col, row)) = cell {
-                    self.scan_cell(i, self.cells.index(col, row), p, &mut pair);
+                    *slot = self.cells.index(col, row);
                 }
             }
+            self.scan_cells(i, fresh, p, &mut pair);
         }
         let s = self.books[i].sched;
         let mut best = (s.t_int, s.kind);

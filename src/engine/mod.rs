@@ -13,6 +13,7 @@ pub mod predict;
 pub mod queue;
 mod restitution;
 mod scene;
+mod select;
 mod state;
 mod system;
 

@@ -1,6 +1,8 @@
 //! Pair contact prediction: the relative motion of two disks is a straight line (gravity cancels),
 //! so contact is the smaller root of |dr + dv t| = sigma, computed in the numerically stable form.
 
+use super::select::pick;
+
 /// Time until disks separated by (dx, dz) with relative velocity (dvx, dvz) touch at distance
 /// `sigma`. `None` when they are moving apart or miss each other. Touching (or overlapping by
 /// round-off) and approaching gives `Some(0.0)`; touching and moving apart gives `None`.
@@ -28,6 +30,8 @@ pub fn predict_disk_disk(dx: f64, dz: f64, dvx: f64, dvz: f64, sigma: f64) -> Op
 /// scans its neighbours with this one: whether a neighbour approaches or misses is a coin toss
 /// to the branch predictor, and a mispredicted branch costs more than the square root and the
 /// division it would skip. Agrees bit for bit with `predict_disk_disk` (tested).
+// The negated comparisons keep `predict_disk_disk`'s answer for NaN inputs as well.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 #[inline(always)]
 pub fn contact_delay(dx: f64, dz: f64, dvx: f64, dvz: f64, sigma: f64) -> f64 {
     let b = dx * dvx + dz * dvz;
@@ -35,16 +39,10 @@ pub fn contact_delay(dx: f64, dz: f64, dvx: f64, dvz: f64, sigma: f64) -> f64 {
     let c = dx * dx + dz * dz - sigma * sigma;
     let disc = b * b - v2 * c;
     let root = c / (disc.sqrt() - b);
-    // The same tests as `predict_disk_disk`, combined as masks: selects written as `if` on
-    // floats are turned back into branches when one side is a division.
-    let mask = |yes: bool| (yes as u64).wrapping_neg();
-    let touching = mask(c <= 0.0);
-    let approaching = mask(!(b >= 0.0));
-    let meets = touching | mask(!(disc < 0.0));
-    let delay = root.to_bits() & !touching; // 0.0 when touching
-    f64::from_bits(
-        (delay & approaching & meets) | (f64::INFINITY.to_bits() & !(approaching & meets)),
-    )
+    // The same tests as `predict_disk_disk`.
+    let touching = c <= 0.0;
+    let contact = !(b >= 0.0) & (touching | !(disc < 0.0));
+    pick(contact, pick(touching, 0.0, root), f64::INFINITY)
 }
 
 #[cfg(test)]

@@ -29,13 +29,14 @@ use super::accounts::Accounts;
 use super::base::{BaseContact, VibratingBase};
 use super::cells::{CellGrid, NONE};
 use super::error::{EngineError, SceneError};
-use super::flight::{time_to_fall, time_to_rise};
+use super::flight::{fall_delay, rise_delay, time_to_fall, time_to_rise};
 use super::init::gaussian_pair;
 use super::observer::{Observer, Snapshot};
 use super::predict::contact_delay;
 use super::queue::{EventQueue, TournamentTree};
 use super::restitution::Restitution;
 use super::scene::{Floor, Lateral, Scene, Vertical};
+use super::select::{pick, pick_u32, pick_usize};
 use super::state::{RngState, State};
 
 /// Settings of the event loop that are not physics.
@@ -254,13 +255,7 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
 #[inline(always)]
 fn nearest_image(d: f64, l: f64) -> f64 {
     let h = 0.5 * l;
-    if d > h {
-        d - l
-    } else if d < -h {
-        d + l
-    } else {
-        d
-    }
+    pick(d > h, d - l, pick(d < -h, d + l, d))
 }
 
 impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
@@ -491,10 +486,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         }
         let sigma = self.disks[i].radius + d.radius;
         let t = self.now + contact_delay(dx, dz, vx - d.vx, dvz, sigma);
-        // A select by masks: as a branch this comparison is mispredicted about half the time.
-        let better = ((t < best.0) as u64).wrapping_neg();
-        best.0 = f64::from_bits((t.to_bits() & better) | (best.0.to_bits() & !better));
-        best.1 = (j & better as u32) | (best.1 & !better as u32);
+        // As a branch, this comparison is mispredicted about half the time.
+        let better = t < best.0;
+        *best = (pick(better, t, best.0), pick_u32(better, j, best.1));
     }
 
     /// Earliest contact of disk `i` with the disks in `cells`. The first disk of every cell is
@@ -534,35 +528,37 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         }
     }
 
-    /// Next crossing of disk `i` out of its cell: (time, direction).
+    /// Next crossing of disk `i` out of its cell: (time, direction). No crossing towards a wall
+    /// (the wall's event takes over there). Every way out is computed and the earliest chosen
+    /// without branches: the signs of a disk's velocity are coin tosses to the branch predictor.
+    #[inline]
     fn predict_crossing(&self, i: usize, p: (f64, f64, f64, f64)) -> (f64, u8) {
         let (x, z, vx, vz) = p;
         let c = &self.cells;
         let (cx, cz) = c.of(i);
         let x_lo = c.x0 + cx as f64 * c.wx;
         let z_lo = c.z0 + cz as f64 * c.wz;
-        let mut best = (f64::INFINITY, 0u8);
-        if vx > 0.0 && (PX || cx + 1 < c.ncx) {
-            best = (((x_lo + c.wx - x) / vx).max(0.0), 1);
-        } else if vx < 0.0 && (PX || cx > 0) {
-            best = (((x - x_lo) / -vx).max(0.0), 0);
-        }
-        let up = if PZ || cz + 1 < c.ncz {
-            time_to_rise(z_lo + c.wz - z, vz, self.g)
-        } else {
-            None
-        };
-        let tz = match up {
-            Some(t) => Some((t, 3)),
-            None if PZ || cz > 0 => time_to_fall(z - z_lo, vz, self.g).map(|t| (t, 2)),
-            None => None,
-        };
-        if let Some((t, d)) = tz {
-            if t < best.0 {
-                best = (t, d);
-            }
-        }
-        (self.now + best.0, best.1)
+        let right = (vx > 0.0) & (PX || cx + 1 < c.ncx);
+        let left = (vx < 0.0) & (PX || cx > 0);
+        let t_right = ((x_lo + c.wx - x) / vx).max(0.0);
+        let t_left = ((x - x_lo) / -vx).max(0.0);
+        let tx = pick(right, t_right, pick(left, t_left, f64::INFINITY));
+        let up = pick(
+            PZ || cz + 1 < c.ncz,
+            rise_delay(z_lo + c.wz - z, vz, self.g),
+            f64::INFINITY,
+        );
+        let down = pick(
+            PZ || cz > 0,
+            fall_delay(z - z_lo, vz, self.g),
+            f64::INFINITY,
+        );
+        // Up if the disk reaches the cell's top, else down (if it can come down).
+        let rises = up < f64::INFINITY;
+        let tz = pick(rises, up, down);
+        let vertical = tz < tx;
+        let dir = pick_u32(vertical, pick_u32(rises, 3, 2), right as u32);
+        (self.now + pick(vertical, tz, tx), dir as u8)
     }
 
     /// Walls and lid reachable from disk `i`'s cell, earlier than `best`.
@@ -658,11 +654,14 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             }
             self.scan_cells(i, around, p, &mut pair);
         }
-        let mut best = if pair.1 != NONE {
-            (pair.0, Kind::Pair)
-        } else {
-            (f64::INFINITY, Kind::None)
-        };
+        let mut best = (
+            pick(pair.1 != NONE, pair.0, f64::INFINITY),
+            if pair.1 != NONE {
+                Kind::Pair
+            } else {
+                Kind::None
+            },
+        );
         self.predict_walls(i, p, &mut best);
         let (t_cross, dir) = self.predict_crossing(i, p);
         self.predict_floor(i, p, best.0.min(t_cross), &mut best);
@@ -699,6 +698,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     // ----- events -----------------------------------------------------------------------------
 
     /// Processes events strictly before relative time `stop`.
+    // `!(t < stop)` also stops on a NaN time, which `t >= stop` would not.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     fn run_events(&mut self, stop: f64) -> Result<(), EngineError> {
         loop {
             let (i, t) = self.queue.min();
@@ -751,12 +752,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     fn cross(&mut self, i: usize, dir: u8) {
         self.accounts.cell_crossings += 1;
         let (cx, cz) = self.cells.of(i);
-        let (dx, dz): (isize, isize) = match dir {
-            0 => (-1, 0),
-            1 => (1, 0),
-            2 => (0, -1),
-            _ => (0, 1),
-        };
+        // A table, not a match: the direction is a coin toss to the branch predictor.
+        const STEP: [(isize, isize); 4] = [(-1, 0), (1, 0), (0, -1), (0, 1)];
+        let (dx, dz) = STEP[dir as usize & 3];
         let (ncx, ncz) = (self.cells.ncx, self.cells.ncz);
         let ncxi = cx as isize + dx;
         let nczi = cz as isize + dz;
@@ -796,11 +794,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                 (ncx_new as isize + dx) as usize,
                 (ncz_new as isize + dz) as usize,
             );
-            let (first, step) = if dx != 0 {
-                (self.cells.index(ax, az - 1), ncx)
-            } else {
-                (self.cells.index(ax - 1, az), 1)
-            };
+            // A column (moving sideways) or a row, centred on (ax, az).
+            let step = pick_usize(dx != 0, ncx, 1);
+            let first = self.cells.index(ax, az) - step;
             self.scan_cells(i, [first, first + step, first + 2 * step], p, &mut pair);
         } else {
             let mut fresh = [self.cells.empty_cell(); 3];

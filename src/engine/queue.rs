@@ -60,6 +60,37 @@ fn time(k: u64) -> f64 {
     f64::from_bits(if k >> 63 == 1 { k & !(1 << 63) } else { !k })
 }
 
+/// `(best, at) = (key, c)` if `key < best`: a step of the minimum with its position, without a
+/// branch. On x86-64 a compare and two conditional moves. Written as an `if`, the compiler made
+/// it a branch, mispredicted once per level and update (callgrind --branch-sim); with
+/// `std::hint::select_unpredictable` too (5.6M mispredicted branches instead of 3.7M on
+/// `bench --quick --only "n=10000 phi=0.3"`). Elsewhere: selects by masks.
+// NOTE: against the masks on x86-64 (same instruction count), 1.02x at N = 1e4 in four
+// interleaved pairs of `bench --only "n=10000 phi=0" --repeats 5`.
+#[inline(always)]
+fn take_if_earlier(best: &mut u64, at: &mut usize, key: u64, c: usize) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: registers only: no memory, no stack; the flags are clobbered, as asm! assumes.
+    unsafe {
+        std::arch::asm!(
+            "cmp {key}, {best}",
+            "cmovb {best}, {key}",
+            "cmovb {at}, {c}",
+            best = inout(reg) *best,
+            at = inout(reg) *at,
+            key = in(reg) key,
+            c = in(reg) c,
+            options(pure, nomem, nostack),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mask = ((key < *best) as u64).wrapping_neg();
+        *best = (key & mask) | (*best & !mask);
+        *at = (c & mask as usize) | (*at & !mask as usize);
+    }
+}
+
 impl<const D: usize> TournamentTree<D> {
     const LOG_D: u32 = D.trailing_zeros();
 
@@ -71,11 +102,7 @@ impl<const D: usize> TournamentTree<D> {
         let mut at = 0;
         #[allow(clippy::needless_range_loop)]
         for c in 1..D {
-            // Selects by masks rather than `if`, which the compiler turned into branches (a
-            // mispredicted one per level and update, measured with callgrind --branch-sim).
-            let mask = ((keys[c] < best) as u64).wrapping_neg();
-            best = (keys[c] & mask) | (best & !mask);
-            at = (c & mask as usize) | (at & !mask as usize);
+            take_if_earlier(&mut best, &mut at, keys[c], c);
         }
         (best, self.winner[first + at])
     }
@@ -309,6 +336,19 @@ mod tests {
             key(f64::NAN) > key(f64::INFINITY),
             "a NaN time is never the minimum"
         );
+    }
+
+    #[test]
+    fn minimum_steps_keep_the_first_of_equal_keys() {
+        let (mut best, mut at) = (5u64, 0usize);
+        take_if_earlier(&mut best, &mut at, 5, 1);
+        assert_eq!((best, at), (5, 0), "a tie keeps the first");
+        take_if_earlier(&mut best, &mut at, u64::MAX, 2);
+        assert_eq!((best, at), (5, 0));
+        take_if_earlier(&mut best, &mut at, 0, 3);
+        assert_eq!((best, at), (0, 3));
+        take_if_earlier(&mut best, &mut at, 1 << 63, 4);
+        assert_eq!((best, at), (0, 3), "compared unsigned");
     }
 
     #[test]

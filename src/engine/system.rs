@@ -118,6 +118,7 @@ struct Disk {
     radius: f64,
 }
 
+/// A disk's next interaction and next crossing, as predicted (`Book` stores it flat).
 #[derive(Clone, Copy, Debug)]
 struct Schedule {
     t_int: f64,
@@ -129,22 +130,72 @@ struct Schedule {
     cross_dir: u8,
 }
 
-/// Everything the event loop keeps per disk besides its flight, in one cache line: touching a
-/// disk's books is one memory access, whatever the event.
+/// What every event of a disk reads and writes besides its flight, in half a cache line: its
+/// schedule (flat, so that it packs with the rest), its count of velocity changes and its
+/// species. What only pair collisions need is in `Recent`.
+// NOTE: 32 bytes, not the 64 of an earlier layout that held `Recent` and an event count too, so
+// that at N = 1e4 the per-disk records come closer to fitting the 1 MB L2 cache.
 #[derive(Clone, Copy, Debug)]
-#[repr(align(64))]
+#[repr(align(32))]
 struct Book {
-    sched: Schedule,
-    /// Time of the disk's last pair collision (relative to the epoch; may be negative).
-    last_collision: f64,
+    t_int: f64,
+    t_cross: f64,
+    partner: u32,
+    partner_count: u32,
     /// Velocity changes of this disk in the epoch: a pair prediction against it is stale when
     /// the count has moved on.
     count: u32,
+    kind: Kind,
+    cross_dir: u8,
+    species: u8,
+}
+
+impl Book {
+    fn new(species: u8) -> Book {
+        let mut book = Book {
+            t_int: 0.0,
+            t_cross: 0.0,
+            partner: NONE,
+            partner_count: 0,
+            count: 0,
+            kind: Kind::None,
+            cross_dir: 0,
+            species,
+        };
+        book.set_sched(UNSCHEDULED);
+        book
+    }
+
+    #[inline(always)]
+    fn sched(&self) -> Schedule {
+        Schedule {
+            t_int: self.t_int,
+            t_cross: self.t_cross,
+            partner: self.partner,
+            partner_count: self.partner_count,
+            kind: self.kind,
+            cross_dir: self.cross_dir,
+        }
+    }
+
+    #[inline(always)]
+    fn set_sched(&mut self, s: Schedule) {
+        self.t_int = s.t_int;
+        self.t_cross = s.t_cross;
+        self.partner = s.partner;
+        self.partner_count = s.partner_count;
+        self.kind = s.kind;
+        self.cross_dir = s.cross_dir;
+    }
+}
+
+/// A disk's recent pair collisions: read and written at its pair collisions only.
+#[derive(Clone, Copy, Debug)]
+struct Recent {
+    /// Time of the disk's last pair collision (relative to the epoch; may be negative).
+    last_collision: f64,
     /// Consecutive pair collisions within `collapse_window` of each other.
     rapid: u32,
-    /// Events of this disk in the epoch (to name the disks of a runaway).
-    epoch_events: u32,
-    species: u8,
 }
 
 const UNSCHEDULED: Schedule = Schedule {
@@ -230,6 +281,10 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
     /// Species of each disk of the state, in the state's order (for snapshots).
     species_ext: Vec<u8>,
     books: Vec<Book>,
+    recent: Vec<Recent>,
+    /// Events per disk once the epoch has used half its event budget (to name the disks of a
+    /// runaway; not counted before, so that ordinary events do not pay for it).
+    disk_events: Vec<u32>,
     cells: CellGrid,
     /// Rows 0..floor_rows can hold a disk touching the floor.
     floor_rows: usize,
@@ -386,16 +441,16 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             lx: scene.lx,
             lz: scene.lz,
             floor,
-            books: (0..n)
-                .map(|i| Book {
-                    sched: UNSCHEDULED,
-                    last_collision: state.last_collision[i],
-                    count: 0,
+            books: state.species.iter().map(|&s| Book::new(s)).collect(),
+            recent: state
+                .last_collision
+                .iter()
+                .map(|&t| Recent {
+                    last_collision: t,
                     rapid: 0,
-                    epoch_events: 0,
-                    species: state.species[i],
                 })
                 .collect(),
+            disk_events: vec![0; n],
             species_ext: state.species.clone(),
             ext: (0..n as u32).collect(),
             int: (0..n as u32).collect(),
@@ -684,14 +739,14 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         } else {
             0
         };
-        self.books[i].sched = Schedule {
+        self.books[i].set_sched(Schedule {
             t_int,
             t_cross,
             partner,
             partner_count,
             kind,
             cross_dir,
-        };
+        });
         self.queue.set(i, t_int.min(t_cross));
     }
 
@@ -709,11 +764,13 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             self.now = t;
             self.events += 1;
             self.epoch_events += 1;
-            self.books[i].epoch_events += 1;
+            if self.epoch_events > self.budget / 2 {
+                self.disk_events[i] += 1;
+            }
             if self.epoch_events > self.budget {
                 return Err(self.runaway());
             }
-            let s = self.books[i].sched;
+            let s = self.books[i].sched();
             if s.t_cross <= s.t_int {
                 self.cross(i, s.cross_dir);
                 continue;
@@ -816,7 +873,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             }
             self.scan_cells(i, fresh, p, &mut pair);
         }
-        let s = self.books[i].sched;
+        let s = self.books[i].sched();
         let mut best = (s.t_int, s.kind);
         let mut fresh_pair = NONE;
         if pair.0 < best.0 {
@@ -828,11 +885,11 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         self.predict_floor(i, p, best.0.min(t_cross), &mut best);
         if best.0 == s.t_int && best.1 == s.kind && fresh_pair == NONE {
             // The old interaction stands, with the partner counter it was predicted against.
-            self.books[i].sched = Schedule {
+            self.books[i].set_sched(Schedule {
                 t_cross,
                 cross_dir,
                 ..s
-            };
+            });
             self.queue.set(i, s.t_int.min(t_cross));
         } else {
             let partner = if best.0 == before && best.1 == Kind::Pair {
@@ -863,27 +920,27 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         let vn = b / dist;
         let now = self.now;
         for k in [i, j] {
-            let book = &mut self.books[k];
-            if now - book.last_collision < self.options.collapse_window {
-                book.rapid += 1;
-                if book.rapid > self.options.collapse_count {
+            let recent = &mut self.recent[k];
+            if now - recent.last_collision < self.options.collapse_window {
+                recent.rapid += 1;
+                if recent.rapid > self.options.collapse_count {
                     return Err(EngineError::InelasticCollapse {
                         disks: vec![self.ext[i] as usize, self.ext[j] as usize],
-                        count: book.rapid as u64,
+                        count: recent.rapid as u64,
                         window: self.options.collapse_window,
                         time: self.time + now,
                     });
                 }
             } else {
-                book.rapid = 0;
+                recent.rapid = 0;
             }
         }
         let elastic_by_tc = self.tc > 0.0
-            && (now - self.books[i].last_collision < self.tc
-                || now - self.books[j].last_collision < self.tc);
+            && (now - self.recent[i].last_collision < self.tc
+                || now - self.recent[j].last_collision < self.tc);
         for k in [i, j] {
+            self.recent[k].last_collision = now;
             let book = &mut self.books[k];
-            book.last_collision = now;
             book.count = book.count.wrapping_add(1);
         }
         self.accounts.pair_collisions += 1;
@@ -1012,6 +1069,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         permute(&mut self.disks, &order);
         permute(&mut self.ext, &order);
         permute(&mut self.books, &order);
+        permute(&mut self.recent, &order);
         for (k, &e) in self.ext.iter().enumerate() {
             self.int[e as usize] = k as u32;
         }
@@ -1028,11 +1086,13 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
             self.cells.insert(i, cx, cz);
         }
         for book in &mut self.books {
-            book.sched = UNSCHEDULED;
+            book.set_sched(UNSCHEDULED);
             book.count = 0;
-            book.rapid = 0;
-            book.epoch_events = 0;
         }
+        for recent in &mut self.recent {
+            recent.rapid = 0;
+        }
+        self.disk_events.fill(0);
         self.epoch_events = 0;
         self.queue.clear();
         for i in 0..self.disks.len() {
@@ -1060,7 +1120,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
                     time: self.time + tau,
                 });
             }
-            self.books[i].last_collision -= tau;
+            self.recent[i].last_collision -= tau;
         }
         if let Some(FloorModel::Vibrating(b)) = &mut self.floor {
             b.phase = (b.phase + b.omega * tau).rem_euclid(TAU);
@@ -1073,7 +1133,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
 
     fn runaway(&self) -> EngineError {
         let mut idx: Vec<usize> = (0..self.disks.len()).collect();
-        idx.sort_by_key(|&i| std::cmp::Reverse(self.books[i].epoch_events));
+        idx.sort_by_key(|&i| std::cmp::Reverse(self.disk_events[i]));
         idx.truncate(5);
         let idx = idx.into_iter().map(|i| self.ext[i] as usize).collect();
         EngineError::Runaway {
@@ -1261,7 +1321,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, 
             last_collision: self
                 .int
                 .iter()
-                .map(|&i| self.books[i as usize].last_collision - self.now)
+                .map(|&i| self.recent[i as usize].last_collision - self.now)
                 .collect(),
             rng: RngState::capture(&self.rng),
             accounts: self.accounts.clone(),
@@ -1310,8 +1370,9 @@ mod tests {
         // large N each record is a cache miss per event, and one that outgrows its cache line
         // costs a second one.
         assert_eq!(std::mem::size_of::<Disk>(), 48);
-        assert_eq!(std::mem::size_of::<Book>(), 64);
-        assert_eq!(std::mem::align_of::<Book>(), 64);
+        assert_eq!(std::mem::size_of::<Book>(), 32);
+        assert_eq!(std::mem::align_of::<Book>(), 32);
+        assert_eq!(std::mem::size_of::<Recent>(), 16);
         assert_eq!(std::mem::size_of::<super::super::cells::Link>(), 20);
     }
 }

@@ -3,16 +3,16 @@
 
 pub const NONE: u32 = u32::MAX;
 
-/// Where a disk is filed: its cell, the cell's column and row, and its neighbours in the cell's
-/// list, side by side so that filing or looking up a disk touches one place.
+/// Where a disk is filed: its cell's column and row, and its neighbours in the cell's list, side
+/// by side so that filing or looking up a disk touches one place (16 bytes, four to a cache line).
 // NOTE: stored rather than computed, the column and row save two integer divisions per lookup
-// (~10% of the event loop).
+// (~10% of the event loop); the cell's index is a multiply-add away, so it is not stored.
 #[derive(Clone, Copy, Debug)]
 pub struct Link {
     pub next: u32,
     pub prev: u32,
-    /// The cell the disk is filed in (its logical cell; within round-off of its position).
-    pub cell: u32,
+    /// The column and row of the cell the disk is filed in (its logical cell; within round-off
+    /// of its position).
     pub col: u32,
     pub row: u32,
 }
@@ -20,7 +20,6 @@ pub struct Link {
 const UNFILED: Link = Link {
     next: NONE,
     prev: NONE,
-    cell: NONE,
     col: 0,
     row: 0,
 };
@@ -117,7 +116,6 @@ impl CellGrid {
         self.links[i] = Link {
             next: h,
             prev: NONE,
-            cell: c as u32,
             col: cx as u32,
             row: cz as u32,
         };
@@ -130,12 +128,16 @@ impl CellGrid {
     #[inline]
     pub fn remove(&mut self, i: usize) {
         let Link {
-            next, prev, cell, ..
+            next,
+            prev,
+            col,
+            row,
         } = self.links[i];
         if prev != NONE {
             self.links[prev as usize].next = next;
         } else {
-            self.head[cell as usize] = next;
+            let c = self.index(col as usize, row as usize);
+            self.head[c] = next;
         }
         if next != NONE {
             self.links[next as usize].prev = prev;

@@ -1373,6 +1373,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<Book>(), 32);
         assert_eq!(std::mem::align_of::<Book>(), 32);
         assert_eq!(std::mem::size_of::<Recent>(), 16);
-        assert_eq!(std::mem::size_of::<super::super::cells::Link>(), 20);
+        assert_eq!(std::mem::size_of::<super::super::cells::Link>(), 16);
     }
 }

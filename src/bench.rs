@@ -186,10 +186,18 @@ fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f
     let cell_width = std::env::var("SWEEP_CELL_WIDTH")
         .ok()
         .and_then(|s| s.parse().ok());
+    // SWEEP_BRANCH_FREE_BELOW (a number of disks) overrides where the neighbour scan switches
+    // to branches (0: branches everywhere), to measure the choice.
+    let defaults = engine::EngineOptions::default();
+    let branch_free_below = std::env::var("SWEEP_BRANCH_FREE_BELOW")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(defaults.branch_free_below);
     let opts = engine::EngineOptions {
         epoch: case.epoch,
         cell_width,
-        ..Default::default()
+        branch_free_below,
+        ..defaults
     };
     let mut e = engine::build_with_queue::<Q>(&case.scene, state, opts)?;
     e.advance_to(case.warmup, &mut NoObserver)?;

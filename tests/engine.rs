@@ -618,6 +618,26 @@ fn every_event_queue_gives_the_same_bits() {
 }
 
 #[test]
+fn both_neighbour_scans_give_the_same_bits() {
+    // The branch-free scan (small N) and the scan with branches (large N) find the same contacts:
+    // the same trajectory, for the driven mixture (walls, floor) and a periodic gas.
+    for (sc, t) in [(driven_mixture(), 5.0), (periodic_box(2000, 0.4), 3.0)] {
+        let run = |branch_free_below: usize| {
+            let st = initial_state(&sc, 8, 20.0).unwrap();
+            let opts = EngineOptions {
+                branch_free_below,
+                ..EngineOptions::default()
+            };
+            let mut e = build(&sc, st, opts).unwrap();
+            e.advance_to(t, &mut NoObserver).unwrap();
+            assert!(e.accounts().pair_collisions > 1000);
+            e.state().to_bytes()
+        };
+        assert_eq!(run(0), run(usize::MAX));
+    }
+}
+
+#[test]
 fn tc_cut_off_makes_a_collision_soon_after_another_elastic() {
     // A hits B at t = 1 (inelastic, r = 0.5: A keeps 0.5, B leaves at 1.5); B then hits C within
     // tc = 10 of its previous collision, elastically (B stops, C leaves at 1.5); A then catches

@@ -32,7 +32,7 @@ use super::error::{EngineError, SceneError};
 use super::flight::{fall_delay, rise_delay, time_to_fall, time_to_rise};
 use super::init::gaussian_pair;
 use super::observer::{Observer, Snapshot};
-use super::predict::contact_delay;
+use super::predict::{contact_delay, predict_disk_disk};
 use super::queue::{EventQueue, TournamentTree};
 use super::restitution::Restitution;
 use super::scene::{Floor, Lateral, Scene, Vertical};
@@ -58,6 +58,12 @@ pub struct EngineOptions {
     /// Smallest cell width, in largest diameters (>= 1). None: chosen from the density (see
     /// `auto_cell_width`).
     pub cell_width: Option<f64>,
+    /// Neighbour scans without data-dependent branches below this many disks, with branches
+    /// from it on. Both find the same contacts (ties between equal times aside).
+    // NOTE: measured (README, Speed): branch-free is faster at N = 1e4 and 1e5, where the disks'
+    // records sit in the caches, and slower at 3e5 and 1e6, where each neighbour is a miss to
+    // memory; the branches let the processor start loading the next neighbour early.
+    pub branch_free_below: usize,
 }
 
 impl Default for EngineOptions {
@@ -70,6 +76,7 @@ impl Default for EngineOptions {
             collapse_window: 1e-12,
             collapse_count: 1000,
             cell_width: None,
+            branch_free_below: 200_000,
         }
     }
 }
@@ -258,16 +265,32 @@ pub fn build_with_queue<Q: EventQueue + 'static>(
 ) -> Result<Box<dyn Dynamics>, SceneError> {
     let px = scene.lateral == Lateral::Periodic;
     let pz = scene.vertical == Vertical::Periodic;
-    Ok(match (px, pz) {
-        (false, false) => Box::new(Engine::<false, false, Q>::new(scene, state, options)?),
-        (true, false) => Box::new(Engine::<true, false, Q>::new(scene, state, options)?),
-        (false, true) => Box::new(Engine::<false, true, Q>::new(scene, state, options)?),
-        (true, true) => Box::new(Engine::<true, true, Q>::new(scene, state, options)?),
-    })
+    let bf = scene.n() < options.branch_free_below;
+    fn boxed<const PX: bool, const PZ: bool, Q: EventQueue + 'static, const BF: bool>(
+        scene: &Scene,
+        state: State,
+        options: EngineOptions,
+    ) -> Result<Box<dyn Dynamics>, SceneError> {
+        Ok(Box::new(Engine::<PX, PZ, Q, BF>::new(
+            scene, state, options,
+        )?))
+    }
+    match (px, pz, bf) {
+        (false, false, true) => boxed::<false, false, Q, true>(scene, state, options),
+        (true, false, true) => boxed::<true, false, Q, true>(scene, state, options),
+        (false, true, true) => boxed::<false, true, Q, true>(scene, state, options),
+        (true, true, true) => boxed::<true, true, Q, true>(scene, state, options),
+        (false, false, false) => boxed::<false, false, Q, false>(scene, state, options),
+        (true, false, false) => boxed::<true, false, Q, false>(scene, state, options),
+        (false, true, false) => boxed::<false, true, Q, false>(scene, state, options),
+        (true, true, false) => boxed::<true, true, Q, false>(scene, state, options),
+    }
 }
 
-/// The event-driven engine, for periodic x (`PX`) or not and periodic z (`PZ`) or not.
-pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue> {
+/// The event-driven engine, for periodic x (`PX`) or not and periodic z (`PZ`) or not, with
+/// neighbour scans without data-dependent branches (`BF`) or with them (see
+/// `EngineOptions::branch_free_below`).
+pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool = true> {
     scene: Scene,
     g: f64,
     lx: f64,
@@ -313,7 +336,7 @@ fn nearest_image(d: f64, l: f64) -> f64 {
     pick(d > h, d - l, pick(d < -h, d + l, d))
 }
 
-impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
+impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, PZ, Q, BF> {
     pub fn new(scene: &Scene, state: State, options: EngineOptions) -> Result<Self, SceneError> {
         scene.validate()?;
         if !(options.epoch.is_finite() && options.epoch > 0.0) {
@@ -546,13 +569,69 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
         *best = (pick(better, t, best.0), pick_u32(better, j, best.1));
     }
 
+    /// Earliest contact of disk `i` with the disks in `cells`: `gather_cells`, or for large N
+    /// `walk_cells` (see `EngineOptions::branch_free_below`).
+    #[inline(always)]
+    fn scan_cells<const K: usize>(
+        &self,
+        i: usize,
+        cells: [usize; K],
+        p: (f64, f64, f64, f64),
+        best: &mut (f64, u32),
+    ) {
+        if BF {
+            self.gather_cells(i, cells, p, best)
+        } else {
+            self.walk_cells(i, cells, p, best)
+        }
+    }
+
+    /// `gather_cells` with branches: each cell's list followed, and only approaching pairs
+    /// solved. The same contacts; of equal times the first in cell order wins.
+    #[inline(always)]
+    fn walk_cells<const K: usize>(
+        &self,
+        i: usize,
+        cells: [usize; K],
+        p: (f64, f64, f64, f64),
+        best: &mut (f64, u32),
+    ) {
+        let (x, z, vx, vz) = p;
+        for c in cells {
+            let mut j = self.cells.first(c);
+            while j != NONE {
+                if j as usize != i {
+                    let d = &self.disks[j as usize];
+                    let dt = self.now - d.t;
+                    let mut dx = x - (d.x + d.vx * dt);
+                    let mut dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
+                    let dvz = vz - (d.vz - self.g * dt);
+                    if PX {
+                        dx = nearest_image(dx, self.lx);
+                    }
+                    if PZ {
+                        dz = nearest_image(dz, self.lz);
+                    }
+                    let sigma = self.disks[i].radius + d.radius;
+                    if let Some(tau) = predict_disk_disk(dx, dz, vx - d.vx, dvz, sigma) {
+                        let t = self.now + tau;
+                        if t < best.0 {
+                            *best = (t, j);
+                        }
+                    }
+                }
+                j = self.cells.next_in_cell(j);
+            }
+        }
+    }
+
     /// Earliest contact of disk `i` with the disks in `cells`. The first disk of every cell is
     /// gathered without a branch (cells hold about 0.4 disks at area fraction 0.3, so whether a
     /// cell is empty is a coin toss to the branch predictor), the rarer further ones by a loop.
     /// Candidates are considered heads first, then the rest cell by cell; of equal times the
     /// first considered wins.
     #[inline(always)]
-    fn scan_cells<const K: usize>(
+    fn gather_cells<const K: usize>(
         &self,
         i: usize,
         cells: [usize; K],
@@ -1234,7 +1313,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue> Engine<PX, PZ, Q> {
     }
 }
 
-impl<const PX: bool, const PZ: bool, Q: EventQueue> Dynamics for Engine<PX, PZ, Q> {
+impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Dynamics
+    for Engine<PX, PZ, Q, BF>
+{
     fn advance_to(
         &mut self,
         t_target: f64,

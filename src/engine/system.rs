@@ -546,10 +546,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
 
     // ----- prediction -------------------------------------------------------------------------
 
-    /// Keeps in `best` the earlier of itself and the contact of disk `i` (at (x, z, vx, vz) now)
-    /// with disk `j`. The strict comparison keeps the first of equal times.
+    /// The separation and relative velocity of disk `i` (at (x, z, vx, vz) now) from disk `j`
+    /// now, nearest periodic image, and their contact distance.
     #[inline(always)]
-    fn consider(&self, i: usize, j: u32, p: (f64, f64, f64, f64), best: &mut (f64, u32)) {
+    fn relative(&self, i: usize, j: u32, p: (f64, f64, f64, f64)) -> [f64; 5] {
         let (x, z, vx, vz) = p;
         let d = &self.disks[j as usize];
         let dt = self.now - d.t;
@@ -562,8 +562,15 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
         if PZ {
             dz = nearest_image(dz, self.lz);
         }
-        let sigma = self.disks[i].radius + d.radius;
-        let t = self.now + contact_delay(dx, dz, vx - d.vx, dvz, sigma);
+        [dx, dz, vx - d.vx, dvz, self.disks[i].radius + d.radius]
+    }
+
+    /// Keeps in `best` the earlier of itself and the contact of disk `i` (at `p` now) with disk
+    /// `j`. The strict comparison keeps the first of equal times.
+    #[inline(always)]
+    fn consider(&self, i: usize, j: u32, p: (f64, f64, f64, f64), best: &mut (f64, u32)) {
+        let [dx, dz, dvx, dvz, sigma] = self.relative(i, j, p);
+        let t = self.now + contact_delay(dx, dz, dvx, dvz, sigma);
         // As a branch, this comparison is mispredicted about half the time.
         let better = t < best.0;
         *best = (pick(better, t, best.0), pick_u32(better, j, best.1));
@@ -596,24 +603,12 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
         p: (f64, f64, f64, f64),
         best: &mut (f64, u32),
     ) {
-        let (x, z, vx, vz) = p;
         for c in cells {
             let mut j = self.cells.first(c);
             while j != NONE {
                 if j as usize != i {
-                    let d = &self.disks[j as usize];
-                    let dt = self.now - d.t;
-                    let mut dx = x - (d.x + d.vx * dt);
-                    let mut dz = z - (d.z + d.vz * dt - 0.5 * self.g * dt * dt);
-                    let dvz = vz - (d.vz - self.g * dt);
-                    if PX {
-                        dx = nearest_image(dx, self.lx);
-                    }
-                    if PZ {
-                        dz = nearest_image(dz, self.lz);
-                    }
-                    let sigma = self.disks[i].radius + d.radius;
-                    if let Some(tau) = predict_disk_disk(dx, dz, vx - d.vx, dvz, sigma) {
+                    let [dx, dz, dvx, dvz, sigma] = self.relative(i, j, p);
+                    if let Some(tau) = predict_disk_disk(dx, dz, dvx, dvz, sigma) {
                         let t = self.now + tau;
                         if t < best.0 {
                             *best = (t, j);

@@ -53,10 +53,7 @@ pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case
     // its length trades rebuild cost against memory locality (disks drift from their sorted
     // order); epochs scaled with the timed length, as they once were, gave each N a different
     // mix. Measured trade-off in README (SWEEP_EPOCH_COLLISIONS overrides it).
-    let per_epoch = std::env::var("SWEEP_EPOCH_COLLISIONS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(PERIODIC_EPOCH_COLLISIONS);
+    let per_epoch = env_override("SWEEP_EPOCH_COLLISIONS").unwrap_or(PERIODIC_EPOCH_COLLISIONS);
     let epoch = per_epoch * per_collision;
     // Whole epochs: the timed interval starts at the end of the warm-up epoch.
     let timed = (timed_collisions_per_disk / per_epoch).ceil().max(1.0) * epoch;
@@ -180,19 +177,21 @@ pub fn standard_cases(quick: bool, large: bool) -> Vec<Case> {
     cases
 }
 
+/// The value of environment variable `name`, for the overrides that measure a choice of the
+/// engine; unset or unparsable: None (the default stands).
+fn env_override<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok().and_then(|s| s.parse().ok())
+}
+
 fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f64)> {
     let state = engine::initial_state(&case.scene, 1, case.temperature)?;
     // SWEEP_CELL_WIDTH (in diameters) overrides the automatic cell width, to measure its effect.
-    let cell_width = std::env::var("SWEEP_CELL_WIDTH")
-        .ok()
-        .and_then(|s| s.parse().ok());
+    let cell_width = env_override("SWEEP_CELL_WIDTH");
     // SWEEP_BRANCH_FREE_BELOW (a number of disks) overrides where the neighbour scan switches
     // to branches (0: branches everywhere), to measure the choice.
     let defaults = engine::EngineOptions::default();
-    let branch_free_below = std::env::var("SWEEP_BRANCH_FREE_BELOW")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(defaults.branch_free_below);
+    let branch_free_below =
+        env_override("SWEEP_BRANCH_FREE_BELOW").unwrap_or(defaults.branch_free_below);
     let opts = engine::EngineOptions {
         epoch: case.epoch,
         cell_width,

@@ -783,8 +783,9 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             }
             self.scan_cells(i, around, p, &mut pair);
         }
+        // The scan only ever stores a partner with a finite time: no partner, infinite time.
         let mut best = (
-            pick(pair.1 != NONE, pair.0, f64::INFINITY),
+            pair.0,
             if pair.1 != NONE {
                 Kind::Pair
             } else {

@@ -192,10 +192,14 @@ fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f
     let defaults = engine::EngineOptions::default();
     let branch_free_below =
         env_override("SWEEP_BRANCH_FREE_BELOW").unwrap_or(defaults.branch_free_below);
+    // SWEEP_PREFETCH_FROM (a number of disks) overrides where the event loop starts to
+    // prefetch the next event's disk.
+    let prefetch_from = env_override("SWEEP_PREFETCH_FROM").unwrap_or(defaults.prefetch_from);
     let opts = engine::EngineOptions {
         epoch: case.epoch,
         cell_width,
         branch_free_below,
+        prefetch_from,
         ..defaults
     };
     let mut e = engine::build_with_queue::<Q>(&case.scene, state, opts)?;

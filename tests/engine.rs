@@ -618,14 +618,16 @@ fn every_event_queue_gives_the_same_bits() {
 }
 
 #[test]
-fn both_neighbour_scans_give_the_same_bits() {
-    // The branch-free scan (small N) and the scan with branches (large N) find the same contacts:
-    // the same trajectory, for the driven mixture (walls, floor) and a periodic gas.
+fn both_neighbour_scans_with_or_without_prefetching_give_the_same_bits() {
+    // The branch-free scan (small N) and the scan with branches (large N) find the same contacts,
+    // and prefetching (large N) changes when memory is read, nothing else: the same trajectory,
+    // for the driven mixture (walls, floor) and a periodic gas.
     for (sc, t) in [(driven_mixture(), 5.0), (periodic_box(2000, 0.4), 3.0)] {
-        let run = |branch_free_below: usize| {
+        let run = |branch_free_below: usize, prefetch_from: usize| {
             let st = initial_state(&sc, 8, 20.0).unwrap();
             let opts = EngineOptions {
                 branch_free_below,
+                prefetch_from,
                 ..EngineOptions::default()
             };
             let mut e = build(&sc, st, opts).unwrap();
@@ -633,7 +635,10 @@ fn both_neighbour_scans_give_the_same_bits() {
             assert!(e.accounts().pair_collisions > 1000);
             e.state().to_bytes()
         };
-        assert_eq!(run(0), run(usize::MAX));
+        let reference = run(usize::MAX, usize::MAX);
+        assert_eq!(run(0, usize::MAX), reference);
+        assert_eq!(run(usize::MAX, 0), reference);
+        assert_eq!(run(0, 0), reference);
     }
 }
 

@@ -1,6 +1,9 @@
 //! The cell grid: cells at least one largest diameter wide, so that a disk can only touch disks
 //! in its own and the eight neighbouring cells; each cell holds an intrusive doubly linked list.
 
+use super::hilbert::hilbert_index;
+use super::prefetch::prefetch;
+
 pub const NONE: u32 = u32::MAX;
 
 /// Where a disk is filed: its cell's column and row, and its neighbours in the cell's list, side
@@ -169,6 +172,44 @@ impl CellGrid {
         self.links[i.min(unfiled) as usize].next
     }
 
+    /// Each cell's rank along the Hilbert curve over the smallest power-of-two square that holds
+    /// the grid (0 .. ncx * ncz, indexed like `index`): an order of the cells in which the cells
+    /// around any cell come close together.
+    pub fn curve_ranks(&self) -> Vec<u32> {
+        let side = self.ncx.max(self.ncz).next_power_of_two();
+        let bits = side.trailing_zeros();
+        let mut cells: Vec<(u64, u32)> = (0..self.ncz)
+            .flat_map(|cz| (0..self.ncx).map(move |cx| (cx, cz)))
+            .map(|(cx, cz)| {
+                let d = hilbert_index(bits, cx as u32, cz as u32);
+                (d, self.index(cx, cz) as u32)
+            })
+            .collect();
+        cells.sort_unstable();
+        let mut rank = vec![0u32; cells.len()];
+        for (r, &(_, c)) in cells.iter().enumerate() {
+            rank[c as usize] = r as u32;
+        }
+        rank
+    }
+
+    /// Starts loading disk `i`'s link.
+    #[inline(always)]
+    pub fn prefetch_link(&self, i: usize) {
+        prefetch(&self.links[i]);
+    }
+
+    /// Starts loading the heads of the cells around disk `i`'s (the three rows at its column;
+    /// clamped at the grid's edges, where a wrapped row is left to the scan itself).
+    #[inline(always)]
+    pub fn prefetch_around(&self, i: usize) {
+        let Link { col, row, .. } = self.links[i];
+        let (cx, cz) = (col as usize, row as usize);
+        for r in [cz.saturating_sub(1), cz, (cz + 1).min(self.ncz - 1)] {
+            prefetch(&self.head[self.index(cx, r)]);
+        }
+    }
+
     /// Column `cx + d` (d in -1..=1), wrapped when periodic, None past a wall.
     #[inline]
     pub fn column(&self, cx: usize, d: isize) -> Option<usize> {
@@ -234,5 +275,30 @@ mod tests {
         assert_eq!(g.row(0, -1), None);
         assert_eq!(g.locate(-5.0, 99.0), (0, 2));
         assert_eq!(g.of(3), (1, 0));
+    }
+
+    #[test]
+    fn curve_ranks_order_every_cell_once_with_side_steps() {
+        // 5 x 3 cells: the curve over the 8 x 8 square, restricted to the grid. Every rank once;
+        // the first cell is the corner (0, 0); and within a 4 x 4 quadrant that lies wholly in the
+        // grid, consecutive ranks are side neighbours.
+        let g = CellGrid::new(1, 0.0, 5.5, 0.0, 3.5, 1.0, false, false, 100);
+        assert_eq!((g.ncx, g.ncz), (5, 3));
+        let rank = g.curve_ranks();
+        let mut seen = rank.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..15).collect::<Vec<u32>>());
+        assert_eq!(rank[g.index(0, 0)], 0);
+        let g = CellGrid::new(1, 0.0, 8.5, 0.0, 8.5, 1.0, false, false, 100);
+        let rank = g.curve_ranks();
+        let mut by_rank = vec![(0, 0); 64];
+        for cz in 0..8 {
+            for cx in 0..8 {
+                by_rank[rank[g.index(cx, cz)] as usize] = (cx, cz);
+            }
+        }
+        for w in by_rank.windows(2) {
+            assert_eq!(w[0].0.abs_diff(w[1].0) + w[0].1.abs_diff(w[1].1), 1);
+        }
     }
 }

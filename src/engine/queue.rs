@@ -9,6 +9,8 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+use super::prefetch::prefetch;
+
 /// A priority queue over disks 0..n with one time each.
 pub trait EventQueue: Send {
     fn with_len(n: usize) -> Self;
@@ -18,6 +20,12 @@ pub trait EventQueue: Send {
     fn min(&mut self) -> (usize, f64);
     /// Sets every time to INFINITY.
     fn clear(&mut self);
+    /// The disk that would be at the head if the head's disk had nothing scheduled: most often
+    /// the disk of the event after the next. A hint for prefetching only (ties may go another
+    /// way than in `min`, and a stale entry may be named).
+    fn runner_up(&self) -> usize;
+    /// Starts loading what `set(i, _)` will read (a hint; nothing by default).
+    fn prefetch(&self, _i: usize) {}
 }
 
 /// A complete D-ary tournament tree: every node holds the (time, disk) of the earliest leaf
@@ -186,6 +194,38 @@ impl<const D: usize> EventQueue for TournamentTree<D> {
         (self.winner[root] as usize, time(self.keys[root]))
     }
 
+    /// The lowest levels of disk `i`'s path (the upper ones stay in the cache).
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        let mut pos = i;
+        for l in 0..self.start.len().min(3) - 1 {
+            prefetch(&self.keys[self.start[l] + pos]);
+            prefetch(&self.winner[self.start[l] + pos]);
+            pos >>= Self::LOG_D;
+        }
+    }
+
+    /// The earliest node beside the root winner's path, over every level: the earliest leaf
+    /// but the winner's.
+    #[inline]
+    fn runner_up(&self) -> usize {
+        let root = self.keys.len() - 1;
+        let mut pos = self.winner[root] as usize;
+        let (mut best, mut at) = (u64::MAX, 0);
+        for l in 1..self.start.len() {
+            let first = self.start[l - 1] + (pos & !(D - 1));
+            let keys: &[u64; D] = self.keys[first..first + D].try_into().unwrap();
+            let own = pos & (D - 1);
+            #[allow(clippy::needless_range_loop)]
+            for c in 0..D {
+                let k = if c == own { u64::MAX } else { keys[c] };
+                take_if_earlier(&mut best, &mut at, k, first + c);
+            }
+            pos >>= Self::LOG_D;
+        }
+        self.winner[at] as usize
+    }
+
     fn clear(&mut self) {
         let leaves = self.start[1];
         self.keys[..leaves].fill(key(f64::INFINITY));
@@ -253,6 +293,16 @@ impl EventQueue for LazyHeap {
         (0, f64::INFINITY)
     }
 
+    /// The earlier of the root's two children in the heap's array.
+    fn runner_up(&self) -> usize {
+        let h = self.heap.as_slice();
+        match (h.get(1), h.get(2)) {
+            (Some(a), Some(b)) => a.max(b).disk as usize,
+            (Some(a), None) => a.disk as usize,
+            _ => 0,
+        }
+    }
+
     fn clear(&mut self) {
         self.heap.clear();
         self.stamps.iter_mut().for_each(|s| *s = s.wrapping_add(1));
@@ -295,6 +345,33 @@ mod tests {
         }
         q.clear();
         assert_eq!(q.min().1, f64::INFINITY);
+    }
+
+    fn names_the_second_earliest<Q: EventQueue>(n: usize) {
+        let mut q = Q::with_len(n);
+        let mut times = vec![f64::INFINITY; n];
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for step in 0..5_000 {
+            // Distinct times, so that the second earliest is one disk.
+            let i = rng.gen_range(0..n);
+            let t = rng.gen_range(0.0..1.0) + step as f64 * 1e-4;
+            q.set(i, t);
+            times[i] = t;
+            let mut order: Vec<usize> = (0..n).filter(|&k| times[k].is_finite()).collect();
+            order.sort_by(|&a, &b| times[a].total_cmp(&times[b]));
+            if order.len() >= 2 {
+                assert_eq!(q.min().0, order[0], "step {step}");
+                assert_eq!(q.runner_up(), order[1], "step {step}");
+            }
+        }
+    }
+
+    #[test]
+    fn tournament_trees_name_the_runner_up() {
+        for n in [2, 9, 64, 300] {
+            names_the_second_earliest::<TournamentTree<2>>(n);
+            names_the_second_earliest::<TournamentTree<8>>(n);
+        }
     }
 
     #[test]

@@ -33,6 +33,7 @@ use super::flight::{fall_delay, rise_delay, time_to_fall, time_to_rise};
 use super::init::gaussian_pair;
 use super::observer::{Observer, Snapshot};
 use super::predict::{contact_delay, predict_disk_disk};
+use super::prefetch::prefetch;
 use super::queue::{EventQueue, TournamentTree};
 use super::restitution::Restitution;
 use super::scene::{Floor, Lateral, Scene, Vertical};
@@ -64,6 +65,10 @@ pub struct EngineOptions {
     // records sit in the caches, and slower at 3e5 and 1e6, where each neighbour is a miss to
     // memory; the branches let the processor start loading the next neighbour early.
     pub branch_free_below: usize,
+    /// From this many disks on, the event loop loads the next event's disk, its surroundings and
+    /// its queue path while it processes the current event (`prefetch_records`). Only when and
+    /// where memory is read changes, never a value.
+    pub prefetch_from: usize,
 }
 
 impl Default for EngineOptions {
@@ -77,6 +82,7 @@ impl Default for EngineOptions {
             collapse_count: 1000,
             cell_width: None,
             branch_free_below: 200_000,
+            prefetch_from: 100_000,
         }
     }
 }
@@ -309,6 +315,8 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool 
     /// runaway; not counted before, so that ordinary events do not pay for it).
     disk_events: Vec<u32>,
     cells: CellGrid,
+    /// Each cell's rank in the order the disks are numbered in (`CellGrid::curve_ranks`).
+    cell_rank: Vec<u32>,
     /// Rows 0..floor_rows can hold a disk touching the floor.
     floor_rows: usize,
     queue: Q,
@@ -321,6 +329,8 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool 
     /// Clock relative to the start of the epoch.
     now: f64,
     options: EngineOptions,
+    /// Whether the event loop prefetches (`EngineOptions::prefetch_from`).
+    lookahead: bool,
     budget: u64,
     epoch_events: u64,
     events: u64,
@@ -478,6 +488,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             ext: (0..n as u32).collect(),
             int: (0..n as u32).collect(),
             disks,
+            cell_rank: cells.curve_ranks(),
             cells,
             floor_rows,
             queue: Q::with_len(n),
@@ -487,6 +498,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             accounts: state.accounts.clone(),
             time: state.time,
             now: 0.0,
+            lookahead: n >= options.prefetch_from,
             options,
             budget,
             epoch_events: 0,
@@ -845,40 +857,82 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             if self.epoch_events > self.budget {
                 return Err(self.runaway());
             }
-            let s = self.books[i].sched();
-            if s.t_cross <= s.t_int {
-                self.cross(i, s.cross_dir);
-                continue;
+            // The next event's disk is loaded while this one is processed: most often it is
+            // the runner-up of the queue.
+            let ahead = if self.lookahead {
+                let r = self.queue.runner_up();
+                self.prefetch_records(r);
+                r
+            } else {
+                0
+            };
+            self.process(i)?;
+            if self.lookahead {
+                self.prefetch_surroundings(ahead);
             }
-            match s.kind {
-                Kind::Pair => {
-                    let j = s.partner as usize;
-                    if self.books[j].count != s.partner_count {
-                        self.accounts.stale_events += 1;
-                        self.predict(i);
-                    } else {
-                        self.collide_pair(i, j)?;
-                        self.predict(i);
-                        self.predict(j);
-                        if self.options.check {
-                            self.check_disk(i)?;
-                            self.check_disk(j)?;
-                        }
-                    }
-                }
-                Kind::Recheck => self.predict(i),
-                Kind::None => {
-                    unreachable!("a disk with no event is never at the head of the queue")
-                }
-                wall => {
-                    self.collide_boundary(i, wall)?;
+        }
+    }
+
+    /// Starts loading disk `i`'s own records.
+    #[inline(always)]
+    fn prefetch_records(&self, i: usize) {
+        prefetch(&self.books[i]);
+        prefetch(&self.disks[i]);
+        self.cells.prefetch_link(i);
+        self.queue.prefetch(i);
+    }
+
+    /// Starts loading what disk `i`'s next event will read beyond its own records: the heads of
+    /// the cells around it, and a partner's records. Reads `i`'s records, which
+    /// `prefetch_records` asked for one event earlier.
+    #[inline(always)]
+    fn prefetch_surroundings(&self, i: usize) {
+        self.cells.prefetch_around(i);
+        let b = &self.books[i];
+        if b.t_int < b.t_cross && b.partner != NONE {
+            self.prefetch_records(b.partner as usize);
+            prefetch(&self.recent[i]);
+            prefetch(&self.recent[b.partner as usize]);
+        }
+    }
+
+    /// Processes the event at the head of the queue, disk `i`'s, at the clock.
+    #[inline(always)]
+    fn process(&mut self, i: usize) -> Result<(), EngineError> {
+        let s = self.books[i].sched();
+        if s.t_cross <= s.t_int {
+            self.cross(i, s.cross_dir);
+            return Ok(());
+        }
+        match s.kind {
+            Kind::Pair => {
+                let j = s.partner as usize;
+                if self.books[j].count != s.partner_count {
+                    self.accounts.stale_events += 1;
                     self.predict(i);
+                } else {
+                    self.collide_pair(i, j)?;
+                    self.predict(i);
+                    self.predict(j);
                     if self.options.check {
                         self.check_disk(i)?;
+                        self.check_disk(j)?;
                     }
+                }
+            }
+            Kind::Recheck => self.predict(i),
+            Kind::None => {
+                unreachable!("a disk with no event is never at the head of the queue")
+            }
+            wall => {
+                self.collide_boundary(i, wall)?;
+                self.predict(i);
+                if self.options.check {
+                    self.check_disk(i)?;
                 }
             }
         }
+        Ok(())
     }
 
     fn cross(&mut self, i: usize, dir: u8) {
@@ -1110,7 +1164,8 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
 
     // ----- epochs -----------------------------------------------------------------------------
 
-    /// Renumbers the disks cell by cell (row-major cells; by state index within a cell).
+    /// Renumbers the disks cell by cell (cells along the Hilbert curve, `cell_rank`; by state
+    /// index within a cell).
     fn renumber(&mut self) {
         let n = self.disks.len();
         let ncells = self.cells.ncx * self.cells.ncz;
@@ -1123,7 +1178,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             .map(|&i| {
                 let d = &self.disks[i as usize];
                 let (cx, cz) = self.cells.locate(d.x, d.z);
-                let c = self.cells.index(cx, cz);
+                let c = self.cell_rank[self.cells.index(cx, cz)] as usize;
                 start[c + 1] += 1;
                 c as u32
             })

@@ -21,8 +21,8 @@ pub trait EventQueue: Send {
     /// Sets every time to INFINITY.
     fn clear(&mut self);
     /// The disk that would be at the head if the head's disk had nothing scheduled: most often
-    /// the disk of the event after the next. A hint for prefetching only (ties may go another
-    /// way than in `min`, and a stale entry may be named).
+    /// the disk of the event that follows the head's. A hint for prefetching only (ties may go
+    /// another way than in `min`, and the heap may name a stale entry).
     fn runner_up(&self) -> usize;
     /// Starts loading what `set(i, _)` will read (a hint; nothing by default).
     fn prefetch(&self, _i: usize) {}

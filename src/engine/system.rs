@@ -16,9 +16,8 @@
 //! Numbering. Inside the engine disks are renumbered at every rebuild so that the disks of one
 //! cell are adjacent in memory (cell by cell, the cells along a Hilbert curve, and by their index
 //! in the state within a cell): a prediction then reads a few cache lines instead of one per
-//! neighbour. The order depends only
-//! on the positions and the state's indices, so a resumed run renumbers exactly as the
-//! uninterrupted one did. Everything that leaves the engine (states, snapshots, energies, error
+//! neighbour. The order depends only on the positions and the state's indices, so a resumed run
+//! renumbers exactly as the uninterrupted one did. Everything that leaves the engine (states, snapshots, energies, error
 //! messages) uses the state's numbering.
 
 use std::f64::consts::TAU;
@@ -69,6 +68,9 @@ pub struct EngineOptions {
     /// From this many disks on, the event loop loads the next event's disk, its surroundings and
     /// its queue path while it processes the current event (`prefetch_records`). Only when and
     /// where memory is read changes, never a value.
+    // NOTE: measured (README, Speed): finding the runner-up costs a walk of the queue per event,
+    // which made N = 1e4 about 1.3x slower and 3e4 a few per cent; 1e5 gained 1.1-1.3x, 3e5
+    // 1.2-1.3x and 1e6 1.3-1.4x.
     pub prefetch_from: usize,
 }
 

@@ -17,8 +17,8 @@
 //! cell are adjacent in memory (cell by cell, the cells along a Hilbert curve, and by their index
 //! in the state within a cell): a prediction then reads a few cache lines instead of one per
 //! neighbour. The order depends only on the positions and the state's indices, so a resumed run
-//! renumbers exactly as the uninterrupted one did. Everything that leaves the engine (states, snapshots, energies, error
-//! messages) uses the state's numbering.
+//! renumbers exactly as the uninterrupted one did. Everything that leaves the engine (states,
+//! snapshots, energies, error messages) uses the state's numbering.
 
 use std::f64::consts::TAU;
 

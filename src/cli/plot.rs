@@ -36,6 +36,12 @@ pub struct PlotArgs {
     /// Only the per-sweep figures (Phi against a parameter, phase diagram, hysteresis).
     #[arg(long)]
     pub no_job_figures: bool,
+    /// Add the hydrodynamic theory (docs/THEORY.md): its threshold R_c(F_r) over phase
+    /// diagrams and over refined boundaries in R against F_r, and, for each job without rolls,
+    /// its base state n(z), T(z) beside the row-averaged fields (theory-density,
+    /// theory-temperature). A curve takes a few seconds per point (4 points per decade of F_r).
+    #[arg(long)]
+    pub theory: bool,
     #[command(flatten)]
     pub db: DbArgs,
 }
@@ -61,6 +67,7 @@ pub fn run(args: PlotArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         sweeps: args.sweep,
         formats,
         per_job: !args.no_job_figures,
+        theory: args.theory,
     };
     let written = write_figures(&db, &options)?;
     for w in &written {

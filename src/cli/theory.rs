@@ -8,7 +8,10 @@ use clap::{Args, Subcommand, ValueEnum};
 use serde::Serialize;
 
 use crate::config::SceneFile;
-use crate::theory::{threshold, BaseModel, Layer, Lid, Method, Options, Threshold};
+use crate::observe::RowAverage;
+use crate::theory::{
+    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold, DEFAULT_CUT,
+};
 
 /// Granular hydrodynamics beside the simulations (dilute Navier-Stokes, Khain & Meerson's
 /// model; equations and sources in docs/THEORY.md).
@@ -43,6 +46,10 @@ pub struct ModelArgs {
     /// Grid intervals (Chebyshev: 40 converges R_c to 1e-4; finite differences need ~200).
     #[arg(long, value_name = "N")]
     pub resolution: Option<usize>,
+    /// Cut the top of the layer where the base-state density falls below this fraction of its
+    /// maximum (the near-vacuum above a cold, thin top spoils the eigenproblem; docs/THEORY.md).
+    #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_CUT)]
+    pub cut: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -72,6 +79,16 @@ pub struct BaseArgs {
     /// Number of equally spaced heights from 0 to L_z.
     #[arg(long, default_value_t = 101)]
     pub rows: usize,
+    /// Compare with a simulation of this scene: a report written by `sweep simulate
+    /// --report-out`. Prints, per row of the report's grid, the MD density and temperature
+    /// averaged over the row's columns, the theory at the row's centre and their relative
+    /// deviations (MD - theory) / theory, instead of the profile.
+    #[arg(long, value_name = "REPORT.json")]
+    pub compare: Option<PathBuf>,
+    /// With `--compare`: the base temperature T_0 from the report, the MD temperature of its
+    /// lowest grid row.
+    #[arg(long, requires = "compare", conflicts_with = "floor_temperature")]
+    pub measured_floor: bool,
     #[command(flatten)]
     pub model: ModelArgs,
 }
@@ -84,10 +101,14 @@ pub struct ThresholdArgs {
     /// (through N).
     #[arg(long, value_name = "KEY=V1,V2,...")]
     pub across: Option<String>,
-    /// Print a JSON array of objects (froude, knudsen, r_c, mode, rolls, frequency, method, n)
-    /// instead of a table.
+    /// Print a JSON array of objects (froude, knudsen, r_c, mode, rolls, frequency, method, n,
+    /// r_c_check, n_check, converged) instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Skip the resolution check (R_c of the critical mode again at 3/2 the intervals;
+    /// `converged` says whether the two agree to 0.1 %). The check costs about twice the search.
+    #[arg(long)]
+    pub no_check: bool,
     /// Largest R searched.
     #[arg(long, default_value_t = 1e4)]
     pub r_max: f64,
@@ -114,21 +135,35 @@ impl ModelArgs {
             MethodArg::Chebyshev => Method::Chebyshev,
             MethodArg::FiniteDifference => Method::FiniteDifference,
         };
-        let n = self.resolution.unwrap_or(match method {
-            Method::Chebyshev => 40,
-            Method::FiniteDifference => 200,
-        });
+        let n = self.resolution.unwrap_or(method.default_intervals());
         if !(8..=400).contains(&n) {
             bail!("`--resolution` = {n}: allowed 8 to 400");
         }
         if !(r_max > 0.0 && r_max.is_finite()) {
             bail!("`--r-max` = {r_max}: must be finite and > 0");
         }
+        if !(self.cut > 0.0 && self.cut < 0.1) {
+            bail!(
+                "`--cut` = {}: allowed between 0 and 0.1 (exclusive)",
+                self.cut
+            );
+        }
         Ok(Options {
             method,
             n,
+            cut: self.cut,
             r_max,
             ..Options::default()
+        })
+    }
+
+    /// The discretisation of the base state.
+    fn resolution(&self) -> anyhow::Result<Resolution> {
+        let o = self.options(1e4)?;
+        Ok(Resolution {
+            method: o.method,
+            n: o.n,
+            cut: o.cut,
         })
     }
 }
@@ -140,13 +175,39 @@ pub fn run(args: TheoryArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn layer_of(scene: &SceneFile, path: &Path, model: &ModelArgs) -> anyhow::Result<Layer> {
+fn layer_of(scene: &SceneFile, path: &Path, base: BaseModel, lid: Lid) -> anyhow::Result<Layer> {
     let run = scene
         .clone()
         .into_run()
         .with_context(|| format!("in `{}`", path.display()))?;
-    Layer::of(&run.scene, model.base()?, model.lid())
-        .with_context(|| format!("in `{}`", path.display()))
+    Layer::of(&run.scene, base, lid).with_context(|| format!("in `{}`", path.display()))
+}
+
+/// The horizontally averaged fields of species 1 in a `sweep simulate --report-out` report.
+fn report_rows(path: &Path) -> anyhow::Result<Vec<RowAverage>> {
+    #[derive(serde::Deserialize)]
+    struct Report {
+        fields: Option<crate::observe::Fields>,
+    }
+    let file = std::fs::File::open(path)
+        .with_context(|| format!("cannot open the report `{}`", path.display()))?;
+    if !file.metadata()?.is_file() {
+        bail!("the report `{}` is not a regular file", path.display());
+    }
+    let report: Report =
+        serde_json::from_reader(std::io::BufReader::new(file)).with_context(|| {
+            format!(
+                "`{}` is not a report of `sweep simulate --report-out`",
+                path.display()
+            )
+        })?;
+    let fields = report.fields.with_context(|| {
+        format!(
+            "the report `{}` has no `fields` (its run had no `[observe]` grid, or too short a window)",
+            path.display()
+        )
+    })?;
+    Ok(fields.row_averages(0))
 }
 
 #[derive(Serialize)]
@@ -163,14 +224,36 @@ struct BaseJson<'a> {
 
 fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
     let scene = super::simulate::load_scene(&args.scene)?;
-    let layer = layer_of(&scene, &args.scene, &args.model)?;
+    let md = args.compare.as_deref().map(report_rows).transpose()?;
+    let model = match (&md, args.measured_floor) {
+        (Some(rows), true) => {
+            let t = compare::floor_temperature(rows).with_context(|| {
+                format!(
+                    "`--measured-floor`: the report `{}` has no temperature in any grid row",
+                    args.compare.as_deref().unwrap_or(Path::new("")).display()
+                )
+            })?;
+            BaseModel::Measured(t)
+        }
+        _ => args.model.base()?,
+    };
+    let layer = layer_of(&scene, &args.scene, model, args.model.lid())?;
     let opts = args.model.options(1e4)?;
+    let res = args.model.resolution()?;
     if !(2..=100_000).contains(&args.rows) {
         bail!("`--rows` = {}: allowed 2 to 100000", args.rows);
     }
     let state = layer
-        .base_state(opts.method, opts.n)
+        .base_state(res)
         .with_context(|| format!("in `{}`", args.scene.display()))?;
+    if let Some(md) = md {
+        return print_comparison(
+            &layer,
+            &compare::against(&layer, &state, &md),
+            args.format,
+            opts,
+        );
+    }
     let rows = layer.profile(&state, args.rows);
     let mut out = String::new();
     match args.format {
@@ -197,6 +280,64 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
             out = serde_json::to_string_pretty(&j)? + "\n";
         }
     }
+    print_data_ok(&out)
+}
+
+/// `sweep theory base --compare`: one line (csv) or object (json) per grid row.
+fn print_comparison(
+    layer: &Layer,
+    rows: &[compare::RowComparison],
+    format: Format,
+    opts: Options,
+) -> anyhow::Result<ExitCode> {
+    let out = match format {
+        Format::Csv => {
+            let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+            let mut out = String::from(
+                "z,density_md,density_md_err,density_theory,density_dev,\
+                 temperature_md,temperature_md_err,temperature_theory,temperature_dev\n",
+            );
+            for r in rows {
+                out.push_str(&format!(
+                    "{},{},{},{},{},{},{},{},{}\n",
+                    r.z,
+                    r.density_md,
+                    opt(r.density_md_err),
+                    r.density_theory,
+                    r.density_dev,
+                    opt(r.temperature_md),
+                    opt(r.temperature_md_err),
+                    r.temperature_theory,
+                    opt(r.temperature_dev)
+                ));
+            }
+            out
+        }
+        Format::Json => {
+            #[derive(Serialize)]
+            struct ComparisonJson<'a> {
+                froude: f64,
+                knudsen: f64,
+                dissipation: f64,
+                t0: f64,
+                lid: Lid,
+                method: &'static str,
+                n: usize,
+                rows: &'a [compare::RowComparison],
+            }
+            let j = ComparisonJson {
+                froude: layer.froude,
+                knudsen: layer.knudsen,
+                dissipation: layer.dissipation,
+                t0: layer.t0,
+                lid: layer.lid,
+                method: opts.method.name(),
+                n: opts.n,
+                rows,
+            };
+            serde_json::to_string_pretty(&j)? + "\n"
+        }
+    };
     print_data_ok(&out)
 }
 
@@ -275,10 +416,13 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
     if let Some(spec) = &args.across {
         scenes = across(scenes, spec)?;
     }
-    let opts = args.model.options(args.r_max)?;
+    let opts = Options {
+        check: !args.no_check,
+        ..args.model.options(args.r_max)?
+    };
     let mut results: Vec<Threshold> = Vec::new();
     for scene in &scenes {
-        let layer = layer_of(scene, &args.file, &args.model)?;
+        let layer = layer_of(scene, &args.file, args.model.base()?, args.model.lid())?;
         let t = threshold::threshold(&layer, opts)
             .with_context(|| format!("in `{}`", args.file.display()))?;
         results.push(t);
@@ -294,6 +438,9 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
             frequency: Option<f64>,
             method: &'a str,
             n: usize,
+            r_c_check: Option<f64>,
+            n_check: Option<usize>,
+            converged: Option<bool>,
         }
         let rows: Vec<Row> = results
             .iter()
@@ -306,21 +453,31 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
                 frequency: t.frequency,
                 method: t.method,
                 n: t.n,
+                r_c_check: t.r_c_check,
+                n_check: t.n_check,
+                converged: t.converged,
             })
             .collect();
         serde_json::to_string_pretty(&rows)? + "\n"
     } else {
-        let mut s = String::from("froude\tknudsen\tr_c\tmode\trolls\tmethod\n");
+        let mut s = String::from("froude\tknudsen\tr_c\tmode\trolls\tmethod\tconverged\n");
         for t in &results {
             let opt = |v: Option<String>| v.unwrap_or_else(|| "none".into());
             s.push_str(&format!(
-                "{:.4}\t{:.4}\t{}\t{}\t{}\t{}\n",
+                "{:.4}\t{:.4}\t{}\t{}\t{}\t{}\t{}\n",
                 t.froude,
                 t.knudsen,
                 opt(t.r_c.map(|r| format!("{r:.4}"))),
                 opt(t.mode.map(|m| m.to_string())),
                 opt(t.rolls.map(|m| m.to_string())),
-                t.method
+                t.method,
+                match (t.converged, t.r_c_check) {
+                    (Some(true), _) => "yes".to_string(),
+                    (Some(false), Some(r)) =>
+                        format!("no ({r:.4} at N = {})", t.n_check.unwrap_or(0)),
+                    (Some(false), None) => "no (no onset at the finer grid)".to_string(),
+                    (None, _) => "-".to_string(),
+                }
             ));
         }
         s

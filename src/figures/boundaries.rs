@@ -4,11 +4,14 @@
 //! value (`boundaries`).
 //!
 //! The x axis is logarithmic when the plotted values are positive and span a factor of 10 or
-//! more.
+//! more. With `theory`, a refinement in R against F_r also shows the hydrodynamic R_c(F_r) of
+//! its probes' layer (`theory.rs`).
 
 use std::collections::BTreeMap;
 
-use super::{file_safe, num, plot_err, Drawn, FigureError, Kind};
+use rusqlite::OptionalExtension;
+
+use super::{file_safe, num, plot_err, theory, Drawn, FigureError, JobRow, Kind};
 use crate::db::Db;
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
@@ -32,6 +35,20 @@ fn wide(values: impl Iterator<Item = f64>) -> bool {
     min > 0.0 && max >= 10.0 * min
 }
 
+/// A job that probed boundary `boundary` (its scene stands for the refinement's layer).
+fn probe_job(db: &Db, boundary: i64) -> Result<Option<JobRow>, FigureError> {
+    let id: Option<i64> = db
+        .conn()
+        .query_row(
+            "SELECT job_id FROM boundary_probes WHERE boundary_id = ?1 ORDER BY job_id LIMIT 1",
+            [boundary],
+            |r| r.get(0),
+        )
+        .optional()?;
+    let Some(id) = id else { return Ok(None) };
+    Ok(super::load_jobs(db, None)?.into_iter().find(|j| j.id == id))
+}
+
 fn fixed_label(f: &BTreeMap<String, f64>) -> String {
     f.iter()
         .map(|(k, v)| format!("{k} = {}", num(*v)))
@@ -39,12 +56,16 @@ fn fixed_label(f: &BTreeMap<String, f64>) -> String {
         .join(", ")
 }
 
-/// Every refinement figure the database holds.
-pub fn boundary_figures(db: &Db) -> Result<Vec<Drawn>, FigureError> {
+/// Every refinement figure the database holds, for the latest refinement of each name (an
+/// edited refine file's earlier boundaries stay in the database and in `sweep export --what
+/// boundaries`, but are not drawn over the current ones).
+pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, FigureError> {
     let c = db.conn();
     let mut st = c.prepare(
-        "SELECT boundary_id, refine, parameter, transition, edge, fixed, lo, hi, status
-         FROM boundary_intervals",
+        "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
+                i.status
+         FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
+         WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)",
     )?;
     let boundaries: Vec<Boundary> = st
         .query_map([], |r| {
@@ -185,6 +206,21 @@ pub fn boundary_figures(db: &Db) -> Result<Vec<Drawn>, FigureError> {
                 .with_color(category_color(k))
             })
             .collect();
+        let mut series = series;
+        if with_theory && bs[0].parameter == "R" && axis == "F_r" {
+            let xs = bs.iter().filter_map(|b| b.fixed.values().next().copied());
+            let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+                (a.0.min(v), a.1.max(v))
+            });
+            if let Some(job) = probe_job(db, bs[0].id)? {
+                series.extend(theory::threshold_overlay(
+                    &[&job],
+                    lo,
+                    hi,
+                    "theory R_c, thermal base",
+                ));
+            }
+        }
         let mut plot = LinePlot::new(series)
             .map_err(&e)?
             .with_title(format!(

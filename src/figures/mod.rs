@@ -22,10 +22,14 @@
 //!   |Phi|(r) at the same N, box and driving (`phi-vs-reff`);
 //! - per refinement (`sweep refine`, `boundaries.rs`): Phi against the parameter of each
 //!   boundary's probes with its bracket marked (`bracket`), and with `across` the boundaries as
-//!   intervals in the (across, parameter) plane (`boundaries`).
+//!   intervals in the (across, parameter) plane (`boundaries`);
+//! - with `Options::theory` (`theory.rs`): the hydrodynamic threshold R_c(F_r) over phase
+//!   diagrams and over boundaries in R against F_r, and per job without rolls the base state
+//!   beside the row-averaged fields (`theory-density`, `theory-temperature`).
 
 mod boundaries;
 mod rows;
+mod theory;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -85,6 +89,10 @@ pub enum Kind {
     Bracket,
     /// `sweep refine`: the boundaries as intervals in the (across, parameter) plane.
     Boundaries,
+    /// The base state's density beside the row-averaged MD density (`--theory`).
+    TheoryDensity,
+    /// The base state's temperature beside the row-averaged MD temperature (`--theory`).
+    TheoryTemperature,
 }
 
 impl Kind {
@@ -104,6 +112,8 @@ impl Kind {
             Kind::PhiReff => "phi-vs-reff",
             Kind::Bracket => "bracket",
             Kind::Boundaries => "boundaries",
+            Kind::TheoryDensity => "theory-density",
+            Kind::TheoryTemperature => "theory-temperature",
         }
     }
 }
@@ -133,6 +143,8 @@ pub struct Options {
     pub formats: Formats,
     /// Draw the per-job figures (maps, snapshot, Phi(t)) too.
     pub per_job: bool,
+    /// Add the hydrodynamic theory: R_c(F_r) curves, and base states for jobs without rolls.
+    pub theory: bool,
 }
 
 /// A written file.
@@ -163,13 +175,13 @@ pub fn write_figures(db: &Db, options: &Options) -> Result<Vec<Written>, FigureE
         let dir = file_safe(sweep);
         if options.per_job {
             for job in jobs.iter().filter(|j| seen_jobs.insert(j.id)) {
-                drawn.extend(job_figures(db, job, &dir)?);
+                drawn.extend(job_figures(db, job, &dir, options.theory)?);
             }
         }
-        drawn.extend(sweep_figures(&jobs, sweep, &dir)?);
+        drawn.extend(sweep_figures(&jobs, sweep, &dir, options.theory)?);
     }
     if options.sweeps.is_empty() {
-        drawn.extend(boundaries::boundary_figures(db)?);
+        drawn.extend(boundaries::boundary_figures(db, options.theory)?);
         let jobs = load_jobs(db, None)?;
         drawn.extend(reff_figure(&jobs)?);
         // Chains of one parameter planned by different sweep files (a loop's two legs run
@@ -256,8 +268,14 @@ pub fn num(v: f64) -> String {
     }
 }
 
-/// The per-job figures: maps from the fields, the snapshot from the final state, Phi(t).
-pub fn job_figures(db: &Db, job: &JobRow, dir: &str) -> Result<Vec<Drawn>, FigureError> {
+/// The per-job figures: maps from the fields, the snapshot from the final state, Phi(t); with
+/// `theory`, the base state beside the fields of a job without rolls.
+pub fn job_figures(
+    db: &Db,
+    job: &JobRow,
+    dir: &str,
+    theory: bool,
+) -> Result<Vec<Drawn>, FigureError> {
     let mut out = Vec::new();
     let (fields_json, phi_series_json) = rows::measurement(db, job.id)?;
     let stem = |kind: Kind| format!("{dir}/{}-job{}", kind.name(), job.id);
@@ -272,6 +290,11 @@ pub fn job_figures(db: &Db, job: &JobRow, dir: &str) -> Result<Vec<Drawn>, Figur
         })?;
         let head = format!("{point}\n{result}");
         out.extend(field_figures(&fields, job, &head, &params, &stem)?);
+        if theory {
+            out.extend(theory::base_state_figures(
+                job, &fields, &head, &params, &stem,
+            )?);
+        }
     }
     if let Some(text) = phi_series_json {
         let series: Vec<SubWindow> =
@@ -525,8 +548,14 @@ fn seed_mean(group: &[&JobRow], abs: bool) -> Option<(f64, f64)> {
     Some((mean, err))
 }
 
-/// The per-sweep figures: Phi against the swept number, the phase diagram, the hysteresis loop.
-pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Drawn>, FigureError> {
+/// The per-sweep figures: Phi against the swept number, the phase diagram (with `theory`, the
+/// threshold R_c(F_r) over it), the hysteresis loop.
+pub fn sweep_figures(
+    jobs: &[JobRow],
+    sweep: &str,
+    dir: &str,
+    theory: bool,
+) -> Result<Vec<Drawn>, FigureError> {
     let mut out = Vec::new();
     let free: Vec<&JobRow> = jobs
         .iter()
@@ -653,7 +682,19 @@ pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Draw
         if log_y {
             fig = fig.with_log_y().map_err(plot_err(&s))?;
         }
-        fig = fig.with_legend(emptiest_corner(&points, log_x, log_y));
+        // The legend avoids the curves' points as it does the runs'.
+        let mut occupied = points.clone();
+        if theory {
+            for series in phase_theory(&free) {
+                occupied.extend(series.points.iter().map(|p| PhasePoint {
+                    x: p.x,
+                    y: p.y,
+                    category: 0,
+                }));
+                fig = fig.with_curve(series).map_err(plot_err(&s))?;
+            }
+        }
+        fig = fig.with_legend(emptiest_corner(&occupied, log_x, log_y));
         out.push(Drawn {
             kind: Kind::PhaseDiagram,
             stem: s,
@@ -667,6 +708,30 @@ pub fn sweep_figures(jobs: &[JobRow], sweep: &str, dir: &str) -> Result<Vec<Draw
         &format!("{dir}/{}", Kind::Hysteresis.name()),
     )?);
     Ok(out)
+}
+
+/// The threshold curves over a phase diagram's jobs: one per K, over their span of F_r.
+fn phase_theory(free: &[&JobRow]) -> Vec<Series> {
+    let mut by_k: BTreeMap<i64, Vec<&JobRow>> = BTreeMap::new();
+    for j in free.iter().filter(|j| j.f_r.is_finite() && j.f_r > 0.0) {
+        by_k.entry(key(j.k)).or_default().push(j);
+    }
+    let several = by_k.len() > 1;
+    by_k.values()
+        .flat_map(|group| {
+            let lo = group.iter().map(|j| j.f_r).fold(f64::INFINITY, f64::min);
+            let hi = group
+                .iter()
+                .map(|j| j.f_r)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let label = if several {
+                format!("theory R_c (K = {})", num(group[0].k))
+            } else {
+                "theory R_c, thermal base".to_string()
+            };
+            theory::threshold_overlay(group, lo, hi, &label)
+        })
+        .collect()
 }
 
 /// The legend corner with the fewest points within 35 % of the axis spans of it (the legend

@@ -41,6 +41,8 @@ pub struct JobRow {
     pub phi_err: Option<f64>,
     pub rolls: Option<i64>,
     pub wall_s: Option<f64>,
+    /// The job's complete scene file, as JSON (the theory overlays rebuild its scene).
+    pub config_json: String,
 }
 
 impl JobRow {
@@ -146,7 +148,7 @@ pub fn load_jobs(db: &Db, sweep: Option<&str>) -> Result<Vec<JobRow>, FigureErro
                       j.lx, j.lz, j.lateral, j.gravity, j.amplitude, j.omega, j.sigma1,
                       j.sigma2, j.r11, j.r22, j.t_end, j.window_t1, j.window_t2,
                       j.R, j.F_r, j.K, j.chi, j.restitution_eff, j.R_eff,
-                      r.phi, r.phi_err, r.rolls, r.wall_s
+                      r.phi, r.phi_err, r.rolls, r.wall_s, j.config_json
                FROM jobs j LEFT JOIN results r ON r.job_id = j.id
                            LEFT JOIN chains c ON c.id = j.chain_id
                WHERE ?1 IS NULL OR j.id IN (SELECT sj.job_id FROM sweep_jobs sj
@@ -188,6 +190,7 @@ pub fn load_jobs(db: &Db, sweep: Option<&str>) -> Result<Vec<JobRow>, FigureErro
                 phi_err: r.get(28)?,
                 rolls: r.get(29)?,
                 wall_s: r.get(30)?,
+                config_json: r.get(31)?,
             })
         })?
         .collect::<Result<Vec<_>, _>>()?;

@@ -5,7 +5,8 @@
 //! - `spec`: the `[observe]` table; `validate_spec` checks it.
 //! - `measurement`: [`Measurement`], the [`crate::engine::Observer`] that samples a run.
 //! - `grid`, `moments`: the coarse-graining grid and the binned per-cell sums.
-//! - `fields`, `temperature`: averaged fields and box temperatures.
+//! - `fields`, `temperature`: averaged fields and box temperatures; `profile`: their
+//!   horizontal averages n(z), T(z).
 //! - `circulation`, `rolls`: Phi (eq. (1)) and the roll count.
 //! - `blocking`: standard errors by block averaging; `series`: time series.
 //! - `report`: [`MeasurementReport`] and its parts.
@@ -16,6 +17,7 @@ mod fields;
 mod grid;
 mod measurement;
 mod moments;
+mod profile;
 mod report;
 mod rolls;
 mod series;
@@ -27,6 +29,7 @@ pub use circulation::{circulation, CirclePaths, CirculationWeights};
 pub use fields::{Fields, SpeciesFields};
 pub use grid::Grid;
 pub use measurement::{BoxGeometry, Measurement};
+pub use profile::RowAverage;
 pub use report::{ConvergenceRow, Estimate, MeasurementReport, SubWindow};
 pub use rolls::{count_rolls, height_integrated_stream_function, RollProfile, ROLL_THRESHOLD};
 pub use series::{Series, SeriesSummary};

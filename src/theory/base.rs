@@ -9,7 +9,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::grid::{Grid, Method};
+use super::grid::{Grid, Method, Resolution};
 use super::TheoryError;
 
 /// The base state on its grid (scaled units).
@@ -82,11 +82,8 @@ const TOLERANCE: f64 = 1e-10;
 const MAX_ITERATIONS: usize = 60;
 const MAX_HALVINGS: usize = 14;
 
-/// Density contrast nu(h) / max nu below which the layer is cut (see `solve_trimmed`).
-pub const THIN: f64 = 1e-6;
-
 /// The base state on [0, height], cut lower where the gas has thinned out: where nu drops below
-/// `THIN` times its maximum, the top moves down to that height (no flux through it) and the
+/// `res.cut` times its maximum, the top moves down to that height (no flux through it) and the
 /// state is solved again, up to three times.
 // NOTE: a cold top layer of a dissipative gas thins out far faster than the barometric e^-F z;
 // left in the grid, its near-vacuum (K / nu ~ 1e10) gives spurious long-wave growth rates that
@@ -95,14 +92,14 @@ pub fn solve_trimmed(
     froude: f64,
     dissipation: f64,
     height: f64,
-    method: Method,
-    n: usize,
+    res: Resolution,
 ) -> Result<BaseState, TheoryError> {
+    let (method, n, thin) = (res.method, res.n, res.cut);
     let mut b = solve(froude, dissipation, height, method, n)?;
     for _ in 0..3 {
         let max = b.density.iter().copied().fold(0.0, f64::max);
         let Some(i) = (0..b.grid.len()).position(|i| {
-            b.density[i] < THIN * max && b.density[i..].iter().all(|&v| v < THIN * max)
+            b.density[i] < thin * max && b.density[i..].iter().all(|&v| v < thin * max)
         }) else {
             break;
         };
@@ -400,8 +397,9 @@ mod tests {
     /// lid is many barometric heights up.
     #[test]
     fn froude_drops_out_of_the_base_state_at_large_froude() {
-        let a = solve_trimmed(20.0, 3.0, 0.8, Method::Chebyshev, 48).unwrap();
-        let b = solve_trimmed(40.0, 3.0, 0.4, Method::Chebyshev, 48).unwrap();
+        let res = Resolution::new(Method::Chebyshev, 48);
+        let a = solve_trimmed(20.0, 3.0, 0.8, res).unwrap();
+        let b = solve_trimmed(40.0, 3.0, 0.4, res).unwrap();
         for zp in [0.0, 0.5, 1.0, 2.0, 4.0] {
             let (na, ta) = a.at(zp / 20.0);
             let (nb, tb) = b.at(zp / 40.0);

@@ -22,6 +22,45 @@ impl Method {
             Method::FiniteDifference => "finite-difference",
         }
     }
+
+    /// Grid intervals used unless told otherwise: where R_c at the paper's fig. 2 scene has
+    /// converged to 0.1 % (docs/THEORY.md).
+    pub fn default_intervals(self) -> usize {
+        match self {
+            Method::Chebyshev => 40,
+            Method::FiniteDifference => 200,
+        }
+    }
+}
+
+/// How the layer is discretised: the method, its grid intervals and where a thinned-out top
+/// is cut (`base::solve_trimmed`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resolution {
+    pub method: Method,
+    /// Grid intervals.
+    pub n: usize,
+    /// Density contrast nu / max nu below which the top of the layer is cut.
+    pub cut: f64,
+}
+
+/// The default cut: the gas above holds about a millionth of the floor's density.
+pub const DEFAULT_CUT: f64 = 1e-6;
+
+impl Resolution {
+    /// `n` intervals of `method`, the default cut.
+    pub fn new(method: Method, n: usize) -> Resolution {
+        Resolution {
+            method,
+            n,
+            cut: DEFAULT_CUT,
+        }
+    }
+
+    /// The method's default intervals and the default cut.
+    pub fn default_for(method: Method) -> Resolution {
+        Resolution::new(method, method.default_intervals())
+    }
 }
 
 /// Nodes z_0 = 0 < ... < z_n = h, first and second derivative matrices, quadrature weights.

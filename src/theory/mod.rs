@@ -13,12 +13,13 @@
 //! K multiplies heat conduction and collisional loss, K / 4 viscosity (docs/THEORY.md).
 
 pub mod base;
+pub mod compare;
 pub mod grid;
 pub mod stability;
 pub mod threshold;
 
 pub use base::BaseState;
-pub use grid::{Grid, Method};
+pub use grid::{Grid, Method, Resolution, DEFAULT_CUT};
 pub use threshold::{Options, Threshold};
 
 use serde::{Deserialize, Serialize};
@@ -107,10 +108,11 @@ pub struct Layer {
 const CUT: f64 = 16.0;
 
 impl Layer {
-    /// The layer of a validated scene. Its F_r, K, R come from `params::Dimensionless` (one
+    /// The layer of a validated scene (one species with disks). Its F_r, K, R come from `params::Dimensionless` (one
     /// place for the paper's numbers); T_0 from `base`.
     pub fn of(scene: &Scene, base: BaseModel, lid: Lid) -> Result<Layer, TheoryError> {
-        if scene.species.len() != 1 {
+        // A second species without disks (a mixture sweep's chi = 0) is no second species.
+        if scene.counts.iter().skip(1).any(|&c| c > 0) {
             return Err(TheoryError::TwoSpecies(scene.species.len()));
         }
         if scene.vertical == Vertical::Periodic {
@@ -229,8 +231,8 @@ impl Layer {
     }
 
     /// The base state at this layer's R.
-    pub fn base_state(&self, method: Method, n: usize) -> Result<BaseState, TheoryError> {
-        base::solve_trimmed(self.froude, self.dissipation, self.height(), method, n)
+    pub fn base_state(&self, res: Resolution) -> Result<BaseState, TheoryError> {
+        base::solve_trimmed(self.froude, self.dissipation, self.height(), res)
     }
 }
 

@@ -17,7 +17,7 @@
 use nalgebra::{Complex, DMatrix};
 
 use super::base::{self, BaseState};
-use super::grid::Method;
+use super::grid::Resolution;
 use super::TheoryError;
 
 /// The growth rates of mode k (scaled by sqrt(T_0 / m) / L_z), sorted by decreasing real part.
@@ -133,14 +133,6 @@ fn operator(base: &BaseState, kn: f64, k: f64) -> (DMatrix<f64>, Vec<f64>) {
     (a, b)
 }
 
-/// Settings of the threshold search.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Resolution {
-    pub method: Method,
-    /// Grid intervals.
-    pub n: usize,
-}
-
 /// The leading growth rate of mode k at dissipation R.
 pub fn leading(
     froude: f64,
@@ -150,7 +142,7 @@ pub fn leading(
     k: f64,
     res: Resolution,
 ) -> Result<Complex<f64>, TheoryError> {
-    let b = base::solve_trimmed(froude, dissipation, height, res.method, res.n)?;
+    let b = base::solve_trimmed(froude, dissipation, height, res)?;
     Ok(growth_rates(&b, knudsen, k)?[0])
 }
 
@@ -233,6 +225,7 @@ pub fn neutral_dissipation(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::theory::Method;
 
     /// An elastic layer is stable: every mode decays (or is neutral) at R = 0.
     #[test]

@@ -3,8 +3,8 @@
 
 use serde::Serialize;
 
-use super::grid::Method;
-use super::stability::{self, Resolution};
+use super::grid::{Method, Resolution, DEFAULT_CUT};
+use super::stability;
 use super::{Layer, TheoryError};
 
 /// How the threshold is searched.
@@ -13,19 +13,30 @@ pub struct Options {
     pub method: Method,
     /// Grid intervals.
     pub n: usize,
+    /// Density contrast at which a thinned-out top of the layer is cut ([`Resolution::cut`]).
+    pub cut: f64,
     /// The largest R searched; a mode still stable there has no onset.
     pub r_max: f64,
     /// The largest lateral mode number tried.
     pub max_mode: usize,
+    /// Recompute the critical mode's neutral R at 3/2 the grid intervals, to say whether R_c
+    /// has converged in resolution ([`Threshold::converged`]).
+    pub check: bool,
 }
+
+/// Relative change of R_c between the two resolutions below which it counts as converged: the
+/// 0.1 % the threshold is quoted to.
+pub const CONVERGED: f64 = 1e-3;
 
 impl Default for Options {
     fn default() -> Self {
         Options {
             method: Method::Chebyshev,
-            n: 40,
+            n: Method::Chebyshev.default_intervals(),
+            cut: DEFAULT_CUT,
             r_max: 1e4,
             max_mode: 40,
+            check: false,
         }
     }
 }
@@ -55,6 +66,13 @@ pub struct Threshold {
     pub method: &'static str,
     /// Grid intervals.
     pub n: usize,
+    /// The critical mode's neutral R at [`Threshold::n_check`] intervals (with `check`).
+    pub r_c_check: Option<f64>,
+    /// The finer resolution of the check: 3/2 of `n`.
+    pub n_check: Option<usize>,
+    /// R_c changed by less than [`CONVERGED`] (relative) between `n` and `n_check` (None:
+    /// not checked, or no onset).
+    pub converged: Option<bool>,
     /// The modes tried, in order.
     pub modes: Vec<Neutral>,
 }
@@ -66,6 +84,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     let res = Resolution {
         method: opts.method,
         n: opts.n,
+        cut: opts.cut,
     };
     let h = layer.height();
     let mut modes = Vec::new();
@@ -103,6 +122,19 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
         }
         None => (None, None, None),
     };
+    let (mut r_c_check, mut n_check, mut converged) = (None, None, None);
+    if let (true, Some(m), Some(r)) = (opts.check, mode, r_c) {
+        let fine = Resolution {
+            n: opts.n + opts.n / 2,
+            ..res
+        };
+        let k = layer.wavenumber(m);
+        let r2 =
+            stability::neutral_dissipation(layer.froude, layer.knudsen, h, k, fine, r, opts.r_max)?;
+        n_check = Some(fine.n);
+        r_c_check = r2;
+        converged = Some(r2.is_some_and(|r2| (r2 - r).abs() <= CONVERGED * r));
+    }
     Ok(Threshold {
         froude: layer.froude,
         knudsen: layer.knudsen,
@@ -112,6 +144,9 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
         frequency,
         method: opts.method.name(),
         n: opts.n,
+        r_c_check,
+        n_check,
+        converged,
         modes,
     })
 }
@@ -161,6 +196,41 @@ mod tests {
         }
     }
 
+    /// The resolution check: R_c holds at 3/2 the intervals at the paper's fig. 2 scene and at
+    /// F = 48 with the default cut; cut at 1e-8 instead, the thin cold top that remains needs
+    /// more than 40 intervals, and the check says so.
+    #[test]
+    fn resolution_check_tells_converged_from_not() {
+        let opts = Options {
+            check: true,
+            ..Options::default()
+        };
+        for f in [0.36, 48.0] {
+            let t = threshold(&layer(f, 0.071), opts).unwrap();
+            assert_eq!((t.n_check, t.converged), (Some(60), Some(true)), "F = {f}");
+            let (a, b) = (t.r_c.unwrap(), t.r_c_check.unwrap());
+            assert!((a - b).abs() <= CONVERGED * a, "F = {f}: {a} vs {b}");
+        }
+        let deep = Options { cut: 1e-8, ..opts };
+        let t = threshold(&layer(48.0, 0.071), deep).unwrap();
+        assert_eq!(t.converged, Some(false), "{:?} vs {:?}", t.r_c, t.r_c_check);
+    }
+
+    /// At large F the layer is cut where it has thinned out; where exactly changes R_c by less
+    /// than 1 % (cuts at 1e-4 and 1e-6 of the maximum density, F = 48: 5.24 and 5.26).
+    #[test]
+    fn threshold_at_large_froude_barely_depends_on_the_cut() {
+        let at = |cut| {
+            let opts = Options {
+                cut,
+                ..Options::default()
+            };
+            threshold(&layer(48.0, 0.071), opts).unwrap().r_c.unwrap()
+        };
+        let (a, b) = (at(1e-4), at(DEFAULT_CUT));
+        assert!((a - b).abs() < 0.01 * b, "R_c {a} (cut 1e-4) vs {b} (1e-6)");
+    }
+
     /// A second discretisation (fourth-order finite differences, 200 intervals) gives the
     /// neutral R of the critical mode to 1 %.
     #[test]
@@ -168,7 +238,7 @@ mod tests {
         let l = layer(0.36, 0.071);
         let k = l.wavenumber(1);
         let neutral = |method, n| {
-            let res = stability::Resolution { method, n };
+            let res = Resolution::new(method, n);
             stability::neutral_dissipation(0.36, 0.071, 1.0, k, res, 2.0, 1e3)
                 .unwrap()
                 .unwrap()
@@ -187,10 +257,7 @@ mod tests {
         let l = layer(0.36, 0.071);
         let t = threshold(&l, Options::default()).unwrap();
         let (rc, k) = (t.r_c.unwrap(), l.wavenumber(t.mode.unwrap()));
-        let res = stability::Resolution {
-            method: Method::Chebyshev,
-            n: 40,
-        };
+        let res = Resolution::default_for(Method::Chebyshev);
         let below = stability::leading(0.36, 0.071, 0.95 * rc, 1.0, k, res).unwrap();
         let above = stability::leading(0.36, 0.071, 1.05 * rc, 1.0, k, res).unwrap();
         assert!(

@@ -232,3 +232,55 @@ fn plot_names_an_unknown_sweep() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("`no-such-sweep`"));
 }
+
+/// `plot --theory`: the threshold curve over the phase diagram, and the base state beside the
+/// fields of every pure-gas job without rolls (the theory refuses the mixtures).
+#[test]
+fn plot_theory_adds_the_threshold_curve_and_base_states() {
+    let d = drawn();
+    let out = d.out.with_file_name("figs-theory");
+    let listing = ok(sweep()
+        .arg("plot")
+        .arg("--db")
+        .arg(&d.db)
+        .arg("--out")
+        .arg(&out)
+        .args([
+            "--sweep",
+            "figures-grid",
+            "--theory",
+            "--format",
+            "svg",
+            "-q",
+        ]));
+    let text = svg(&out.join("figures-grid/phase-diagram.svg"));
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    // F_r from 0.5 to 2 at four per decade: 4 values, each a curve point (converged or not).
+    assert_eq!(count_class(&doc, "curve-marker"), 4, "{text}");
+    assert!(text.contains("theory"));
+    let still_pure = sql_count(
+        &d.db,
+        "SELECT count(*) FROM jobs j JOIN results r ON r.job_id = j.id
+         JOIN sweep_jobs sj ON sj.job_id = j.id JOIN sweeps s ON s.id = sj.sweep_id
+         WHERE s.name = 'figures-grid' AND j.n2 = 0 AND r.rolls = 0",
+    );
+    assert!(
+        still_pure > 0,
+        "the tiny sweep has pure-gas jobs without rolls"
+    );
+    for kind in ["theory-density", "theory-temperature"] {
+        let n = listing.lines().filter(|l| l.starts_with(kind)).count() as i64;
+        assert_eq!(n, still_pure, "{kind} figures:\n{listing}");
+    }
+    // Per row of the 6 x 6 grid one MD marker, and at least one theory line.
+    let first = listing
+        .lines()
+        .find(|l| l.starts_with("theory-density"))
+        .unwrap();
+    let text = svg(Path::new(first.split_whitespace().last().unwrap()));
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    assert_eq!(count_class(&doc, "marker"), 6);
+    assert!(count_class(&doc, "series-line") >= 1);
+    // Without `--theory`, none of this.
+    assert!(!d.listing.contains("theory-"));
+}

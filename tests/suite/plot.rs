@@ -837,6 +837,60 @@ fn phase_diagram_has_a_marker_per_point_and_a_legend_per_category() {
 }
 
 #[test]
+fn phase_diagram_draws_a_curve_over_its_points_and_names_it_in_the_legend() {
+    let curve = Series::new(
+        "theory R_c",
+        vec![
+            Point::new(0.1, 20.0),
+            Point::new(1.0, 5.0),
+            Point::new(300.0, 8.0),
+        ],
+    )
+    .with_marker(Marker::OpenCircle);
+    let diagram = PhaseDiagram::new(phase_points())
+        .unwrap()
+        .with_log_x()
+        .unwrap()
+        .with_curve(curve)
+        .unwrap();
+    let svg = diagram.to_svg();
+    let doc = parse(&svg);
+    let line = &with_class(&doc, "curve-line")[0];
+    let pts: Vec<&str> = line.attribute("points").unwrap().split(' ').collect();
+    assert_eq!(pts.len(), 3);
+    assert_eq!(count(&svg, "curve-marker"), 3);
+    // The curve's point at F_r = 1 sits at the x tick `1`.
+    let tick_1 = with_class(&doc, "tick-label")
+        .into_iter()
+        .find(|n| n.text() == Some("1") && n.attribute("text-anchor") == Some("middle"))
+        .unwrap();
+    let (cx, _) = first_point(pts[1]);
+    assert!((cx - attr(&tick_1, "x")).abs() < 0.5, "{cx} vs the tick");
+    // The x range grew to take the curve's F_r = 300 (past the points' 200): its last point
+    // lies inside the frame, right of the tick `100`.
+    let (x300, _) = first_point(pts[2]);
+    let tick_100 = with_class(&doc, "tick-label")
+        .into_iter()
+        .find(|n| n.text() == Some("100") && n.attribute("text-anchor") == Some("middle"))
+        .unwrap();
+    assert!(x300 > attr(&tick_100, "x"));
+    assert!(texts(&svg).iter().any(|s| s == "theory R_c"));
+    assert_eq!(count(&svg, "legend-marker"), 4);
+    // A curve point <= 0 on a log axis is refused by name.
+    let bad = PhaseDiagram::new(phase_points())
+        .unwrap()
+        .with_log_x()
+        .unwrap()
+        .with_curve(Series::new("c", vec![Point::new(0.0, 1.0)]));
+    match bad {
+        Err(PlotError::OutOfRange { what, .. }) => {
+            assert!(what.contains("curve \"c\" point 0 x"), "{what}")
+        }
+        other => panic!("expected OutOfRange, got {other:?}"),
+    }
+}
+
+#[test]
 fn log_axis_spaces_decades_evenly() {
     let svg = PhaseDiagram::new(phase_points())
         .unwrap()

@@ -41,6 +41,11 @@ fn threshold_json_has_the_documented_keys() {
     assert!((rc - 2.18).abs() < 0.01, "R_c = {rc}");
     assert_eq!(row["mode"], 1);
     assert_eq!(row["method"], "chebyshev");
+    // The resolution check: R_c again at 60 intervals, within 0.1 %.
+    assert_eq!(row["n_check"], 60);
+    assert_eq!(row["converged"], true);
+    let rc2 = row["r_c_check"].as_f64().unwrap();
+    assert!((rc2 - rc).abs() <= 1e-3 * rc, "{rc} vs {rc2}");
 }
 
 #[test]
@@ -156,10 +161,134 @@ fn bad_options_are_refused_by_name() {
         (vec!["--across", "N=3"], "allowed keys are `F_r` and `K`"),
         (vec!["--floor-temperature=-1"], "`--floor-temperature` = -1"),
         (vec!["--resolution", "2"], "`--resolution` = 2"),
+        (vec!["--cut", "0.5"], "`--cut` = 0.5"),
     ] {
         let mut a = vec!["threshold", "sweeps/scenes/no-roll.toml"];
         a.extend(args.iter());
         let (ok, _, err) = theory(&a);
         assert!(!ok && err.contains(expected), "{args:?}: `{err}`");
     }
+}
+
+/// A small scene of the fig. 2 kind (20 x 20 box, 60 disks, ~0.1 s to run) with fields.
+const SMALL: &str = r#"
+gravity = 1.0
+[box]
+lx = 20.0
+lz = 20.0
+[base]
+amplitude = 0.5
+omega = 20.0
+[[species]]
+count = 60
+[restitution]
+r11 = 0.9
+[init]
+temperature = 10.0
+[run]
+t_end = 6.0
+epoch = 0.5
+[observe]
+window = [2.0, 6.0]
+grid = [5, 4]
+dt_sample = 0.1
+fields = true
+"#;
+
+/// `theory base --compare`: one row per grid row, the MD values of the report's row averages,
+/// the theory at the row's centre, and with `--measured-floor` T_0 from the lowest row.
+#[test]
+fn base_compare_puts_theory_beside_the_reports_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("small.toml");
+    std::fs::write(&scene, SMALL).unwrap();
+    let report = dir.path().join("small.json");
+    let out = sweep()
+        .arg("simulate")
+        .arg(&scene)
+        .arg("--report-out")
+        .arg(&report)
+        .arg("-q")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let sp = &r["fields"]["species"][0];
+    let (nx, nz) = (5, 4);
+    // The MD row averages, computed here from the report's cells.
+    let row_mean = |key: &str, iz: usize| {
+        let v: Vec<f64> = (0..nx)
+            .filter_map(|ix| sp[key][iz * nx + ix].as_f64())
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (s, r) = (scene.to_str().unwrap(), report.to_str().unwrap());
+    for measured in [false, true] {
+        let mut args = vec!["base", s, "--compare", r, "--format", "json"];
+        if measured {
+            args.push("--measured-floor");
+        }
+        let (ok, out, err) = theory(&args);
+        assert!(ok, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let rows = v["rows"].as_array().unwrap();
+        assert_eq!(rows.len(), nz);
+        for (iz, row) in rows.iter().enumerate() {
+            let n_md = row["density_md"].as_f64().unwrap();
+            assert!((n_md - row_mean("number_density", iz)).abs() < 1e-12 * n_md);
+            let (n_th, dev) = (
+                row["density_theory"].as_f64().unwrap(),
+                row["density_dev"].as_f64().unwrap(),
+            );
+            assert!((dev - (n_md - n_th) / n_th).abs() < 1e-12);
+            // Row centres: the grid spans the box from the floor's lowest position.
+            assert!(row["z"].as_f64().unwrap() > 0.0);
+        }
+        let t0 = v["t0"].as_f64().unwrap();
+        if measured {
+            let t_floor = row_mean("temperature", 0);
+            assert!((t0 - t_floor).abs() < 1e-12 * t_floor, "{t0} vs {t_floor}");
+            let t_th = rows[0]["temperature_theory"].as_f64().unwrap();
+            assert!(t_th > 0.0 && t_th.is_finite());
+        } else {
+            // m (A omega)^2 / 2 = 50.
+            assert!((t0 - 50.0).abs() < 1e-12, "{t0}");
+        }
+    }
+    // The CSV names its columns.
+    let (ok, out, err) = theory(&["base", s, "--compare", r]);
+    assert!(ok, "{err}");
+    assert!(out.starts_with("z,density_md,density_md_err,density_theory,density_dev,"));
+    assert_eq!(out.lines().count(), 1 + nz);
+}
+
+#[test]
+fn base_compare_refuses_bad_reports_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let not_json = dir.path().join("bad.json");
+    std::fs::write(&not_json, "not json").unwrap();
+    let no_fields = dir.path().join("nofields.json");
+    std::fs::write(&no_fields, "{\"t_end\": 1.0}").unwrap();
+    let missing = dir.path().join("missing.json");
+    let s = "sweeps/scenes/no-roll.toml";
+    for (path, expected) in [
+        (&not_json, "is not a report"),
+        (&no_fields, "has no `fields`"),
+        (&missing, "cannot open the report"),
+    ] {
+        let p = path.to_str().unwrap();
+        let (ok, _, err) = theory(&["base", s, "--compare", p]);
+        assert!(
+            !ok && err.contains(expected) && err.contains(p),
+            "{p}: `{err}`"
+        );
+    }
+    // `--measured-floor` needs a report, and excludes `--floor-temperature`.
+    let (ok, _, err) = theory(&["base", s, "--measured-floor"]);
+    assert!(!ok && err.contains("--compare"), "{err}");
 }

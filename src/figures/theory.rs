@@ -1,0 +1,322 @@
+//! The hydrodynamic theory (`crate::theory`) beside the measured figures, for `sweep plot
+//! --theory`:
+//! - on the (F_r, R) phase diagram of a sweep, and on the boundaries a refinement found in R
+//!   against F_r: the threshold R_c(F_r) of the jobs' layer with the thermal base T_0 =
+//!   m (A omega)^2 / 2 (so the theory's F is the job's F_r), at 4 values of F_r per decade over
+//!   the plotted span; points whose R_c moves by more than 0.1 % at 3/2 the resolution are drawn
+//!   apart, as open markers, and never joined into the curve;
+//! - for a job without rolls (`rolls = 0`, one species), the base state n(z), T(z) over the
+//!   window's row-averaged fields: with T_0 the MD temperature of the lowest row, and with the
+//!   thermal base (`theory-density`, `theory-temperature`).
+//!
+//! R_c depends on the layer's F and K only, so a curve is computed once per K; its points are
+//! computed in parallel (rayon), each independent of the others.
+
+use rayon::prelude::*;
+
+use super::{num, plot_err, Drawn, FigureError, JobRow, Kind};
+use crate::config::SceneFile;
+use crate::observe::{Fields, RowAverage};
+use crate::plot::colormap::category_color;
+use crate::plot::{LegendPosition, LinePlot, LineStyle, Marker, Point, Series};
+use crate::theory::compare::floor_temperature;
+use crate::theory::{threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold};
+
+/// Values of F_r per decade at which a threshold curve is computed.
+const PER_DECADE: f64 = 4.0;
+
+/// The layer of a job's scene (its `config_json`), for the given base model, under the lid.
+pub fn layer_of(config_json: &str, base: BaseModel) -> Result<Layer, String> {
+    let file: SceneFile = serde_json::from_str(config_json).map_err(|e| e.to_string())?;
+    let run = file.into_run().map_err(|e| e.to_string())?;
+    Layer::of(&run.scene, base, Lid::Elastic).map_err(|e| e.to_string())
+}
+
+/// Log-spaced F_r from `lo` to `hi`, both included, [`PER_DECADE`] per decade (at least two).
+pub fn froude_values(lo: f64, hi: f64) -> Vec<f64> {
+    let decades = (hi / lo).log10();
+    let steps = ((decades * PER_DECADE).ceil() as usize).max(1);
+    (0..=steps)
+        .map(|i| lo * 10f64.powf(decades * i as f64 / steps as f64))
+        .collect()
+}
+
+/// The threshold of `layer` at each F_r (the thermal base: F = F_r), with the resolution check.
+/// A point the theory cannot compute is left out.
+pub fn threshold_curve(layer: &Layer, froudes: &[f64]) -> Vec<Threshold> {
+    let opts = Options {
+        check: true,
+        ..Options::default()
+    };
+    froudes
+        .par_iter()
+        .filter_map(|&f| {
+            let at = Layer {
+                froude: f,
+                ..layer.clone()
+            };
+            match threshold::threshold(&at, opts) {
+                Ok(t) => Some(t),
+                Err(e) => {
+                    tracing::warn!("theory: no threshold at F_r = {}: {e}", num(f));
+                    None
+                }
+            }
+        })
+        .collect()
+}
+
+/// A threshold curve as plot series: the converged R_c joined by a line (a break wherever a
+/// point is missing or not converged), the others as open markers.
+pub fn curve_series(curve: &[Threshold], label: &str) -> Vec<Series> {
+    let color = crate::plot::Rgb(0, 0, 0);
+    let mut out = Vec::new();
+    let mut run: Vec<Point> = Vec::new();
+    let mut named = false;
+    let mut flush = |run: &mut Vec<Point>, out: &mut Vec<Series>| {
+        if !run.is_empty() {
+            let name = if named {
+                String::new()
+            } else {
+                label.to_string()
+            };
+            named = true;
+            out.push(
+                Series::new(name, std::mem::take(run))
+                    .with_line(LineStyle::Solid)
+                    .with_marker(Marker::Plus)
+                    .with_color(color),
+            );
+        }
+    };
+    let mut unconverged = Vec::new();
+    for t in curve {
+        match (t.r_c, t.converged) {
+            (Some(r), Some(true)) => run.push(Point::new(t.froude, r)),
+            (Some(r), _) => {
+                flush(&mut run, &mut out);
+                unconverged.push(Point::new(t.froude, r));
+            }
+            (None, _) => flush(&mut run, &mut out),
+        }
+    }
+    flush(&mut run, &mut out);
+    if !unconverged.is_empty() {
+        out.push(
+            Series::new("theory, not converged in resolution", unconverged)
+                .with_line(LineStyle::None)
+                .with_marker(Marker::OpenCircle)
+                .with_color(color),
+        );
+    }
+    out
+}
+
+/// The threshold series over F_r in [lo, hi] for the layer of the first of `jobs` the theory
+/// covers (all of one K); empty, with a warning, when it covers none.
+pub fn threshold_overlay(jobs: &[&JobRow], lo: f64, hi: f64, label: &str) -> Vec<Series> {
+    if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let mut why = String::from("no jobs");
+    for job in jobs {
+        match layer_of(&job.config_json, BaseModel::Thermal) {
+            Ok(layer) => {
+                return curve_series(&threshold_curve(&layer, &froude_values(lo, hi)), label)
+            }
+            Err(e) => why = format!("job {}: {e}", job.id),
+        }
+    }
+    tracing::warn!("theory: no threshold curve: {why}");
+    Vec::new()
+}
+
+/// The base state beside the row-averaged fields of a job without rolls: density and
+/// temperature against height.
+pub fn base_state_figures(
+    job: &JobRow,
+    fields: &Fields,
+    point: &str,
+    params: &str,
+    stem: &dyn Fn(Kind) -> String,
+) -> Result<Vec<Drawn>, FigureError> {
+    if job.rolls != Some(0) || job.n2 > 0 || fields.species.is_empty() {
+        return Ok(Vec::new());
+    }
+    let rows = fields.row_averages(0);
+    let mut models = Vec::new();
+    if let Some(t) = floor_temperature(&rows) {
+        models.push((
+            BaseModel::Measured(t),
+            format!("theory, T₀ = {} (MD, lowest row)", num(t)),
+            LineStyle::Solid,
+        ));
+    }
+    models.push((BaseModel::Thermal, String::new(), LineStyle::Dashed));
+    let profiles: Vec<(Layer, Vec<crate::theory::ProfileRow>, String, LineStyle)> = models
+        .into_iter()
+        .filter_map(|(model, name, line)| {
+            let layer = layer_of(&job.config_json, model)
+                .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
+                .ok()?;
+            let base = layer
+                .base_state(Resolution::default_for(Method::Chebyshev))
+                .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
+                .ok()?;
+            let name = if name.is_empty() {
+                format!("theory, thermal base T₀ = m (A ω)²/2 = {}", num(layer.t0))
+            } else {
+                name
+            };
+            Some((layer.clone(), layer.profile(&base, 101), name, line))
+        })
+        .collect();
+    if profiles.is_empty() {
+        return Ok(Vec::new());
+    }
+    let md_t = rows.iter().find_map(|r| r.temperature);
+    let mut out = Vec::new();
+    for (kind, quantity, unit) in [
+        (Kind::TheoryDensity, "number density", "n (disks per σ₁²)"),
+        (
+            Kind::TheoryTemperature,
+            "granular temperature",
+            "T (m σ₁²/τ²)",
+        ),
+    ] {
+        let density = kind == Kind::TheoryDensity;
+        let md: Vec<Point> = rows
+            .iter()
+            .filter_map(|r: &RowAverage| {
+                let (v, e) = if density {
+                    (Some(r.density), r.density_err)
+                } else {
+                    (r.temperature, r.temperature_err)
+                };
+                Some(match e {
+                    Some(e) => Point::with_err(r.z, v?, e),
+                    None => Point::new(r.z, v?),
+                })
+            })
+            .collect();
+        if md.is_empty() {
+            continue;
+        }
+        let mut series = vec![
+            Series::new("MD, row average (±1 s.e., cells independent)", md)
+                .with_line(LineStyle::None)
+                .with_marker(Marker::Circle)
+                .with_color(category_color(0)),
+        ];
+        let mut notes = Vec::new();
+        for (i, (layer, profile, name, line)) in profiles.iter().enumerate() {
+            // A temperature profile off by more than a factor 3 at the floor would flatten the
+            // measured one to a line: named in the title instead of drawn.
+            let floor_ratio = md_t.map(|t| t / layer.t0).unwrap_or(1.0);
+            if !density && !(1.0 / 3.0..=3.0).contains(&floor_ratio) {
+                notes.push(format!(
+                    "{name}: not drawn, the MD floor temperature is {} times T₀",
+                    num(floor_ratio)
+                ));
+                continue;
+            }
+            let pts = profile
+                .iter()
+                .map(|p| {
+                    let v = if density { p.density } else { p.temperature };
+                    Point::new(p.z, v)
+                })
+                .collect();
+            series.push(
+                Series::new(name.clone(), pts)
+                    .with_line(*line)
+                    .with_marker(Marker::None)
+                    .with_color(category_color(i + 1)),
+            );
+        }
+        let s = stem(kind);
+        let mut title = format!(
+            "Base state beside MD: {quantity}\n{point}\nMD: mean over each grid row; theory: dilute hydrodynamics (docs/THEORY.md)"
+        );
+        for n in &notes {
+            title.push('\n');
+            title.push_str(n);
+        }
+        title.push('\n');
+        title.push_str(params);
+        let fig = LinePlot::new(series)
+            .map_err(plot_err(&s))?
+            .with_legend(if density {
+                LegendPosition::TopRight
+            } else {
+                LegendPosition::BottomLeft
+            })
+            .with_title(title)
+            .with_x_label("z (σ₁)")
+            .with_y_label(unit);
+        out.push(Drawn {
+            kind,
+            stem: s,
+            job: Some(job.id),
+            figure: Box::new(fig),
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn froude_values_span_the_range_at_four_per_decade() {
+        let v = froude_values(0.1, 100.0);
+        assert_eq!(v.len(), 13);
+        assert!((v[0] - 0.1).abs() < 1e-15 && (v[12] - 100.0).abs() < 1e-12);
+        assert!((v[4] - 1.0).abs() < 1e-12);
+        assert_eq!(froude_values(2.0, 2.0).len(), 2);
+    }
+
+    fn t(froude: f64, r_c: Option<f64>, converged: Option<bool>) -> Threshold {
+        Threshold {
+            froude,
+            knudsen: 0.07,
+            r_c,
+            mode: r_c.map(|_| 1),
+            rolls: r_c.map(|_| 1),
+            frequency: None,
+            method: "chebyshev",
+            n: 40,
+            r_c_check: r_c,
+            n_check: Some(60),
+            converged,
+            modes: Vec::new(),
+        }
+    }
+
+    /// Converged points are joined, broken at a missing or unconverged one; unconverged points
+    /// form one series of open markers; only the first curve piece carries the name.
+    #[test]
+    fn curve_series_breaks_at_unconverged_points() {
+        let curve = [
+            t(0.1, Some(3.0), Some(true)),
+            t(0.3, Some(2.0), Some(true)),
+            t(1.0, Some(5.0), Some(false)),
+            t(3.0, Some(5.1), Some(true)),
+            t(10.0, None, None),
+            t(30.0, Some(6.0), Some(true)),
+        ];
+        let s = curve_series(&curve, "theory R_c");
+        let xs: Vec<Vec<f64>> = s
+            .iter()
+            .map(|s| s.points.iter().map(|p| p.x).collect())
+            .collect();
+        assert_eq!(xs, vec![vec![0.1, 0.3], vec![3.0], vec![30.0], vec![1.0]]);
+        let names: Vec<&str> = s.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["theory R_c", "", "", "theory, not converged in resolution"]
+        );
+        assert_eq!(s[3].line, Some(LineStyle::None));
+    }
+}

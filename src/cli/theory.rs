@@ -95,7 +95,8 @@ pub struct BaseArgs {
 
 #[derive(Args, Debug)]
 pub struct ThresholdArgs {
-    /// A scene file or a sweep file (TOML; a sweep file has a `[sweep]` table).
+    /// A scene file, a sweep file (with a `[sweep]` table) or a refine file (with `[refine]`:
+    /// one threshold per boundary's `across` point).
     pub file: PathBuf,
     /// Vary one number of the file's scene(s): `F_r=0.1,0.3,1` (through g) or `K=0.05,0.1`
     /// (through N).
@@ -341,15 +342,28 @@ fn print_comparison(
     print_data_ok(&out)
 }
 
-/// The scenes a threshold file stands for: the scene itself, or one per distinct (F_r, K) of a
-/// sweep (R does not enter R_c).
+/// The scenes a threshold file stands for: the scene itself, one per distinct (F_r, K) of a
+/// sweep, or one per boundary of a refine file (its `across` point, at the bracket's lower end:
+/// R does not enter R_c).
 fn scenes_of(path: &Path) -> anyhow::Result<Vec<SceneFile>> {
     let text = crate::config::read_input(path)?;
-    let is_sweep = text
-        .parse::<toml::Table>()
-        .map(|t| t.contains_key("sweep"))
-        .unwrap_or(false);
-    if !is_sweep {
+    let table = text.parse::<toml::Table>().ok();
+    let has = |key: &str| table.as_ref().is_some_and(|t| t.contains_key(key));
+    if has("refine") {
+        let r = crate::refine::refine_text(&text, path)?;
+        let mut out = Vec::new();
+        for b in &r.boundaries {
+            let plan = r.plan_probe(&b.fixed, b.search.lo, None, &[])?;
+            let job = plan
+                .jobs
+                .into_iter()
+                .last()
+                .with_context(|| format!("in `{}`: a boundary plans no job", path.display()))?;
+            out.push(job.scene);
+        }
+        return Ok(out);
+    }
+    if !has("sweep") {
         let scene = SceneFile::parse(&text)
             .map_err(|e| anyhow::anyhow!("in scene file `{}`: {e}", path.display()))?;
         return Ok(vec![scene]);

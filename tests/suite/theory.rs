@@ -72,6 +72,32 @@ fn threshold_across_froude_gives_one_row_per_value() {
     );
 }
 
+/// A refine file stands for one scene per boundary: its `across` values of F_r, in order.
+#[test]
+fn threshold_of_a_refine_file_gives_one_row_per_boundary() {
+    let (ok, out, err) = theory(&[
+        "threshold",
+        "sweeps/refine/doping_chi_dissipative.toml",
+        "--json",
+        "--no-check",
+    ]);
+    // A mixture's refinement: the theory covers one species; chi = 0 at the bracket's lower end
+    // leaves the second species without disks, which the theory accepts.
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let f: Vec<f64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["froude"].as_f64().unwrap())
+        .collect();
+    assert_eq!(f.len(), 3);
+    for (got, want) in f.iter().zip([0.36, 1.0, 3.0]) {
+        assert!((got - want).abs() < 1e-12, "{f:?}");
+    }
+    assert_eq!(v[0]["converged"], serde_json::Value::Null);
+}
+
 #[test]
 fn base_profile_csv_is_barometric_for_elastic_disks() {
     let dir = tempfile::tempdir().unwrap();

@@ -215,7 +215,8 @@ pub fn base_state_figures(
             let floor_ratio = md_t.map(|t| t / layer.t0).unwrap_or(1.0);
             if !density && !(1.0 / 3.0..=3.0).contains(&floor_ratio) {
                 notes.push(format!(
-                    "{name}: not drawn, the MD floor temperature is {} times T₀",
+                    "not drawn: theory with T₀ = {} (MD floor {} times hotter)",
+                    num(layer.t0),
                     num(floor_ratio)
                 ));
                 continue;
@@ -246,10 +247,11 @@ pub fn base_state_figures(
         title.push_str(params);
         let fig = LinePlot::new(series)
             .map_err(plot_err(&s))?
+            // The corner a still layer leaves empty: n grows with height, T falls.
             .with_legend(if density {
-                LegendPosition::TopRight
+                LegendPosition::BottomRight
             } else {
-                LegendPosition::BottomLeft
+                LegendPosition::TopRight
             })
             .with_title(title)
             .with_x_label("z (σ₁)")

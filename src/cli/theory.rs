@@ -211,8 +211,9 @@ fn report_rows(path: &Path) -> anyhow::Result<Vec<RowAverage>> {
     Ok(fields.row_averages(0))
 }
 
+/// `sweep theory base --format json`: the layer's numbers and its rows (profile or comparison).
 #[derive(Serialize)]
-struct BaseJson<'a> {
+struct BaseJson<'a, Row> {
     froude: f64,
     knudsen: f64,
     dissipation: f64,
@@ -220,7 +221,23 @@ struct BaseJson<'a> {
     lid: Lid,
     method: &'static str,
     n: usize,
-    rows: &'a [crate::theory::ProfileRow],
+    rows: &'a [Row],
+}
+
+impl<'a, Row: Serialize> BaseJson<'a, Row> {
+    fn text(layer: &Layer, opts: &Options, rows: &'a [Row]) -> anyhow::Result<String> {
+        let j = BaseJson {
+            froude: layer.froude,
+            knudsen: layer.knudsen,
+            dissipation: layer.dissipation,
+            t0: layer.t0,
+            lid: layer.lid,
+            method: opts.method.name(),
+            n: opts.n,
+            rows,
+        };
+        Ok(serde_json::to_string_pretty(&j)? + "\n")
+    }
 }
 
 fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
@@ -268,17 +285,7 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
             }
         }
         Format::Json => {
-            let j = BaseJson {
-                froude: layer.froude,
-                knudsen: layer.knudsen,
-                dissipation: layer.dissipation,
-                t0: layer.t0,
-                lid: layer.lid,
-                method: opts.method.name(),
-                n: opts.n,
-                rows: &rows,
-            };
-            out = serde_json::to_string_pretty(&j)? + "\n";
+            out = BaseJson::text(&layer, &opts, &rows)?;
         }
     }
     print_data_ok(&out)
@@ -314,30 +321,7 @@ fn print_comparison(
             }
             out
         }
-        Format::Json => {
-            #[derive(Serialize)]
-            struct ComparisonJson<'a> {
-                froude: f64,
-                knudsen: f64,
-                dissipation: f64,
-                t0: f64,
-                lid: Lid,
-                method: &'static str,
-                n: usize,
-                rows: &'a [compare::RowComparison],
-            }
-            let j = ComparisonJson {
-                froude: layer.froude,
-                knudsen: layer.knudsen,
-                dissipation: layer.dissipation,
-                t0: layer.t0,
-                lid: layer.lid,
-                method: opts.method.name(),
-                n: opts.n,
-                rows,
-            };
-            serde_json::to_string_pretty(&j)? + "\n"
-        }
+        Format::Json => BaseJson::text(layer, &opts, rows)?,
     };
     print_data_ok(&out)
 }

@@ -4,7 +4,9 @@
 use super::axes::{draw_frame, text_width, Labels, Layout, Range, TICK_SIZE};
 use super::colormap::{category_color, Rgb};
 use super::error::{finite, PlotError};
-use super::style::{draw_legend, draw_marker, LegendEntry, LegendPosition, LineStyle, Marker};
+use super::style::{
+    draw_legend, draw_marker, draw_polyline, LegendEntry, LegendPosition, LineStyle, Marker,
+};
 use super::svg::{Anchor, Num, Svg};
 use super::Figure;
 
@@ -274,20 +276,7 @@ impl Figure for LinePlot {
             if line != LineStyle::None && s.points.len() > 1 {
                 let pts: Vec<(f64, f64)> =
                     s.points.iter().map(|p| (x.px(p.x), y.px(p.y))).collect();
-                let pts = super::svg::points(&pts);
-                let dash = line.dasharray().unwrap_or("none");
-                svg.element(
-                    "polyline",
-                    &[
-                        ("class", &"series-line"),
-                        ("points", &pts),
-                        ("fill", &"none"),
-                        ("stroke", &color),
-                        ("stroke-width", &1.8),
-                        ("stroke-dasharray", &dash),
-                        ("stroke-linejoin", &"round"),
-                    ],
-                );
+                draw_polyline(&mut svg, &pts, line, color, "series-line");
             }
             for p in &s.points {
                 draw_marker(

@@ -9,7 +9,9 @@ use super::colormap::category_color;
 use super::colormap::Rgb;
 use super::error::{finite, PlotError};
 use super::lines::Series;
-use super::style::{draw_legend, draw_marker, LegendEntry, LegendPosition, LineStyle, Marker};
+use super::style::{
+    draw_legend, draw_marker, draw_polyline, LegendEntry, LegendPosition, LineStyle, Marker,
+};
 use super::svg::Svg;
 use super::Figure;
 
@@ -200,20 +202,7 @@ impl Figure for PhaseDiagram {
             if line != LineStyle::None && c.points.len() > 1 {
                 let pts: Vec<(f64, f64)> =
                     c.points.iter().map(|p| (x.px(p.x), y.px(p.y))).collect();
-                let pts = super::svg::points(&pts);
-                let dash = line.dasharray().unwrap_or("none");
-                svg.element(
-                    "polyline",
-                    &[
-                        ("class", &"curve-line"),
-                        ("points", &pts),
-                        ("fill", &"none"),
-                        ("stroke", &color),
-                        ("stroke-width", &1.8),
-                        ("stroke-dasharray", &dash),
-                        ("stroke-linejoin", &"round"),
-                    ],
-                );
+                draw_polyline(&mut svg, &pts, line, color, "curve-line");
             }
             for p in &c.points {
                 let at = (x.px(p.x), y.px(p.y));

@@ -70,6 +70,24 @@ impl Marker {
     }
 }
 
+/// Draws a polyline through `pts` (pixels) in `line`'s dash pattern, with the given `class`.
+pub fn draw_polyline(svg: &mut Svg, pts: &[(f64, f64)], line: LineStyle, color: Rgb, class: &str) {
+    let pts = points(pts);
+    let dash = line.dasharray().unwrap_or("none");
+    svg.element(
+        "polyline",
+        &[
+            ("class", &class),
+            ("points", &pts),
+            ("fill", &"none"),
+            ("stroke", &color),
+            ("stroke-width", &1.8),
+            ("stroke-dasharray", &dash),
+            ("stroke-linejoin", &"round"),
+        ],
+    );
+}
+
 /// Draws `marker` centred at (x, y), `size` px across, with the given `class` attribute.
 /// Open shapes (ring, cross, plus) are stroked; the others are filled with a white outline.
 pub fn draw_marker(

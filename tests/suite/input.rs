@@ -27,7 +27,7 @@ fn stderr(out: &Output) -> String {
 }
 
 /// A scene of 60 disks that runs in well under a second, observed over [2, 6].
-const TINY_SCENE: &str = r#"
+pub const TINY_SCENE: &str = r#"
 gravity = 1.0
 [box]
 lx = 20.0

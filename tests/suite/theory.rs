@@ -48,6 +48,15 @@ fn threshold_json_has_the_documented_keys() {
     assert!((rc2 - rc).abs() <= 1e-3 * rc, "{rc} vs {rc2}");
 }
 
+/// The `froude` of each row of `theory threshold --json`.
+fn froudes(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["froude"].as_f64().unwrap())
+        .collect()
+}
+
 #[test]
 fn threshold_across_froude_gives_one_row_per_value() {
     let (ok, out, err) = theory(&[
@@ -59,12 +68,7 @@ fn threshold_across_froude_gives_one_row_per_value() {
     ]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let f: Vec<f64> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["froude"].as_f64().unwrap())
-        .collect();
+    let f = froudes(&v);
     assert_eq!(f.len(), 2);
     assert!(
         (f[0] - 0.1).abs() < 1e-12 && (f[1] - 0.4).abs() < 1e-12,
@@ -85,12 +89,7 @@ fn threshold_of_a_refine_file_gives_one_row_per_boundary() {
     // leaves the second species without disks, which the theory accepts.
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let f: Vec<f64> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["froude"].as_f64().unwrap())
-        .collect();
+    let f = froudes(&v);
     assert_eq!(f.len(), 3);
     for (got, want) in f.iter().zip([0.36, 1.0, 3.0]) {
         assert!((got - want).abs() < 1e-12, "{f:?}");
@@ -196,30 +195,12 @@ fn bad_options_are_refused_by_name() {
     }
 }
 
-/// A small scene of the fig. 2 kind (20 x 20 box, 60 disks, ~0.1 s to run) with fields.
-const SMALL: &str = r#"
-gravity = 1.0
-[box]
-lx = 20.0
-lz = 20.0
-[base]
-amplitude = 0.5
-omega = 20.0
-[[species]]
-count = 60
-[restitution]
-r11 = 0.9
-[init]
-temperature = 10.0
-[run]
-t_end = 6.0
-epoch = 0.5
-[observe]
-window = [2.0, 6.0]
-grid = [5, 4]
-dt_sample = 0.1
-fields = true
-"#;
+/// The input tests' tiny scene with fields on a 5 x 4 grid.
+fn small_scene() -> String {
+    crate::input::TINY_SCENE
+        .replace("grid = [6, 6]", "grid = [5, 4]")
+        .replace("circulation = true", "fields = true")
+}
 
 /// `theory base --compare`: one row per grid row, the MD values of the report's row averages,
 /// the theory at the row's centre, and with `--measured-floor` T_0 from the lowest row.
@@ -227,7 +208,7 @@ fields = true
 fn base_compare_puts_theory_beside_the_reports_rows() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("small.toml");
-    std::fs::write(&scene, SMALL).unwrap();
+    std::fs::write(&scene, small_scene()).unwrap();
     let report = dir.path().join("small.json");
     let out = sweep()
         .arg("simulate")

@@ -464,11 +464,12 @@ mod tests {
         // Two unit disks on a line in a 10 x 10 periodic box, at x = 2 and 4 with vx = +1 and -1:
         // head-on collisions at t = 0.5, 4.5 and 8.5 before t = 10, each with |J| = 2 mu v = 2
         // and sigma = 1, so W = 6; K = 1. P = (K + W / (2 t)) / A = (1 + 0.3) / 100.
-        let scene = Scene {
-            lx: 10.0,
-            lz: 10.0,
-            ..Scene::periodic_box(2, 0.01, 1.0)
-        };
+        let scene = Scene::builder(10.0, 10.0)
+            .disks(2)
+            .restitution(1.0)
+            .periodic_x()
+            .periodic_z()
+            .build();
         let state = State::from_disks(
             vec![2.0, 4.0],
             vec![5.0, 5.0],
@@ -524,10 +525,8 @@ mod tests {
     fn pressure_is_defined_for_periodic_elastic_boxes_only() {
         assert!(has_virial_pressure(&Scene::periodic_box(100, 0.2, 1.0)));
         assert!(!has_virial_pressure(&Scene::periodic_box(100, 0.2, 0.9)));
-        let walls = Scene {
-            lateral: Lateral::Fixed,
-            ..Scene::periodic_box(100, 0.2, 1.0)
-        };
+        let mut walls = Scene::periodic_box(100, 0.2, 1.0);
+        walls.lateral = Lateral::Fixed;
         assert!(!has_virial_pressure(&walls));
     }
 }

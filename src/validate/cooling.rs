@@ -114,10 +114,7 @@ pub fn mixture_case(
     replicas: usize,
 ) -> anyhow::Result<Check> {
     let sc = mixture_scene(n, eta, mass2, r);
-    let sc_el = Scene {
-        restitution: vec![1.0; 4],
-        ..sc.clone()
-    };
+    let sc_el = mixture_scene(n, eta, mass2, 1.0);
     let density = eta * 4.0 / PI;
     let half = [0.5 * density, 0.5 * density];
     let chi = theory::chi_mixture(eta, 1.0, 1.0, half, [1.0, 1.0]);

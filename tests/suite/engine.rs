@@ -318,14 +318,12 @@ fn thermal_floor_re_emits_at_its_temperature() {
     // disks leaving the floor is not T, but the gas in a box with no other dissipation
     // equilibrates to T (the wall is a heat bath): <m v^2 / 2> -> T.
     let t_base = 2.0;
-    let sc = Scene {
-        vertical: Vertical::Walled {
-            floor: Floor::Thermal {
-                temperature: t_base,
-            },
-        },
-        ..one_species(60.0, 60.0, 0.5, 200, 1.0, Lateral::Fixed, fixed_floor())
-    };
+    let sc = Scene::builder(60.0, 60.0)
+        .gravity(0.5)
+        .disks(200)
+        .restitution(1.0)
+        .thermal(t_base)
+        .build();
     let st = initial_state(&sc, 3, 0.5).unwrap();
     let mut e = build(
         &sc,
@@ -453,7 +451,8 @@ fn driven_inelastic_gas_balances_injected_and_dissipated_energy() {
 
 // ----- determinism, save and resume ---------------------------------------------------------------
 
-fn driven_mixture() -> Scene {
+/// The driven mixture, still open to a change of floor or side walls.
+fn driven_mixture_builder() -> SceneBuilder {
     Scene::builder(40.0, 50.0)
         .gravity(1.0)
         .species(1.0, 1.0, 150)
@@ -462,23 +461,18 @@ fn driven_mixture() -> Scene {
         .velocity_law()
         .tc(Some(1e-6))
         .vibrating(0.5, 50.0, 0.3)
-        .build()
+}
+
+fn driven_mixture() -> Scene {
+    driven_mixture_builder().build()
 }
 
 #[test]
 fn same_seed_same_bits_and_resume_equals_uninterrupted() {
     for sc in [
         driven_mixture(),
-        Scene {
-            vertical: Vertical::Walled {
-                floor: Floor::Thermal { temperature: 5.0 },
-            },
-            ..driven_mixture()
-        },
-        Scene {
-            lateral: Lateral::Periodic,
-            ..driven_mixture()
-        },
+        driven_mixture_builder().thermal(5.0).build(),
+        driven_mixture_builder().periodic_x().build(),
     ] {
         let opts = EngineOptions {
             epoch: 0.5,
@@ -521,16 +515,8 @@ fn same_seed_same_bits_and_resume_equals_uninterrupted() {
 /// and 3e-12 at most in the one-roll scene, and the trajectories then part as chaos has it.
 #[test]
 fn final_states_of_the_check_scenes_are_pinned() {
-    let thermal = Scene {
-        vertical: Vertical::Walled {
-            floor: Floor::Thermal { temperature: 5.0 },
-        },
-        ..driven_mixture()
-    };
-    let periodic_sides = Scene {
-        lateral: Lateral::Periodic,
-        ..driven_mixture()
-    };
+    let thermal = driven_mixture_builder().thermal(5.0).build();
+    let periodic_sides = driven_mixture_builder().periodic_x().build();
     let cases = [
         (
             driven_mixture(),

@@ -10,33 +10,19 @@ use sweep::engine::*;
 
 // ----- helpers ---------------------------------------------------------------------------------
 
-fn species(d: f64) -> Species {
-    Species {
-        diameter: d,
-        mass: 1.0,
-    }
-}
-
-fn vibrating(amplitude: f64, omega: f64, phase: f64) -> Vertical {
-    Vertical::Walled {
-        floor: Floor::Vibrating {
-            amplitude,
-            omega,
-            phase,
-            restitution: 1.0,
-        },
-    }
-}
-
-/// N unit disks in a box with a vibrating base, the paper's restitution law.
-fn layer(lx: f64, lz: f64, g: f64, n: usize, r: f64, a: f64, omega: f64) -> Scene {
+/// N unit disks in a box under gravity g, the paper's restitution law; the floor is still to
+/// be chosen.
+fn layer_of(lx: f64, lz: f64, g: f64, n: usize, r: f64) -> SceneBuilder {
     Scene::builder(lx, lz)
         .gravity(g)
         .disks(n)
         .restitution(r)
         .velocity_law()
-        .vibrating(a, omega, 0.0)
-        .build()
+}
+
+/// N unit disks in a box with a vibrating base, the paper's restitution law.
+fn layer(lx: f64, lz: f64, g: f64, n: usize, r: f64, a: f64, omega: f64) -> Scene {
+    layer_of(lx, lz, g, n, r).vibrating(a, omega, 0.0).build()
 }
 
 /// What a run did.
@@ -191,17 +177,14 @@ fn tiny_amplitude_1e_6_runs_clean() {
 
 /// One disk dropped from z = 2 onto a base of restitution 0.5 (A, omega).
 fn settle(amplitude: f64, omega: f64) -> Outcome {
-    let sc = Scene {
-        vertical: Vertical::Walled {
-            floor: Floor::Vibrating {
-                amplitude,
-                omega,
-                phase: 0.0,
-                restitution: 0.5,
-            },
-        },
-        ..layer(10.0, 20.0, 1.0, 1, 1.0, amplitude, omega)
-    };
+    let sc = layer_of(10.0, 20.0, 1.0, 1, 1.0)
+        .floor(Floor::Vibrating {
+            amplitude,
+            omega,
+            phase: 0.0,
+            restitution: 0.5,
+        })
+        .build();
     let st = State::from_disks(vec![5.0], vec![2.0], vec![0.0], vec![0.0], vec![0], 0.0, 1);
     run(&sc, st, 50.0, EngineOptions::default())
 }
@@ -235,17 +218,13 @@ fn disk_settling_on_a_lossy_fixed_or_weak_floor_ends_in_hops_at_the_contact_tole
 /// diameters on every collision is found.
 #[test]
 fn periodic_boxes_narrower_than_four_diameters_are_refused_and_wider_ones_find_every_collision() {
-    let scene = |l: f64| Scene {
-        lx: l,
-        lz: l,
-        gravity: 0.0,
-        species: vec![species(1.0)],
-        counts: vec![2],
-        restitution: vec![1.0],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
+    let scene = |l: f64| {
+        Scene::builder(l, l)
+            .disks(2)
+            .restitution(1.0)
+            .periodic_x()
+            .periodic_z()
+            .build()
     };
     for (vx, vz) in [(1.0, 0.0), (0.7, 0.3)] {
         let st = State::from_disks(
@@ -406,10 +385,9 @@ fn disk_at_rest_on_the_rising_base_at_t0_is_launched() {
 #[test]
 fn disk_at_rest_on_the_falling_base_at_t0_is_left_behind() {
     // Phase pi: the base moves down at 25 and the disk resting on it falls freely.
-    let sc = Scene {
-        vertical: vibrating(0.5, 50.0, PI),
-        ..layer(10.0, 20.0, 1.0, 1, 1.0, 0.5, 50.0)
-    };
+    let sc = layer_of(10.0, 20.0, 1.0, 1, 1.0)
+        .vibrating(0.5, 50.0, PI)
+        .build();
     let st = State::from_disks(vec![5.0], vec![0.5], vec![0.0], vec![0.0], vec![0], PI, 1);
     let exact = brute_force_contact(0.5 + 1e-13, 0.0, 1.0, 0.5, 50.0, PI);
     assert!(exact > 0.05);
@@ -423,10 +401,9 @@ fn disk_at_rest_on_the_falling_base_at_t0_is_left_behind() {
 /// on zero-time collisions until `Runaway` at t = 0.)
 #[test]
 fn disk_at_rest_on_a_fixed_floor_hops_in_place() {
-    let sc = Scene {
-        vertical: vibrating(0.0, 0.0, 0.0),
-        ..layer(10.0, 20.0, 1.0, 1, 1.0, 0.0, 0.0)
-    };
+    let sc = layer_of(10.0, 20.0, 1.0, 1, 1.0)
+        .vibrating(0.0, 0.0, 0.0)
+        .build();
     let st = State::from_disks(vec![5.0], vec![0.5], vec![0.0], vec![0.0], vec![0], 0.0, 1);
     let o = run(&sc, st.clone(), 10.0, checked(1.0));
     assert_clean(&o, 10.0, 1e5);
@@ -448,11 +425,11 @@ fn disk_at_rest_on_a_fixed_floor_hops_in_place() {
 
 fn dense_dissipative_layer(law: RestitutionLaw, tc: Option<f64>) -> Scene {
     // 10 layers of disks with r = 0.5 on the paper's base.
-    Scene {
-        law,
-        tc,
-        ..layer(20.0, 60.0, 1.0, 200, 0.5, 0.5, 50.0)
-    }
+    layer_of(20.0, 60.0, 1.0, 200, 0.5)
+        .vibrating(0.5, 50.0, 0.0)
+        .law(law)
+        .tc(tc)
+        .build()
 }
 
 #[test]
@@ -487,19 +464,7 @@ fn constant_r_0_5_dense_layer_collapses_and_says_so() {
 fn constant_r_0_5_homogeneous_cooling_collapses_and_says_so() {
     // The classic collapse (McNamara & Young 1994): dense, strongly inelastic, no gravity.
     let n = 400;
-    let l = (n as f64 * PI / 4.0 / 0.4).sqrt();
-    let sc = Scene {
-        lx: l,
-        lz: l,
-        gravity: 0.0,
-        species: vec![species(1.0)],
-        counts: vec![n],
-        restitution: vec![0.5],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    };
+    let sc = Scene::periodic_box(n, 0.4, 0.5);
     let st = initial_state(&sc, 9, 1.0).unwrap();
     let o = run(&sc, st, 1e6, EngineOptions::default());
     let err = o.result.expect_err("collapse");
@@ -537,19 +502,7 @@ fn tc_cut_off_prevents_the_collapse() {
 #[test]
 fn near_jamming_area_fraction_0_8_elastic_runs_clean() {
     let n = 400;
-    let l = (n as f64 * PI / 4.0 / 0.8).sqrt();
-    let sc = Scene {
-        lx: l,
-        lz: l,
-        gravity: 0.0,
-        species: vec![species(1.0)],
-        counts: vec![n],
-        restitution: vec![1.0],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    };
+    let sc = Scene::periodic_box(n, 0.8, 1.0);
     let st = initial_state(&sc, 10, 1.0).unwrap();
     let o = run(&sc, st, 5.0, checked(0.5));
     // ~40 collisions per disk per unit time at eta = 0.8 and T = 1.
@@ -560,37 +513,20 @@ fn near_jamming_area_fraction_0_8_elastic_runs_clean() {
 #[test]
 fn area_fraction_beyond_close_packing_is_refused() {
     let n = 400;
-    let l = (n as f64 * PI / 4.0 / 0.92).sqrt();
-    let sc = Scene {
-        lx: l,
-        lz: l,
-        gravity: 0.0,
-        species: vec![species(1.0)],
-        counts: vec![n],
-        restitution: vec![1.0],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    };
+    let sc = Scene::periodic_box(n, 0.92, 1.0);
     let err = initial_state(&sc, 1, 1.0).unwrap_err();
     assert!(err.to_string().contains("cannot place 400 disks"), "{err}");
 }
 
 #[test]
 fn diameter_ratio_0_1_mixture_conserves_energy() {
-    let sc = Scene {
-        lx: 30.0,
-        lz: 30.0,
-        gravity: 0.0,
-        species: vec![species(1.0), species(0.1)],
-        counts: vec![100, 1000],
-        restitution: vec![1.0; 4],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    };
+    let sc = Scene::builder(30.0, 30.0)
+        .species(1.0, 1.0, 100)
+        .species(0.1, 1.0, 1000)
+        .restitution(1.0)
+        .periodic_x()
+        .periodic_z()
+        .build();
     let st = initial_state(&sc, 11, 1.0).unwrap();
     let o = run(&sc, st, 10.0, checked(1.0));
     assert_clean(&o, 10.0, 1e4);
@@ -599,12 +535,14 @@ fn diameter_ratio_0_1_mixture_conserves_energy() {
 
 #[test]
 fn diameter_ratio_0_1_driven_mixture_runs_clean() {
-    let sc = Scene {
-        species: vec![species(1.0), species(0.1)],
-        counts: vec![100, 400],
-        restitution: vec![0.9; 4],
-        ..layer(20.0, 40.0, 1.0, 0, 0.9, 0.5, 50.0)
-    };
+    let sc = Scene::builder(20.0, 40.0)
+        .gravity(1.0)
+        .species(1.0, 1.0, 100)
+        .species(0.1, 1.0, 400)
+        .restitution(0.9)
+        .velocity_law()
+        .vibrating(0.5, 50.0, 0.0)
+        .build();
     let st = initial_state(&sc, 12, 50.0).unwrap();
     let o = run(&sc, st, 5.0, checked(0.5));
     assert_clean(&o, 5.0, 1e5);
@@ -622,18 +560,12 @@ fn one_disk_on_the_base_runs_clean() {
 #[test]
 fn two_disks_in_a_periodic_box_collide_forever_elastically() {
     // Two disks bounce head-on around a period of 5 diameters.
-    let sc = Scene {
-        lx: 5.0,
-        lz: 5.0,
-        gravity: 0.0,
-        species: vec![species(1.0)],
-        counts: vec![2],
-        restitution: vec![1.0],
-        law: RestitutionLaw::Constant,
-        tc: None,
-        lateral: Lateral::Periodic,
-        vertical: Vertical::Periodic,
-    };
+    let sc = Scene::builder(5.0, 5.0)
+        .disks(2)
+        .restitution(1.0)
+        .periodic_x()
+        .periodic_z()
+        .build();
     let st = State::from_disks(
         vec![0.5, 2.0],
         vec![1.5, 1.5],
@@ -667,10 +599,10 @@ fn box_one_disk_wide_stacks_a_column() {
 
 #[test]
 fn periodic_box_narrower_than_four_disks_is_refused() {
-    let sc = Scene {
-        lateral: Lateral::Periodic,
-        ..layer(1.5, 40.0, 1.0, 10, 0.9, 0.5, 50.0)
-    };
+    let sc = layer_of(1.5, 40.0, 1.0, 10, 0.9)
+        .vibrating(0.5, 50.0, 0.0)
+        .periodic_x()
+        .build();
     let st = initial_state(&sc, 14, 10.0).unwrap();
     let err = build(&sc, st, EngineOptions::default())
         .err()
@@ -686,11 +618,12 @@ fn periodic_box_narrower_than_four_disks_is_refused() {
 
 #[test]
 fn elastic_gas_under_gravity_drifts_at_round_off_over_1e7_events() {
-    let sc = Scene {
-        law: RestitutionLaw::Constant,
-        vertical: vibrating(0.0, 0.0, 0.0),
-        ..layer(40.0, 40.0, 1.0, 400, 1.0, 0.0, 0.0)
-    };
+    let sc = Scene::builder(40.0, 40.0)
+        .gravity(1.0)
+        .disks(400)
+        .restitution(1.0)
+        .vibrating(0.0, 0.0, 0.0)
+        .build();
     let st = initial_state(&sc, 15, 4.0).unwrap();
     let mut e = build(
         &sc,

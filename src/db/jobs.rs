@@ -362,15 +362,22 @@ impl Db {
         let row = tx
             .query_row(
                 &format!(
-                    "UPDATE jobs SET status = 'running', owner = ?1, lease_until = ?2, heartbeat_at = ?3,
+                    "UPDATE jobs SET status = ?4, owner = ?1, lease_until = ?2, heartbeat_at = ?3,
                         started_at = ?3, attempts = attempts + 1, progress_t = NULL
-                     WHERE status = 'pending' AND id = (
+                     WHERE status = ?5 AND id = (
                         SELECT j.id FROM jobs j LEFT JOIN jobs p ON p.id = j.prev_job_id
-                        WHERE j.status = 'pending' AND (j.prev_job_id IS NULL OR p.status = 'done')
+                        WHERE j.status = ?5 AND (j.prev_job_id IS NULL OR p.status = ?6)
                         ORDER BY j.chain_id IS NULL, j.chain_id, j.chain_pos, j.id LIMIT 1)
                      RETURNING id, job_key, seed, config_json, checkpoint_id, prev_job_id, n2, attempts, t_end, {LABEL_SQL}"
                 ),
-                params![owner, t + lease.as_secs_f64(), t],
+                params![
+                    owner,
+                    t + lease.as_secs_f64(),
+                    t,
+                    JobStatus::Running,
+                    JobStatus::Pending,
+                    JobStatus::Done
+                ],
                 |r| {
                     Ok((
                         r.get::<_, i64>(0)?,
@@ -486,7 +493,7 @@ impl Db {
         let Some((cur, status, key)) = row else {
             return Err(self.vanished(job_id));
         };
-        if cur.as_deref() != Some(owner) || status != "running" {
+        if cur.as_deref() != Some(owner) || status != JobStatus::Running.as_str() {
             return Err(DbError::NotOwner {
                 job: key,
                 owner: owner.into(),
@@ -513,8 +520,8 @@ impl Db {
             let n = tx
                 .execute(
                     "UPDATE jobs SET lease_until = ?1, heartbeat_at = ?2, progress_t = coalesce(?3, progress_t)
-                     WHERE id = ?4 AND owner = ?5 AND status = 'running'",
-                    params![t + lease.as_secs_f64(), t, progress, id, owner],
+                     WHERE id = ?4 AND owner = ?5 AND status = ?6",
+                    params![t + lease.as_secs_f64(), t, progress, id, owner, JobStatus::Running],
                 )
                 .map_err(e)?;
             if n == 0 {
@@ -567,9 +574,9 @@ impl Db {
             let put = db.put_state(tx, job_id, "final", f.final_time, &f.final_state)?;
             new_file = put.file.clone();
             tx.execute(
-                "UPDATE jobs SET status = 'done', owner = NULL, lease_until = NULL, checkpoint_id = NULL,
+                "UPDATE jobs SET status = ?4, owner = NULL, lease_until = NULL, checkpoint_id = NULL,
                     error = NULL, finished_at = ?1, progress_t = ?2 WHERE id = ?3",
-                params![now(), f.final_time, job_id],
+                params![now(), f.final_time, job_id, JobStatus::Done],
             )
             .map_err(e)?;
             db.drop_states(tx, job_id, "checkpoint", None)
@@ -634,9 +641,9 @@ impl Db {
     pub fn fail(&mut self, job_id: i64, owner: &str, message: &str) -> Result<(), DbError> {
         self.owned_tx(job_id, owner, |db, tx| {
             tx.execute(
-                "UPDATE jobs SET status = 'failed', owner = NULL, lease_until = NULL, error = ?1, finished_at = ?2
+                "UPDATE jobs SET status = ?4, owner = NULL, lease_until = NULL, error = ?1, finished_at = ?2
                  WHERE id = ?3",
-                params![message, now(), job_id],
+                params![message, now(), job_id, JobStatus::Failed],
             )
             .map_err(|e| db.err(e))?;
             Ok(())
@@ -657,12 +664,18 @@ impl Db {
             if let Some((t, bytes)) = checkpoint {
                 let put = db.put_state(tx, job_id, "checkpoint", t, bytes)?;
                 new_file = put.file.clone();
-                tx.execute("UPDATE jobs SET checkpoint_id = ?1, progress_t = ?2 WHERE id = ?3", params![put.id, t, job_id])
-                    .map_err(e)?;
+                tx.execute(
+                    "UPDATE jobs SET checkpoint_id = ?1, progress_t = ?2 WHERE id = ?3",
+                    params![put.id, t, job_id],
+                )
+                .map_err(e)?;
                 files = db.drop_states(tx, job_id, "checkpoint", Some(put.id))?;
             }
-            tx.execute("UPDATE jobs SET status = 'interrupted', owner = NULL, lease_until = NULL WHERE id = ?1", [job_id])
-                .map_err(e)?;
+            tx.execute(
+                "UPDATE jobs SET status = ?2, owner = NULL, lease_until = NULL WHERE id = ?1",
+                params![job_id, JobStatus::Interrupted],
+            )
+            .map_err(e)?;
             Ok(files)
         });
         match r {
@@ -681,9 +694,9 @@ impl Db {
     pub fn release(&mut self, job_id: i64, owner: &str) -> Result<(), DbError> {
         self.owned_tx(job_id, owner, |db, tx| {
             tx.execute(
-                "UPDATE jobs SET status = 'pending', owner = NULL, lease_until = NULL, attempts = attempts - 1
+                "UPDATE jobs SET status = ?2, owner = NULL, lease_until = NULL, attempts = attempts - 1
                  WHERE id = ?1",
-                [job_id],
+                params![job_id, JobStatus::Pending],
             )
             .map_err(|e| db.err(e))?;
             Ok(())
@@ -700,10 +713,12 @@ impl Db {
         let mut report = ReclaimReport::default();
         let running: Vec<(i64, Option<String>, Option<f64>)> = {
             let mut st = tx
-                .prepare("SELECT id, owner, lease_until FROM jobs WHERE status = 'running'")
+                .prepare("SELECT id, owner, lease_until FROM jobs WHERE status = ?1")
                 .map_err(e)?;
             let rows = st
-                .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+                .query_map([JobStatus::Running], |r| {
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+                })
                 .map_err(e)?;
             rows.collect::<Result<_, _>>().map_err(e)?
         };
@@ -728,21 +743,24 @@ impl Db {
                         "its lease expired"
                     }
                 );
-                tx.execute("UPDATE jobs SET status = 'pending', owner = NULL, lease_until = NULL WHERE id = ?1", [id])
-                    .map_err(e)?;
+                tx.execute(
+                    "UPDATE jobs SET status = ?2, owner = NULL, lease_until = NULL WHERE id = ?1",
+                    params![id, JobStatus::Pending],
+                )
+                .map_err(e)?;
             }
         }
         report.interrupted = tx
             .execute(
-                "UPDATE jobs SET status = 'pending' WHERE status = 'interrupted'",
-                [],
+                "UPDATE jobs SET status = ?1 WHERE status = ?2",
+                [JobStatus::Pending, JobStatus::Interrupted],
             )
             .map_err(e)?;
         if retry_failed {
             report.failed = tx
                 .execute(
-                    "UPDATE jobs SET status = 'pending' WHERE status = 'failed'",
-                    [],
+                    "UPDATE jobs SET status = ?1 WHERE status = ?2",
+                    [JobStatus::Pending, JobStatus::Failed],
                 )
                 .map_err(e)?;
         }
@@ -773,8 +791,8 @@ impl Db {
         self.conn
             .query_row(
                 "SELECT count(*) FROM jobs j JOIN jobs p ON p.id = j.prev_job_id
-                 WHERE j.status = 'pending' AND p.status IN ('pending', 'running')",
-                [],
+                 WHERE j.status = ?1 AND p.status IN (?1, ?2)",
+                [JobStatus::Pending, JobStatus::Running],
                 |r| r.get(0),
             )
             .map_err(|e| self.err(e))

@@ -129,26 +129,35 @@ impl Db {
         let mut st = c
             .prepare(
                 "SELECT s.id, s.name, s.path, count(j.id),
-                    sum(j.status = 'pending'), sum(j.status = 'running'), sum(j.status = 'done'),
-                    sum(j.status = 'failed'), sum(j.status = 'interrupted')
+                    sum(j.status = ?1), sum(j.status = ?2), sum(j.status = ?3),
+                    sum(j.status = ?4), sum(j.status = ?5)
                  FROM sweeps s LEFT JOIN sweep_jobs sj ON sj.sweep_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id
                  GROUP BY s.id ORDER BY s.id",
             )
             .map_err(e)?;
         let sweeps = st
-            .query_map([], |r| {
-                Ok(SweepCounts {
-                    id: r.get(0)?,
-                    name: r.get(1)?,
-                    path: r.get(2)?,
-                    jobs: r.get(3)?,
-                    pending: r.get::<_, Option<i64>>(4)?.unwrap_or(0),
-                    running: r.get::<_, Option<i64>>(5)?.unwrap_or(0),
-                    done: r.get::<_, Option<i64>>(6)?.unwrap_or(0),
-                    failed: r.get::<_, Option<i64>>(7)?.unwrap_or(0),
-                    interrupted: r.get::<_, Option<i64>>(8)?.unwrap_or(0),
-                })
-            })
+            .query_map(
+                [
+                    JobStatus::Pending,
+                    JobStatus::Running,
+                    JobStatus::Done,
+                    JobStatus::Failed,
+                    JobStatus::Interrupted,
+                ],
+                |r| {
+                    Ok(SweepCounts {
+                        id: r.get(0)?,
+                        name: r.get(1)?,
+                        path: r.get(2)?,
+                        jobs: r.get(3)?,
+                        pending: r.get::<_, Option<i64>>(4)?.unwrap_or(0),
+                        running: r.get::<_, Option<i64>>(5)?.unwrap_or(0),
+                        done: r.get::<_, Option<i64>>(6)?.unwrap_or(0),
+                        failed: r.get::<_, Option<i64>>(7)?.unwrap_or(0),
+                        interrupted: r.get::<_, Option<i64>>(8)?.unwrap_or(0),
+                    })
+                },
+            )
             .map_err(e)?
             .collect::<Result<_, _>>()
             .map_err(e)?;
@@ -156,11 +165,11 @@ impl Db {
         let mut st = c
             .prepare(&format!(
                 "SELECT id, job_key, {LABEL_SQL}, coalesce(owner, '-'), progress_t, t_end, lease_until, attempts
-                 FROM jobs WHERE status = 'running' ORDER BY id"
+                 FROM jobs WHERE status = ?1 ORDER BY id"
             ))
             .map_err(e)?;
         let running: Vec<RunningJob> = st
-            .query_map([], |r| {
+            .query_map([JobStatus::Running], |r| {
                 Ok(RunningJob {
                     id: r.get(0)?,
                     key: r.get(1)?,
@@ -178,7 +187,7 @@ impl Db {
             .map_err(e)?;
         let mut st = c
             .prepare(&format!(
-                "SELECT id, job_key, {LABEL_SQL}, attempts, coalesce(error, '') FROM jobs WHERE status = 'failed' ORDER BY id"
+                "SELECT id, job_key, {LABEL_SQL}, attempts, coalesce(error, '') FROM jobs WHERE status = ?1 ORDER BY id"
             ))
             .map_err(e)?;
         let host = super::hostname();
@@ -190,7 +199,7 @@ impl Db {
             })
             .collect();
         let failed = st
-            .query_map([], |r| {
+            .query_map([JobStatus::Failed], |r| {
                 Ok(FailedJob {
                     id: r.get(0)?,
                     key: r.get(1)?,
@@ -206,10 +215,10 @@ impl Db {
             .query_row(
                 "WITH RECURSIVE stuck(id) AS (
                     SELECT j.id FROM jobs j JOIN jobs p ON p.id = j.prev_job_id
-                    WHERE j.status = 'pending' AND p.status = 'failed'
-                    UNION SELECT j.id FROM jobs j JOIN stuck s ON j.prev_job_id = s.id WHERE j.status = 'pending')
+                    WHERE j.status = ?1 AND p.status = ?2
+                    UNION SELECT j.id FROM jobs j JOIN stuck s ON j.prev_job_id = s.id WHERE j.status = ?1)
                  SELECT count(*) FROM stuck",
-                [],
+                [JobStatus::Pending, JobStatus::Failed],
                 |r| r.get(0),
             )
             .map_err(e)?;

@@ -125,11 +125,12 @@ fn store_result(db: &Db, rec: results::ResultRecord, state: Vec<u8>) -> Result<S
     db.insert_result(&tx, job_id, &f, &p.code_version, &p.host, p.finished_at)?;
     let put = db.put_state(&tx, job_id, "final", final_time, &f.final_state)?;
     let stored = (|| {
+        let done = JobStatus::Done;
         tx.execute(
-            "UPDATE jobs SET status = 'done', owner = NULL, lease_until = NULL, checkpoint_id = NULL,
+            "UPDATE jobs SET status = ?5, owner = NULL, lease_until = NULL, checkpoint_id = NULL,
                 error = NULL, attempts = attempts + 1, started_at = ?1, heartbeat_at = ?2,
                 finished_at = ?2, progress_t = ?3 WHERE id = ?4",
-            params![p.started_at, p.finished_at, final_time, job_id],
+            params![p.started_at, p.finished_at, final_time, job_id, done],
         )
         .map_err(e)?;
         let files = db.drop_states(&tx, job_id, "checkpoint", None)?;
@@ -178,9 +179,15 @@ fn store_failure(db: &Db, rec: &results::FailureRecord) -> Result<Stored, DbErro
         _ => {}
     }
     tx.execute(
-        "UPDATE jobs SET status = 'failed', error = ?1, attempts = attempts + 1, started_at = ?2,
+        "UPDATE jobs SET status = ?5, error = ?1, attempts = attempts + 1, started_at = ?2,
             finished_at = ?3 WHERE id = ?4",
-        params![message, p.started_at, p.finished_at, job_id],
+        params![
+            message,
+            p.started_at,
+            p.finished_at,
+            job_id,
+            JobStatus::Failed
+        ],
     )
     .map_err(e)?;
     tx.commit().map_err(e)?;

@@ -62,13 +62,18 @@ impl Runner for Threshold {
         let fresh = matches!(start, JobStart::Fresh);
         let n = self.runs.fetch_add(1, Ordering::SeqCst) + 1;
         self.log.lock().unwrap().push((r, fresh));
+        // The run that sets the flag is itself interrupted, as by a signal arriving during it:
+        // the driver may not yet have passed the flag on to `hooks.cancel`.
+        let mut signalled = false;
         if let Some((after, flag)) = self.cancel_after {
             if n >= after {
                 flag.store(true, Ordering::SeqCst);
+                signalled = true;
             }
         }
         std::thread::sleep(Duration::from_millis(5));
-        if hooks.cancel.load(Ordering::SeqCst) && !matches!(start, JobStart::Resume(_)) {
+        let cancelled = signalled || hooks.cancel.load(Ordering::SeqCst);
+        if cancelled && !matches!(start, JobStart::Resume(_)) {
             return Ok(JobOutcome::Interrupted {
                 time: config.t_end / 2.0,
                 checkpoint: vec![1, 2, 3],

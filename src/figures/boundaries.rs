@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use rusqlite::OptionalExtension;
 
 use super::{file_safe, num, plot_err, theory, Drawn, FigureError, JobRow, Kind};
-use crate::db::Db;
+use crate::db::{Db, JobStatus};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
 
@@ -86,11 +86,13 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
     let mut drawn = Vec::new();
     let mut points_st = c.prepare(
         "SELECT value, phi, phi_err FROM boundary_points
-         WHERE boundary_id = ?1 AND status = 'done' AND phi IS NOT NULL AND phi_err IS NOT NULL",
+         WHERE boundary_id = ?1 AND status = ?2 AND phi IS NOT NULL AND phi_err IS NOT NULL",
     )?;
     for b in &boundaries {
         let pts: Vec<(f64, f64, f64)> = points_st
-            .query_map([b.id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))?
+            .query_map(rusqlite::params![b.id, JobStatus::Done], |r| {
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+            })?
             .collect::<Result<_, _>>()?;
         if pts.is_empty() {
             continue;

@@ -6,7 +6,7 @@ use rusqlite::{params, OptionalExtension};
 use super::classify::{classify, Evidence, Transition};
 use super::search::{Assessment, Outcome, Probe};
 use super::Refinement;
-use crate::db::{now, Db, DbError};
+use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
@@ -278,8 +278,8 @@ pub fn update(
 pub fn pending_jobs(db: &Db) -> Result<i64, DbError> {
     db.conn()
         .query_row(
-            "SELECT count(*) FROM jobs WHERE status = 'pending'",
-            [],
+            "SELECT count(*) FROM jobs WHERE status = ?1",
+            [JobStatus::Pending],
             |r| r.get(0),
         )
         .map_err(sql(db))
@@ -297,11 +297,11 @@ pub fn verdicts_table(db: &Db, sweep: &str, transition: Transition) -> Result<St
                     m.phi_series_json
              FROM sweeps s JOIN sweep_jobs sj ON sj.sweep_id = s.id JOIN jobs j ON j.id = sj.job_id
              JOIN results r ON r.job_id = j.id LEFT JOIN measurements m ON m.job_id = j.id
-             WHERE s.name = ?1 AND j.status = 'done' ORDER BY j.K, j.chi, j.F_r, j.R, j.seed, j.id",
+             WHERE s.name = ?1 AND j.status = ?2 ORDER BY j.K, j.chi, j.F_r, j.R, j.seed, j.id",
         )
         .map_err(&e)?;
     let rows = st
-        .query_map([sweep], |r| {
+        .query_map(params![sweep, JobStatus::Done], |r| {
             Ok((
                 r.get::<_, i64>(0)?,
                 [

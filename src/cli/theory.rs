@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::config::SceneFile;
 use crate::observe::RowAverage;
 use crate::theory::{
-    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold, DEFAULT_CUT,
+    compare, threshold, BaseModel, Layer, Lid, Method, Options, Threshold, DEFAULT_CUT,
 };
 
 /// Granular hydrodynamics beside the simulations (dilute Navier-Stokes, Khain & Meerson's
@@ -157,16 +157,6 @@ impl ModelArgs {
             ..Options::default()
         })
     }
-
-    /// The discretisation of the base state.
-    fn resolution(&self) -> anyhow::Result<Resolution> {
-        let o = self.options(1e4)?;
-        Ok(Resolution {
-            method: o.method,
-            n: o.n,
-            cut: o.cut,
-        })
-    }
 }
 
 pub fn run(args: TheoryArgs) -> anyhow::Result<ExitCode> {
@@ -257,12 +247,11 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
     };
     let layer = layer_of(&scene, &args.scene, model, args.model.lid())?;
     let opts = args.model.options(1e4)?;
-    let res = args.model.resolution()?;
     if !(2..=100_000).contains(&args.rows) {
         bail!("`--rows` = {}: allowed 2 to 100000", args.rows);
     }
     let state = layer
-        .base_state(res)
+        .base_state(opts.resolution())
         .with_context(|| format!("in `{}`", args.scene.display()))?;
     if let Some(md) = md {
         return print_comparison(

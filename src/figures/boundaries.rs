@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 
 use rusqlite::OptionalExtension;
 
-use super::{file_safe, num, plot_err, theory, Drawn, FigureError, JobRow, Kind};
+use super::{file_safe, num, plot_err, theory, Drawn, FigureError, Kind};
 use crate::db::{Db, JobStatus};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
@@ -35,18 +35,18 @@ fn wide(values: impl Iterator<Item = f64>) -> bool {
     min > 0.0 && max >= 10.0 * min
 }
 
-/// A job that probed boundary `boundary` (its scene stands for the refinement's layer).
-fn probe_job(db: &Db, boundary: i64) -> Result<Option<JobRow>, FigureError> {
-    let id: Option<i64> = db
+/// The id and `config_json` of a job that probed boundary `boundary` (its scene stands for the
+/// refinement's layer).
+fn probe_config(db: &Db, boundary: i64) -> Result<Option<(i64, String)>, FigureError> {
+    Ok(db
         .conn()
         .query_row(
-            "SELECT job_id FROM boundary_probes WHERE boundary_id = ?1 ORDER BY job_id LIMIT 1",
+            "SELECT j.id, j.config_json FROM boundary_probes p JOIN jobs j ON j.id = p.job_id
+             WHERE p.boundary_id = ?1 ORDER BY j.id LIMIT 1",
             [boundary],
-            |r| r.get(0),
+            |r| Ok((r.get(0)?, r.get(1)?)),
         )
-        .optional()?;
-    let Some(id) = id else { return Ok(None) };
-    Ok(super::load_jobs(db, None)?.into_iter().find(|j| j.id == id))
+        .optional()?)
 }
 
 fn fixed_label(f: &BTreeMap<String, f64>) -> String {
@@ -214,9 +214,9 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
                 (a.0.min(v), a.1.max(v))
             });
-            if let Some(job) = probe_job(db, bs[0].id)? {
+            if let Some((id, config)) = probe_config(db, bs[0].id)? {
                 series.extend(theory::threshold_overlay(
-                    &[&job],
+                    &[(id, config.as_str())],
                     lo,
                     hi,
                     "theory R_c, thermal base",

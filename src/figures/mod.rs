@@ -729,7 +729,11 @@ fn phase_theory(free: &[&JobRow]) -> Vec<Series> {
             } else {
                 "theory R_c, thermal base".to_string()
             };
-            theory::threshold_overlay(group, lo, hi, &label)
+            let jobs: Vec<(i64, &str)> = group
+                .iter()
+                .map(|j| (j.id, j.config_json.as_str()))
+                .collect();
+            theory::threshold_overlay(&jobs, lo, hi, &label)
         })
         .collect()
 }

@@ -16,20 +16,25 @@ use rayon::prelude::*;
 
 use super::{num, plot_err, Drawn, FigureError, JobRow, Kind};
 use crate::config::SceneFile;
+use crate::engine::Scene;
 use crate::observe::{Fields, RowAverage};
 use crate::plot::colormap::category_color;
 use crate::plot::{LegendPosition, LinePlot, LineStyle, Marker, Point, Series};
 use crate::theory::compare::floor_temperature;
-use crate::theory::{threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold};
+use crate::theory::{threshold, BaseModel, Layer, Lid, Options, Threshold};
 
 /// Values of F_r per decade at which a threshold curve is computed.
 const PER_DECADE: f64 = 4.0;
 
-/// The layer of a job's scene (its `config_json`), for the given base model, under the lid.
-pub fn layer_of(config_json: &str, base: BaseModel) -> Result<Layer, String> {
+/// A job's validated scene, from its `config_json`.
+fn scene_of(config_json: &str) -> Result<Scene, String> {
     let file: SceneFile = serde_json::from_str(config_json).map_err(|e| e.to_string())?;
-    let run = file.into_run().map_err(|e| e.to_string())?;
-    Layer::of(&run.scene, base, Lid::Elastic).map_err(|e| e.to_string())
+    Ok(file.into_run().map_err(|e| e.to_string())?.scene)
+}
+
+/// The layer of a scene for the given base model, under the lid.
+fn layer_of(scene: &Scene, base: BaseModel) -> Result<Layer, String> {
+    Layer::of(scene, base, Lid::Elastic).map_err(|e| e.to_string())
 }
 
 /// Log-spaced F_r from `lo` to `hi`, both included, [`PER_DECADE`] per decade (at least two).
@@ -112,19 +117,19 @@ pub fn curve_series(curve: &[Threshold], label: &str) -> Vec<Series> {
     out
 }
 
-/// The threshold series over F_r in [lo, hi] for the layer of the first of `jobs` the theory
-/// covers (all of one K); empty, with a warning, when it covers none.
-pub fn threshold_overlay(jobs: &[&JobRow], lo: f64, hi: f64, label: &str) -> Vec<Series> {
+/// The threshold series over F_r in [lo, hi] for the layer of the first of `jobs` (id and
+/// `config_json`, all of one K) the theory covers; empty, with a warning, when it covers none.
+pub fn threshold_overlay(jobs: &[(i64, &str)], lo: f64, hi: f64, label: &str) -> Vec<Series> {
     if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
         return Vec::new();
     }
     let mut why = String::from("no jobs");
-    for job in jobs {
-        match layer_of(&job.config_json, BaseModel::Thermal) {
+    for &(id, config_json) in jobs {
+        match scene_of(config_json).and_then(|s| layer_of(&s, BaseModel::Thermal)) {
             Ok(layer) => {
                 return curve_series(&threshold_curve(&layer, &froude_values(lo, hi)), label)
             }
-            Err(e) => why = format!("job {}: {e}", job.id),
+            Err(e) => why = format!("job {id}: {e}"),
         }
     }
     tracing::warn!("theory: no threshold curve: {why}");
@@ -143,9 +148,17 @@ pub fn base_state_figures(
     if job.rolls != Some(0) || job.n2 > 0 || fields.species.is_empty() {
         return Ok(Vec::new());
     }
+    let scene = match scene_of(&job.config_json) {
+        Ok(s) => s,
+        Err(e) => {
+            tracing::warn!("theory: no base state for job {}: {e}", job.id);
+            return Ok(Vec::new());
+        }
+    };
     let rows = fields.row_averages(0);
+    let md_t = floor_temperature(&rows);
     let mut models = Vec::new();
-    if let Some(t) = floor_temperature(&rows) {
+    if let Some(t) = md_t {
         models.push((
             BaseModel::Measured(t),
             format!("theory, T₀ = {} (MD, lowest row)", num(t)),
@@ -156,11 +169,11 @@ pub fn base_state_figures(
     let profiles: Vec<(Layer, Vec<crate::theory::ProfileRow>, String, LineStyle)> = models
         .into_iter()
         .filter_map(|(model, name, line)| {
-            let layer = layer_of(&job.config_json, model)
+            let layer = layer_of(&scene, model)
                 .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
                 .ok()?;
             let base = layer
-                .base_state(Resolution::default_for(Method::Chebyshev))
+                .base_state(Options::default().resolution())
                 .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
                 .ok()?;
             let name = if name.is_empty() {
@@ -174,7 +187,6 @@ pub fn base_state_figures(
     if profiles.is_empty() {
         return Ok(Vec::new());
     }
-    let md_t = rows.iter().find_map(|r| r.temperature);
     let mut out = Vec::new();
     for (kind, quantity, unit) in [
         (Kind::TheoryDensity, "number density", "n (disks per σ₁²)"),

@@ -56,11 +56,6 @@ impl Resolution {
             cut: DEFAULT_CUT,
         }
     }
-
-    /// The method's default intervals and the default cut.
-    pub fn default_for(method: Method) -> Resolution {
-        Resolution::new(method, method.default_intervals())
-    }
 }
 
 /// Nodes z_0 = 0 < ... < z_n = h, first and second derivative matrices, quadrature weights.

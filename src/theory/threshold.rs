@@ -28,6 +28,17 @@ pub struct Options {
 /// 0.1 % the threshold is quoted to.
 pub const CONVERGED: f64 = 1e-3;
 
+impl Options {
+    /// The discretisation these options search with.
+    pub fn resolution(&self) -> Resolution {
+        Resolution {
+            method: self.method,
+            n: self.n,
+            cut: self.cut,
+        }
+    }
+}
+
 impl Default for Options {
     fn default() -> Self {
         Options {
@@ -81,11 +92,7 @@ pub struct Threshold {
 /// for two modes past the lowest (the neutral curve R(k) has one minimum) or `max_mode`.
 pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError> {
     layer.check()?;
-    let res = Resolution {
-        method: opts.method,
-        n: opts.n,
-        cut: opts.cut,
-    };
+    let res = opts.resolution();
     let h = layer.height();
     let mut modes = Vec::new();
     let mut best: Option<(usize, f64)> = None;
@@ -257,7 +264,7 @@ mod tests {
         let l = layer(0.36, 0.071);
         let t = threshold(&l, Options::default()).unwrap();
         let (rc, k) = (t.r_c.unwrap(), l.wavenumber(t.mode.unwrap()));
-        let res = Resolution::default_for(Method::Chebyshev);
+        let res = Options::default().resolution();
         let below = stability::leading(0.36, 0.071, 0.95 * rc, 1.0, k, res).unwrap();
         let above = stability::leading(0.36, 0.071, 1.05 * rc, 1.0, k, res).unwrap();
         assert!(

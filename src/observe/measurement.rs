@@ -2,9 +2,9 @@
 //! asks for over its window and reports estimates with statistical errors.
 //!
 //! Sampling: snapshots at `t_start + window[0] + k dt_sample`, `k = 0, 1, ...`, up to
-//! `t_start + window[1]`; with a stopping rule (`target_phi_err`) up to `t_start + t_max`
-//! instead (`t_max` is ignored without a target), stopping early once the target is met after
-//! the nominal window (which is thus the minimum averaging time).
+//! `t_start + window[1]`; with a stopping rule (`target_phi_err`, or `until_decided`) up to
+//! `t_start + t_max` instead (`t_max` is ignored without a rule), stopping early once the rule
+//! is met after the nominal window (which is thus the minimum averaging time).
 //!
 //! Errors of Phi. Phi is a linear functional of the cell velocity field for a fixed mask
 //! ([`CirculationWeights`]), and the window velocity is `u_c = P_c / M_c` (summed momentum
@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use super::blocking::block_average;
 use super::circulation::{CirclePaths, CirculationWeights};
+use super::classify::{classify, Evidence, Verdict};
 use super::fields::{mixture_velocity, Fields};
 use super::grid::Grid;
 use super::moments::{MomentBlocks, MOMENTS, SUM_VX, SUM_VZ};
@@ -156,9 +157,10 @@ impl Measurement {
             )));
         }
         let [w0, w1] = spec.window;
-        let end = match spec.target_phi_err {
-            Some(_) => spec.t_max.map_or(w1, |t| t.max(w1)),
-            None => w1,
+        let end = if spec.target_phi_err.is_some() || spec.until_decided.is_some() {
+            spec.t_max.map_or(w1, |t| t.max(w1))
+        } else {
+            w1
         };
         let count = |span: f64| (span / spec.dt_sample * (1.0 + 1e-12) + 1e-9).floor() as u64 + 1;
         let grid = Grid::new(spec.grid[0], spec.grid[1], lx, z_lo, lz);
@@ -190,8 +192,9 @@ impl Measurement {
     }
 
     /// The stopping rule: true once the standard error of Phi is at most `target_phi_err`, checked
-    /// when a block of snapshots completes after the nominal window. The runner may then stop;
-    /// `next_sample` returns infinity from then on.
+    /// when a block of snapshots completes after the nominal window; or once the class for
+    /// `until_decided` is decided, checked at the end of the nominal window and when a block
+    /// completes after it. The runner may then stop; `next_sample` returns infinity from then on.
     pub fn target_reached(&self) -> bool {
         self.target_reached
     }
@@ -349,6 +352,24 @@ impl Measurement {
         })
     }
 
+    /// What `observe::classify` reads, from everything so far: the Phi, error, roll count and
+    /// sub-window Phi that `report` gives (None where the report has none).
+    pub fn evidence(&self) -> Evidence {
+        if self.taken == 0 {
+            return Evidence::default();
+        }
+        let estimate = self.phi_estimate();
+        Evidence {
+            phi: estimate.as_ref().map(|e| e.0),
+            phi_err: estimate.and_then(|e| e.1).map(|e| e.err),
+            rolls: self.roll_profile().map(|p| p.rolls as i64),
+            subwindows: self
+                .phi_series()
+                .map(|s| s.iter().map(|w| w.phi).collect())
+                .unwrap_or_default(),
+        }
+    }
+
     /// The report on everything so far (the measurement can go on afterwards).
     pub fn report(&self) -> MeasurementReport {
         let dt = self.spec.dt_sample;
@@ -374,7 +395,10 @@ impl Measurement {
             series: None,
             series_summary: None,
             target_phi_err: self.spec.target_phi_err,
-            target_reached: self.spec.target_phi_err.map(|_| self.target_reached),
+            until_decided: self.spec.until_decided,
+            target_reached: (self.spec.target_phi_err.is_some()
+                || self.spec.until_decided.is_some())
+            .then_some(self.target_reached),
         };
         if let (Some(moments), true) = (&self.moments, self.taken > 0) {
             if self.spec.circulation {
@@ -468,6 +492,12 @@ impl Observer for Measurement {
             if block_done && self.taken >= self.nominal {
                 let err = self.phi_estimate().and_then(|e| e.1).map(|e| e.err);
                 self.target_reached = err.is_some_and(|e| e <= target);
+            }
+        }
+        if let Some(transition) = self.spec.until_decided {
+            if self.taken == self.nominal || (block_done && self.taken > self.nominal) {
+                self.target_reached =
+                    matches!(classify(transition, &self.evidence()), Verdict::Class(_));
             }
         }
     }

@@ -9,10 +9,13 @@
 //!   horizontal averages n(z), T(z).
 //! - `circulation`, `rolls`: Phi (eq. (1)) and the roll count.
 //! - `blocking`: standard errors by block averaging; `series`: time series.
+//! - `classify`: which side of a transition (onset, two rolls) a run is on, or undecided: the
+//!   rule `sweep refine` classifies its probes by and `observe.until_decided` stops a run by.
 //! - `report`: [`MeasurementReport`] and its parts.
 
 mod blocking;
 mod circulation;
+mod classify;
 mod fields;
 mod grid;
 mod measurement;
@@ -26,6 +29,9 @@ mod temperature;
 
 pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
 pub use circulation::{circulation, CirclePaths, CirculationWeights};
+pub use classify::{
+    classify, Class, Evidence, Transition, Verdict, MIN_SUBWINDOWS, Z_ROLL, Z_STILL, Z_SUB,
+};
 pub use fields::{Fields, SpeciesFields};
 pub use grid::Grid;
 pub use measurement::{BoxGeometry, Measurement};
@@ -115,6 +121,21 @@ pub fn validate_spec(spec: &ObservablesSpec, t_end: f64) -> Result<(), SceneErro
             ));
         }
     }
+    if let Some(t) = spec.until_decided {
+        if spec.target_phi_err.is_some() {
+            return Err(SceneError::Invalid(
+                "`observe.until_decided` and `observe.target_phi_err` are two stopping rules: give one"
+                    .into(),
+            ));
+        }
+        if !(spec.circulation && spec.rolls) {
+            return Err(SceneError::Invalid(format!(
+                "`observe.until_decided` = \"{}\" needs `observe.circulation = true` and \
+                 `observe.rolls = true` (a run's class comes from Phi and the roll count)",
+                t.name()
+            )));
+        }
+    }
     Ok(())
 }
 
@@ -130,5 +151,27 @@ mod tests {
         assert!(e.to_string().contains("`observe.target_phi_err`"), "{e}");
         spec.circulation = true;
         assert_eq!(validate_spec(&spec, 10.0), Ok(()));
+    }
+
+    #[test]
+    fn until_decided_needs_phi_and_rolls_and_is_the_only_rule() {
+        let mut spec: ObservablesSpec =
+            toml::from_str("window = [0, 10]\nuntil_decided = \"two-rolls\"\ncirculation = true")
+                .unwrap();
+        let e = validate_spec(&spec, 10.0).unwrap_err().to_string();
+        assert!(
+            e.contains("`observe.until_decided` = \"two-rolls\" needs"),
+            "{e}"
+        );
+        spec.rolls = true;
+        assert_eq!(validate_spec(&spec, 10.0), Ok(()));
+        spec.target_phi_err = Some(0.1);
+        let e = validate_spec(&spec, 10.0).unwrap_err().to_string();
+        assert!(e.contains("two stopping rules"), "{e}");
+        let bad = toml::from_str::<ObservablesSpec>("window = [0, 10]\nuntil_decided = \"soon\"");
+        assert!(bad
+            .unwrap_err()
+            .to_string()
+            .contains("unknown variant `soon`"));
     }
 }

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::BlockAverage;
+use super::classify::Transition;
 use super::fields::Fields;
 use super::rolls::RollProfile;
 use super::series::{Series, SeriesSummary};
@@ -118,9 +119,12 @@ pub struct MeasurementReport {
     pub series: Option<Series>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub series_summary: Option<SeriesSummary>,
-    /// The stopping rule's target, and whether it was met.
+    /// The stopping rule (a target error of Phi, or a transition whose class decides), and
+    /// whether it was met.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub target_phi_err: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub until_decided: Option<Transition>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub target_reached: Option<bool>,
 }

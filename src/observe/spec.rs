@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::classify::Transition;
+
 /// The observables of one run. Everything is off unless asked for; a scene with no `[observe]`
 /// table runs the bare engine.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -48,6 +50,12 @@ pub struct ObservablesSpec {
     /// ... or until this time, extending the window's end.
     #[serde(default)]
     pub t_max: Option<f64>,
+    /// Optional stopping rule: run on past the window's end until the run's class for this
+    /// transition (`onset` or `two-rolls`, by the rule of `observe::classify`) is decided, up to
+    /// `t_max`. Checked at the window's end and whenever a block of snapshots completes after
+    /// it, so the window is the minimum averaging time and a run decided there stops there.
+    #[serde(default)]
+    pub until_decided: Option<Transition>,
 }
 
 fn default_dt_sample() -> f64 {

@@ -6,11 +6,11 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::classify::Evidence;
 use super::search::{assess, Assessment, Status};
 use super::store::{self, ProbeRow};
 use super::{per_boundary, BoundarySpec, RefineError, Refinement};
 use crate::db::Db;
+use crate::observe::Evidence;
 use crate::orchestrate::{run_pending, Monitor, RunOptions, RunStats, Runner};
 
 /// Where one boundary stands, with the evidence at its bracket's two ends.

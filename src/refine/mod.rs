@@ -7,13 +7,12 @@
 //! probe's value, and `[chain]` for continuations and two-roll chains), so the conversions of
 //! R, F_r, K and chi and every check of `plan` are the ones of `sweep plan`.
 //!
-//! - `classify`: a probe's class (or undecided) from its measurement;
+//! - a probe's class (or undecided) comes from its measurement by `observe::classify`;
 //! - `search`: one boundary's bracket and next probes as a pure function of its probes;
 //! - `store`: the `refinements`, `boundaries` and `boundary_probes` tables;
 //! - `drive`: the loop plan -> run (`orchestrate::run_pending`) -> assess, until every boundary
 //!   is located, unbracketed or out of budget. Its state is the database alone.
 
-pub mod classify;
 pub mod drive;
 pub mod search;
 pub mod store;
@@ -25,8 +24,8 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use crate::db::DbError;
+pub use crate::observe::{classify, Class, Evidence, Transition, Verdict};
 use crate::plan::{self, Axis, GridSpec, Plan, PlanError};
-pub use classify::{classify, Class, Evidence, Transition, Verdict};
 pub use drive::{drive, BoundaryReport, DriveReport};
 pub use search::{assess, Assessment, Need, Outcome, Probe, ProbeStart, Search, Status};
 
@@ -78,10 +77,13 @@ pub struct RefineSection {
     pub seeds: Option<Vec<u64>>,
     /// Most jobs per boundary, its bracket ends included.
     pub max_jobs: usize,
-    /// Longest simulated time of a point (its run and its continuations; default: `run.t_end`,
-    /// no continuation).
+    /// Longest simulated time of a point (default: `run.t_end`: an undecided probe gets the
+    /// next seed at once).
     #[serde(default)]
     pub t_max: Option<f64>,
+    /// How an undecided probe uses `t_max`.
+    #[serde(default)]
+    pub undecided: Undecided,
     /// Interior probes per round, shared among the boundaries still running (at least one
     /// each): 2 trisects one boundary, or bisects two. The result depends on it and not on
     /// `--jobs`; set it to the number of cores.
@@ -91,6 +93,28 @@ pub struct RefineSection {
 
 fn default_parallel() -> usize {
     2
+}
+
+/// How an undecided probe spends the time up to `t_max`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Undecided {
+    /// The probe's own run goes on past `run.t_end` until its class is decided, up to `t_max`
+    /// (`observe.until_decided`): its window grows, with no second warm-up and no new job.
+    #[default]
+    RunOn,
+    /// A new job continues the probe's final state for another `run.t_end`, with a window of its
+    /// own, while `t_max` allows (only along a parameter that can be chained).
+    Continue,
+}
+
+impl Undecided {
+    pub fn name(self) -> &'static str {
+        match self {
+            Undecided::RunOn => "run-on",
+            Undecided::Continue => "continue",
+        }
+    }
 }
 
 /// Which boundary of a point a search locates.
@@ -158,6 +182,9 @@ pub struct Refinement {
     /// Whether an undecided point can be continued from its own final state (a chain along the
     /// parameter is allowed).
     pub continues: bool,
+    /// With `undecided = "run-on"` and `t_max > run.t_end`: the `t_max` every probe's run may
+    /// go on to until decided.
+    pub run_on: Option<f64>,
     pub boundaries: Vec<BoundarySpec>,
 }
 
@@ -323,6 +350,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         base,
         t_end: 0.0,
         continues: false,
+        run_on: None,
         boundaries: Vec::new(),
     };
     // Every point's two ends must plan; they give the default seed and t_end.
@@ -358,7 +386,16 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
             ))
         }
     };
-    let max_segments = if r.continues { max_segments } else { 1 };
+    let max_segments = if r.continues && s.undecided == Undecided::Continue {
+        max_segments
+    } else {
+        1
+    };
+    if let (Undecided::RunOn, Some(t_max)) = (s.undecided, s.t_max) {
+        if t_max > r.t_end {
+            r.enable_run_on(&points[0], lo, seeds[0], t_max)?;
+        }
+    }
     let edges: &[Edge] = match s.transition {
         Transition::Onset => &[Edge::Onset],
         Transition::TwoRolls => &[Edge::FromLo, Edge::FromHi],
@@ -404,10 +441,11 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         }
     }
     if let Some(t) = s.t_max {
-        if !r.continues && t > r.t_end {
+        if !r.continues && t > r.t_end && s.undecided == Undecided::Continue {
             tracing::warn!(
                 "`{}`: `refine.t_max` = {t}: `{}` cannot be chained, so undecided probes get \
-                 another seed instead of a continuation",
+                 another seed instead of a continuation (`refine.undecided = \"run-on\"` \
+                 lets their runs go on instead)",
                 path.display(),
                 s.parameter
             );
@@ -422,6 +460,60 @@ pub fn per_boundary(parallel: usize, running: usize) -> usize {
 }
 
 impl Refinement {
+    /// Lets every probe's run go on to `t_max` until decided, after checking that the base
+    /// scene measures what the rule reads and has no stopping rule of its own; the bracket's
+    /// lower end is planned again to check the probes' scenes.
+    fn enable_run_on(
+        &mut self,
+        fixed: &[(String, f64)],
+        lo: f64,
+        seed: u64,
+        t_max: f64,
+    ) -> Result<(), RefineError> {
+        let plan = self.plan_probe(fixed, lo, Some(seed), &[])?;
+        let observe = plan.jobs.last().and_then(|j| j.scene.observe.clone());
+        let err = |key: &str, value: String, reason: &str| RefineError::Value {
+            path: self.path.clone(),
+            key: key.into(),
+            value,
+            reason: format!(
+                "{reason}; with `refine.undecided = \"run-on\"` (the default) and \
+                 `refine.t_max` = {t_max}, refine sets each probe's `observe.t_max` and \
+                 `observe.until_decided`"
+            ),
+        };
+        let Some(o) = observe else {
+            return Err(err(
+                "observe",
+                "(missing)".into(),
+                "a probe is classified by Phi and the roll count: give `[observe]` with \
+                 `circulation = true` and `rolls = true`",
+            ));
+        };
+        let conflicts = [
+            (
+                "observe.target_phi_err",
+                o.target_phi_err.map(|x| x.to_string()),
+            ),
+            ("observe.t_max", o.t_max.map(|x| x.to_string())),
+            (
+                "observe.until_decided",
+                o.until_decided.map(|t| format!("\"{}\"", t.name())),
+            ),
+        ];
+        if let Some((key, Some(value))) = conflicts.into_iter().find(|(_, v)| v.is_some()) {
+            return Err(err(
+                key,
+                value,
+                "a stopping rule of the base scene's own: remove it, or set \
+                 `refine.undecided = \"continue\"`",
+            ));
+        }
+        self.run_on = Some(t_max);
+        self.plan_probe(fixed, lo, Some(seed), &[])?;
+        Ok(())
+    }
+
     /// Plans one probe: the job at `value` (seed `seed`, or the base scene's), after the chain
     /// `prefix` (values whose jobs come first, each from the previous final state). The probe is
     /// the plan's last job.
@@ -459,6 +551,20 @@ impl Refinement {
                 .collect();
             chain.insert("values".into(), toml::Value::Array(values));
             t.insert("chain".into(), toml::Value::Table(chain));
+        }
+        if let Some(t_max) = self.run_on {
+            let mut observe = toml::Table::new();
+            observe.insert("t_max".into(), toml::Value::Float(t_max));
+            observe.insert(
+                "until_decided".into(),
+                self.transition.name().to_string().into(),
+            );
+            let mut variant = toml::Table::new();
+            variant.insert("observe".into(), toml::Value::Table(observe));
+            grid.insert(
+                "variants".into(),
+                toml::Value::Array(vec![toml::Value::Table(variant)]),
+            );
         }
         t.insert("grid".into(), toml::Value::Table(grid));
         let text = toml::to_string(&t).map_err(|e| RefineError::Syntax {

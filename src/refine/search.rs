@@ -15,7 +15,7 @@
 //! and waits for every probe of the round before the next. It is located when
 //! `hi - lo <= tolerance * (hi + lo) / 2` (relative) or `hi - lo <= tolerance` (absolute).
 
-use super::classify::{Class, Verdict};
+use crate::observe::{Class, Verdict};
 
 /// How one boundary is searched.
 #[derive(Clone, Debug, PartialEq)]

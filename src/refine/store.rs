@@ -3,11 +3,11 @@
 
 use rusqlite::{params, OptionalExtension};
 
-use super::classify::{classify, Evidence, Transition};
 use super::search::{Assessment, Outcome, Probe};
 use super::Refinement;
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
+use crate::observe::{classify, Evidence, Transition};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
 /// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, note.

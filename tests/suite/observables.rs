@@ -6,8 +6,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sweep::engine::{Accounts, Observer, Snapshot, Species};
 use sweep::observe::{
-    block_average, circulation, BoxGeometry, CirclePaths, Grid, Measurement, MeasurementReport,
-    ObservablesSpec,
+    block_average, circulation, classify, BoxGeometry, CirclePaths, Class, Evidence, Grid,
+    Measurement, MeasurementReport, ObservablesSpec, Transition, Verdict,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -547,8 +547,13 @@ struct Synthetic {
 
 impl Synthetic {
     fn step(&mut self, m: &mut Measurement) {
+        self.step_with(m, 0.2);
+    }
+
+    /// One snapshot with a roll of mean speed `amp`.
+    fn step_with(&mut self, m: &mut Measurement, amp: f64) {
         let t = m.next_sample();
-        let v = rolls_field(1.0, 0.0, 0.2);
+        let v = rolls_field(1.0, 0.0, amp);
         let mut d = Disks::default();
         for i in 0..200 {
             let (x, z) = (
@@ -786,4 +791,112 @@ fn stopping_rule_stops_after_the_nominal_window_once_the_target_is_met() {
     let r = m.finish();
     assert_eq!(r.target_reached, Some(true));
     assert!(r.phi_err.unwrap() <= 10.0);
+}
+
+fn decided_spec(until: bool) -> ObservablesSpec {
+    let mut s = spec(
+        "window = [1, 52.1]\ndt_sample = 0.1\ngrid = [12, 6]\ncirculation = true\nrolls = true\n\
+         subwindows = 8",
+    );
+    if until {
+        s.until_decided = Some(Transition::Onset);
+        s.t_max = Some(200.0);
+    }
+    s
+}
+
+fn two_species_box() -> (Vec<Species>, BoxGeometry) {
+    (
+        vec![
+            Species {
+                diameter: 1.0,
+                mass: 1.0,
+            },
+            Species {
+                diameter: 1.0,
+                mass: 2.0,
+            },
+        ],
+        BoxGeometry {
+            lx: ROLL_LX,
+            lz: ROLL_LZ,
+            z_lo: -0.5,
+            periodic: false,
+        },
+    )
+}
+
+/// The run-on measurement and the plain one of the same stream (roll speed `amp`, noise seed
+/// `seed`): until the run-on one stops, and the plain one over its window.
+fn run_on_and_plain(amp: f64, seed: u64) -> (Measurement, Measurement) {
+    let (species, g) = two_species_box();
+    let feed_all = |spec: ObservablesSpec| {
+        let mut m = Measurement::new(&spec, g.clone(), &species, 100.0).unwrap();
+        let mut run = Synthetic {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            events: 0,
+        };
+        while m.next_sample().is_finite() {
+            run.step_with(&mut m, amp);
+        }
+        m
+    };
+    (feed_all(decided_spec(true)), feed_all(decided_spec(false)))
+}
+
+fn onset_class(r: &MeasurementReport) -> Verdict {
+    classify(Transition::Onset, &Evidence::of_report(r))
+}
+
+#[test]
+fn a_run_decided_at_its_window_end_stops_there_with_the_plain_report() {
+    // A clear roll (mean speed 0.2 against thermal speed 1), and no flow at all.
+    for (amp, class) in [(0.2, Class::Convecting), (0.0, Class::Still)] {
+        let (on, plain) = run_on_and_plain(amp, 1);
+        assert_eq!((on.samples(), plain.samples()), (512, 512), "amp {amp}");
+        assert!(on.target_reached());
+        let mut r = on.finish();
+        assert_eq!(
+            (r.until_decided, r.target_reached),
+            (Some(Transition::Onset), Some(true))
+        );
+        assert_eq!(onset_class(&r), Verdict::Class(class), "amp {amp}");
+        (r.until_decided, r.target_reached) = (None, None);
+        assert_eq!(deterministic_json(r), deterministic_json(plain.finish()));
+    }
+}
+
+#[test]
+fn an_undecided_run_runs_on_until_its_class_is_decided() {
+    // A weak roll (0.05): undecided over the window, decided after it.
+    let (on, plain) = run_on_and_plain(0.05, 1);
+    assert!(
+        matches!(onset_class(&plain.finish()), Verdict::Undecided(_)),
+        "the window alone decides"
+    );
+    assert!(
+        on.samples() > 512 && on.samples() < 1991,
+        "{} samples",
+        on.samples()
+    );
+    assert_eq!(
+        on.evidence(),
+        Evidence::of_report(&on.report()),
+        "the rule reads what the report says"
+    );
+    let r = on.finish();
+    assert_eq!(r.target_reached, Some(true));
+    assert_eq!(onset_class(&r), Verdict::Class(Class::Convecting));
+}
+
+#[test]
+fn a_run_never_decided_stops_at_t_max_and_says_so() {
+    // A weak flow that the roll counter never passes: |Phi| grows in significance, no roll.
+    let (on, _) = run_on_and_plain(0.03, 1);
+    // t_max = 200 from the start at 100: snapshots at 101, 101.1, ..., 300.
+    assert_eq!(on.samples(), 1991);
+    assert!(!on.target_reached());
+    let r = on.finish();
+    assert_eq!(r.target_reached, Some(false));
+    assert!(matches!(onset_class(&r), Verdict::Undecided(_)));
 }

@@ -19,8 +19,9 @@ use sweep::orchestrate::{
 use sweep::refine::{self, drive, Refinement, Status};
 
 /// A gas that convects (one roll, Phi = -5 +- 0.1) for R >= `r_c` and is still (Phi ~ 0)
-/// below; a fresh run within `band` of R_c (in ln R) is undecided (one roll at 3 errors), a
-/// continuation there is decided. After `cancel_after` runs it sets `cancel`.
+/// below; a fresh run within `band` of R_c (in ln R) is undecided (one roll at 3 errors) at
+/// `run.t_end`, and decided by a continuation or by running on (`observe.until_decided` with
+/// `observe.t_max` beyond `run.t_end`). After `cancel_after` runs it sets `cancel`.
 struct Threshold {
     r_c: f64,
     band: f64,
@@ -83,7 +84,10 @@ impl Runner for Threshold {
         let wobble = ((r.to_bits() ^ config.seed.wrapping_mul(0x9e37_79b9)) % 1000) as f64 / 1e4;
         let near = (r / self.r_c).ln().abs() < self.band;
         let this_seed = self.undecided_seed.is_none_or(|s| s == config.seed);
-        let (phi, rolls) = if fresh && near && this_seed {
+        let runs_on = config.observe.as_ref().is_some_and(|o| {
+            o.until_decided.is_some() && o.t_max.is_some_and(|t| t > config.t_end)
+        });
+        let (phi, rolls) = if fresh && near && this_seed && !runs_on {
             (0.3, 1)
         } else if r >= self.r_c {
             (-5.0 - wobble, 1)
@@ -242,7 +246,10 @@ fn the_result_does_not_depend_on_the_number_of_workers() {
 #[test]
 fn undecided_probes_are_continued_from_their_own_final_state() {
     let dir = tempfile::tempdir().unwrap();
-    let text = ONSET.replace("max_jobs = 30", "max_jobs = 40\nt_max = 20.0");
+    let text = ONSET.replace(
+        "max_jobs = 30",
+        "max_jobs = 40\nt_max = 20.0\nundecided = \"continue\"",
+    );
     let r = refine::refine_file(&write(dir.path(), "onset.toml", &text)).unwrap();
     // Fresh runs within 30 % of R_c are undecided.
     let toy = Threshold::new(13.7, 0.3);
@@ -273,6 +280,81 @@ fn undecided_probes_are_continued_from_their_own_final_state() {
         count(&db, "SELECT count(*) FROM jobs WHERE status != 'done'"),
         0
     );
+}
+
+#[test]
+fn undecided_probes_run_on_in_their_own_job_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = ONSET.replace("max_jobs = 30", "max_jobs = 40\nt_max = 20.0");
+    let r = refine::refine_file(&write(dir.path(), "onset.toml", &text)).unwrap();
+    assert_eq!(r.run_on, Some(20.0));
+    assert_eq!(r.boundaries[0].search.max_segments, 1);
+    // Fresh runs within 30 % of R_c are undecided at run.t_end, decided by running on.
+    let toy = Threshold::new(13.7, 0.3);
+    let db = dir.path().join("r.db");
+    let rep = run_refine(&db, &r, &toy, 2);
+    let b = &rep.boundaries[0];
+    assert_eq!(b.assessment.status, Status::Located, "{:?}", b.assessment);
+    assert!(b.assessment.lo < 13.7 && 13.7 <= b.assessment.hi);
+    // One job per point, none a continuation; every probe's run may go on to t_max until its
+    // onset class is decided.
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM jobs WHERE prev_job_id IS NOT NULL"
+        ),
+        0
+    );
+    assert_eq!(
+        count(&db, "SELECT count(DISTINCT value) FROM boundary_probes"),
+        b.jobs as i64
+    );
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM jobs WHERE json_extract(config_json, '$.observe.until_decided') = 'onset'
+             AND json_extract(config_json, '$.observe.t_max') = 20.0"
+        ),
+        b.jobs as i64
+    );
+    let near = toy
+        .log
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|(r, _)| (r / 13.7).ln().abs() < 0.3)
+        .count();
+    assert!(near > 0, "no probe came near R_c");
+}
+
+#[test]
+fn a_base_scene_with_a_stopping_rule_of_its_own_cannot_run_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = ONSET.replace("max_jobs = 30", "max_jobs = 30\nt_max = 20.0");
+    let file = dir.path().join("rule.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "{}\n[refine]\n{text}",
+            BASE.replace(
+                "rolls = true",
+                "rolls = true\ntarget_phi_err = 0.1\nt_max = 15.0"
+            )
+        ),
+    )
+    .unwrap();
+    let msg = refine::refine_file(&file).unwrap_err().to_string();
+    assert!(msg.contains("`observe.target_phi_err` = 0.1"), "{msg}");
+    assert!(msg.contains("refine.undecided = \"continue\""), "{msg}");
+    // Without running on, the base scene's own rule stays.
+    std::fs::write(
+        &file,
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .replace("t_max = 20.0", "t_max = 20.0\nundecided = \"continue\""),
+    )
+    .unwrap();
+    assert_eq!(refine::refine_file(&file).unwrap().run_on, None);
 }
 
 #[test]
@@ -392,6 +474,11 @@ fn bad_refine_files_name_the_key_and_write_nothing() {
             "max_jobs = 30",
             "max_jobs = 30\nt_max = 5.0",
             "`refine.t_max` = 5: allowed: >= run.t_end = 10",
+        ),
+        (
+            "max_jobs = 30",
+            "max_jobs = 30\nundecided = \"wait\"",
+            "unknown variant `wait`, expected `run-on` or `continue`",
         ),
     ];
     for (from, to, expected) in cases {

@@ -1,4 +1,4 @@
-//! Which side of a transition one probe is on, from its measurement alone: Phi against its block
+//! Which side of a transition one run is on, from its measurement alone: Phi against its block
 //! error, the roll count, and Phi's stability over the second half of the sub-windows; or
 //! undecided, with the reason. Nothing here is ever forced into a class.
 //!
@@ -18,6 +18,8 @@
 //!   a weak or reversing roll).
 
 use serde::{Deserialize, Serialize};
+
+use super::report::MeasurementReport;
 
 /// |Phi| / err at or above which a single roll counts as convection.
 pub const Z_ROLL: f64 = 4.0;
@@ -86,6 +88,16 @@ pub struct Evidence {
 }
 
 impl Evidence {
+    /// The evidence a measurement's report holds.
+    pub fn of_report(r: &MeasurementReport) -> Evidence {
+        Evidence {
+            phi: r.phi,
+            phi_err: r.phi_err,
+            rolls: r.rolls.map(|n| n as i64),
+            subwindows: r.phi_series.iter().flatten().map(|w| w.phi).collect(),
+        }
+    }
+
     /// `Phi = .. +- .., rolls = ..`, for tables and notes.
     pub fn describe(&self) -> String {
         let f = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:+.3}"));

@@ -24,8 +24,10 @@ use crate::refine::{self, BoundaryReport, Refinement, Status};
 /// FILE is a base scene (the tables of a sweep file, or `scene = "..."`) with a `[refine]`
 /// table: `name`, `parameter` (R, F_r, K, chi, r, g), `bracket = [lo, hi]`, `log`,
 /// `transition` ("onset" or "two-rolls"), `tolerance` (relative; absolute for chi), and
-/// optionally `across = { F_r = [...] }`, `seeds`, `max_jobs`, `t_max`, `parallel`. The state is
-/// the database alone: run the same command again (or `sweep resume`) after an interruption.
+/// optionally `across = { F_r = [...] }`, `seeds`, `max_jobs`, `t_max`, `undecided` ("run-on":
+/// an undecided probe's run goes on until decided, up to `t_max`; or "continue"), `parallel`.
+/// The state is the database alone: run the same command again (or `sweep resume`) after an
+/// interruption.
 ///
 /// Exit codes: 0 every boundary located or out of budget (see the table), 1 error (including a
 /// bracket whose two ends fall in the same class), 3 some jobs failed, 130 interrupted.

@@ -139,8 +139,10 @@ pub fn drive(
         }
         let planned = plan_round(&mut db, r, &reports)?;
         rep.planned += planned;
+        // The rows count the round's probes while it runs.
+        let reports = assess_all(&db, r, &ids)?;
         if plan_only {
-            rep.boundaries = assess_all(&db, r, &ids)?;
+            rep.boundaries = reports;
             return Ok(rep);
         }
         tracing::info!(

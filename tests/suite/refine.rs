@@ -83,7 +83,7 @@ impl Runner for Threshold {
         // Tiny deterministic noise from the seed and R.
         let wobble = ((r.to_bits() ^ config.seed.wrapping_mul(0x9e37_79b9)) % 1000) as f64 / 1e4;
         let near = (r / self.r_c).ln().abs() < self.band;
-        let this_seed = self.undecided_seed.is_none_or(|s| s == config.seed);
+        let this_seed = self.undecided_seed.map_or(true, |s| s == config.seed);
         let runs_on = config.observe.as_ref().is_some_and(|o| {
             o.until_decided.is_some() && o.t_max.is_some_and(|t| t > config.t_end)
         });
@@ -662,6 +662,46 @@ fn plan_round_adds_the_next_jobs_without_running_them() {
     // Planning again before they ran adds nothing.
     let rep = drive(&db, &r, &toy, &opts(2), &cancel, &LogMonitor, true).unwrap();
     assert_eq!(rep.planned, 0);
+}
+
+/// Reads the boundary's `jobs` from the database at the start of every run, then runs `inner`.
+struct Watching<'a> {
+    inner: &'a Threshold,
+    db: PathBuf,
+    seen: Mutex<Vec<i64>>,
+}
+
+impl Runner for Watching<'_> {
+    fn run(
+        &self,
+        config: &RunConfig,
+        start: JobStart,
+        hooks: &mut Hooks<'_>,
+    ) -> anyhow::Result<JobOutcome> {
+        let jobs = count(&self.db, "SELECT jobs FROM boundaries");
+        self.seen.lock().unwrap().push(jobs);
+        self.inner.run(config, start, hooks)
+    }
+}
+
+#[test]
+fn the_boundary_row_counts_the_probes_of_the_round_it_is_running() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = refine::refine_file(&write(dir.path(), "onset.toml", ONSET)).unwrap();
+    let db = dir.path().join("r.db");
+    let toy = Threshold::new(13.7, 0.0);
+    let watch = Watching {
+        inner: &toy,
+        db: db.clone(),
+        seen: Mutex::new(Vec::new()),
+    };
+    let rep = run_refine(&db, &r, &watch, 1);
+    let seen = watch.seen.lock().unwrap();
+    assert_eq!(seen.len(), rep.boundaries[0].jobs);
+    // Run i (from 0) belongs to a round whose probes are all counted: at least i + 1 jobs.
+    for (i, &jobs) in seen.iter().enumerate() {
+        assert!(jobs > i as i64, "run {i} saw jobs = {jobs}: {seen:?}");
+    }
 }
 
 #[test]

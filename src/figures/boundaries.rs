@@ -1,5 +1,6 @@
-//! The figures of `sweep refine`, from the `boundary_intervals` and `boundary_points` views:
-//! Phi against the parameter for each boundary's probes with its bracket marked (`bracket`),
+//! The figures of `sweep refine`, from the `boundary_intervals` view and each boundary's probes:
+//! Phi against the parameter for each boundary's probes, marked by their verdicts, with its
+//! bracket (`bracket`),
 //! and, for a refinement with `across`, every boundary as an interval [lo, hi] at its `across`
 //! value (`boundaries`).
 //!
@@ -11,10 +12,12 @@ use std::collections::BTreeMap;
 
 use rusqlite::OptionalExtension;
 
-use super::{file_safe, num, plot_err, theory, Drawn, FigureError, Kind};
-use crate::db::{Db, JobStatus};
+use super::{emptiest_corner, file_safe, num, plot_err, theory, Drawn, FigureError, Kind};
+use crate::db::Db;
+use crate::observe::{Class, Transition, Verdict};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
+use crate::refine::{store, Outcome};
 
 struct Boundary {
     id: i64,
@@ -84,19 +87,32 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
         })?
         .collect::<Result<_, _>>()?;
     let mut drawn = Vec::new();
-    let mut points_st = c.prepare(
-        "SELECT value, phi, phi_err FROM boundary_points
-         WHERE boundary_id = ?1 AND status = ?2 AND phi IS NOT NULL AND phi_err IS NOT NULL",
-    )?;
     for b in &boundaries {
-        let pts: Vec<(f64, f64, f64)> = points_st
-            .query_map(rusqlite::params![b.id, JobStatus::Done], |r| {
-                Ok((r.get(0)?, r.get(1)?, r.get(2)?))
-            })?
-            .collect::<Result<_, _>>()?;
-        if pts.is_empty() {
+        let Some(transition) = Transition::from_name(&b.transition) else {
+            continue;
+        };
+        // Every finished probe with its verdict, by the rule the search used.
+        let probes: Vec<(f64, f64, f64, &'static str)> = store::probes(db, b.id, transition)?
+            .into_iter()
+            .filter_map(
+                |p| match (&p.probe.outcome, p.evidence.phi, p.evidence.phi_err) {
+                    (Outcome::Done(v), Some(phi), Some(err)) => Some((
+                        p.probe.value,
+                        phi,
+                        err,
+                        match v {
+                            Verdict::Class(c) => c.name(),
+                            Verdict::Undecided(_) => "undecided",
+                        },
+                    )),
+                    _ => None,
+                },
+            )
+            .collect();
+        if probes.is_empty() {
             continue;
         }
+        let pts: Vec<(f64, f64, f64)> = probes.iter().map(|p| (p.0, p.1, p.2)).collect();
         let stem = format!(
             "refine-{}/{}-{}",
             file_safe(&b.refine),
@@ -115,14 +131,30 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
         } else {
             (y_lo - 1.0, y_hi + 1.0)
         };
-        let mut series = vec![Series::new(
-            "probes (Phi +- 1 s.e.)",
-            pts.iter()
-                .map(|&(x, y, err)| Point::with_err(x, y, err))
-                .collect(),
-        )
-        .with_line(LineStyle::None)
-        .with_marker(Marker::Circle)];
+        // One series per verdict, each with its marker.
+        let verdicts = [
+            (Class::Still.name(), Marker::OpenCircle, 0),
+            (Class::Convecting.name(), Marker::Circle, 0),
+            (Class::OneRoll.name(), Marker::Circle, 0),
+            (Class::TwoRolls.name(), Marker::Square, 2),
+            ("undecided", Marker::Cross, 3),
+        ];
+        let mut series: Vec<Series> = verdicts
+            .iter()
+            .filter_map(|&(verdict, marker, color)| {
+                let points: Vec<Point> = probes
+                    .iter()
+                    .filter(|p| p.3 == verdict)
+                    .map(|&(x, y, err, _)| Point::with_err(x, y, err))
+                    .collect();
+                (!points.is_empty()).then(|| {
+                    Series::new(verdict, points)
+                        .with_line(LineStyle::None)
+                        .with_marker(marker)
+                        .with_color(category_color(color))
+                })
+            })
+            .collect();
         if let (Some(lo), Some(hi)) = (b.lo, b.hi) {
             for (i, x) in [lo, hi].into_iter().enumerate() {
                 series.push(
@@ -136,7 +168,11 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                 );
             }
         }
-        let mut title = format!("{}: {} ({})", b.refine, b.transition, b.edge);
+        let mut title = if b.edge == b.transition {
+            format!("{}: {}", b.refine, b.transition)
+        } else {
+            format!("{}: {} ({})", b.refine, b.transition, b.edge)
+        };
         if !b.fixed.is_empty() {
             title.push_str(&format!(" at {}", fixed_label(&b.fixed)));
         }
@@ -151,12 +187,19 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             .map_err(&e)?
             .with_title(title)
             .with_x_label(b.parameter.clone())
-            .with_y_label("Phi")
+            .with_y_label("Phi (+- 1 s.e.)")
             .with_reference_line(0.0, "")
             .map_err(&e)?;
-        if wide(pts.iter().map(|p| p.0)) {
+        let log_x = wide(pts.iter().map(|p| p.0));
+        if log_x {
             plot = plot.with_log_x().map_err(&e)?;
         }
+        // The legend where no probe or error bar is.
+        let extents: Vec<(f64, f64)> = pts
+            .iter()
+            .flat_map(|&(x, y, err)| [(x, y - err), (x, y), (x, y + err)])
+            .collect();
+        plot = plot.with_legend(emptiest_corner(&extents, log_x, false));
         drawn.push(Drawn {
             kind: Kind::Bracket,
             stem,

@@ -694,7 +694,8 @@ pub fn sweep_figures(
                 fig = fig.with_curve(series).map_err(plot_err(&s))?;
             }
         }
-        fig = fig.with_legend(emptiest_corner(&occupied, log_x, log_y));
+        let xy: Vec<(f64, f64)> = occupied.iter().map(|p| (p.x, p.y)).collect();
+        fig = fig.with_legend(emptiest_corner(&xy, log_x, log_y));
         out.push(Drawn {
             kind: Kind::PhaseDiagram,
             stem: s,
@@ -738,24 +739,24 @@ fn phase_theory(free: &[&JobRow]) -> Vec<Series> {
         .collect()
 }
 
-/// The legend corner with the fewest points within 35 % of the axis spans of it (the legend
-/// box's typical size), ties broken by the fewest points in its quadrant.
-fn emptiest_corner(points: &[PhasePoint], log_x: bool, log_y: bool) -> LegendPosition {
+/// The legend corner with the fewest of the points `(x, y)` within 35 % of the axis spans of it
+/// (the legend box's typical size), ties broken by the fewest points in its quadrant.
+fn emptiest_corner(points: &[(f64, f64)], log_x: bool, log_y: bool) -> LegendPosition {
     let t = |v: f64, log: bool| if log { v.log10() } else { v };
-    let range = |get: fn(&PhasePoint) -> f64, log: bool| {
+    let range = |get: fn(&(f64, f64)) -> f64, log: bool| {
         let v: Vec<f64> = points.iter().map(|p| t(get(p), log)).collect();
         let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
         let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         (lo, (hi - lo).max(1e-12))
     };
-    let ((x0, wx), (y0, wy)) = (range(|p| p.x, log_x), range(|p| p.y, log_y));
+    let ((x0, wx), (y0, wy)) = (range(|p| p.0, log_x), range(|p| p.1, log_y));
     // Coordinates scaled to [0, 1], measured from the chosen corner.
     let count = |right: bool, top: bool, reach: f64| {
         points
             .iter()
             .filter(|p| {
-                let u = (t(p.x, log_x) - x0) / wx;
-                let v = (t(p.y, log_y) - y0) / wy;
+                let u = (t(p.0, log_x) - x0) / wx;
+                let v = (t(p.1, log_y) - y0) / wy;
                 let du = if right { 1.0 - u } else { u };
                 let dv = if top { 1.0 - v } else { v };
                 du <= reach && dv <= reach

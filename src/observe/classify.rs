@@ -47,6 +47,13 @@ impl Transition {
             Transition::TwoRolls => "two-rolls",
         }
     }
+
+    /// The transition called `name` (as `name` spells it).
+    pub fn from_name(name: &str) -> Option<Transition> {
+        [Transition::Onset, Transition::TwoRolls]
+            .into_iter()
+            .find(|t| t.name() == name)
+    }
 }
 
 /// The side of a transition a probe is on.

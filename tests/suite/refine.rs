@@ -894,6 +894,14 @@ fn plot_draws_each_bracket_and_the_boundaries_across() {
     let svg = std::fs::read_to_string(refine_dir.join("bracket-1.svg")).unwrap();
     assert!(svg.contains("bracket [lo, hi]"));
     assert!(svg.contains("located"));
+    // Each probe is drawn under its verdict: the toy's are still below R_c, convecting above.
+    for verdict in ["still", "convecting"] {
+        assert!(
+            svg.contains(&format!(">{verdict}<")),
+            "no `{verdict}` in the legend"
+        );
+    }
+    assert!(!svg.contains(">undecided<"));
 }
 
 /// Every refine file shipped in sweeps/refine/ validates (its probes plan, its budget can reach

@@ -798,6 +798,9 @@ fn hysteresis_figure(jobs: &[JobRow], origin: &str, s: &str) -> Result<Vec<Drawn
         .and_then(|c| c[0].chain_parameter.clone())
         .unwrap_or_default();
     let (x_key, x_label, get) = chain_x(&parameter);
+    // A chain that never moves its parameter (a refinement's continuations of one probe) holds
+    // no hysteresis.
+    chains.retain(|_, c| c.iter().any(|j| get(j) != get(c[0])));
     let mut series = Vec::new();
     for (id, chain) in &mut chains {
         chain.sort_by_key(|j| j.chain_pos);

@@ -904,6 +904,61 @@ fn plot_draws_each_bracket_and_the_boundaries_across() {
     assert!(!svg.contains(">undecided<"));
 }
 
+#[test]
+fn continuations_of_one_probe_are_not_drawn_as_hysteresis() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = ONSET.replace(
+        "max_jobs = 30",
+        "max_jobs = 40\nt_max = 20.0\nundecided = \"continue\"",
+    );
+    let r = refine::refine_file(&write(dir.path(), "onset.toml", &text)).unwrap();
+    let db = dir.path().join("r.db");
+    run_refine(&db, &r, &Threshold::new(13.7, 0.3), 2);
+    assert!(
+        count(
+            &db,
+            "SELECT count(*) FROM jobs WHERE prev_job_id IS NOT NULL"
+        ) > 0
+    );
+    let out_dir = dir.path().join("fig");
+    let out = Command::new(sweep_bin())
+        .args([
+            "plot",
+            "--db",
+            db.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .args(["--no-job-figures", "--format", "svg"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let files = walkdir(&out_dir);
+    assert!(files.iter().any(|f| f.contains("bracket-")), "{files:?}");
+    assert!(!files.iter().any(|f| f.contains("hysteresis")), "{files:?}");
+}
+
+/// Every file under `dir`, as paths relative to it.
+fn walkdir(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p.strip_prefix(dir).unwrap().to_string_lossy().into_owned());
+            }
+        }
+    }
+    out
+}
+
 /// Every refine file shipped in sweeps/refine/ validates (its probes plan, its budget can reach
 /// its tolerance).
 #[test]

@@ -84,6 +84,10 @@ pub struct RefineSection {
     /// How an undecided probe uses `t_max`.
     #[serde(default)]
     pub undecided: Undecided,
+    /// Seeds run together at every point, of which `votes / 2 + 1` must agree (default 1: a
+    /// seed is tried only when the earlier ones ended undecided). `onset` only.
+    #[serde(default = "default_votes")]
+    pub votes: usize,
     /// Interior probes per round, shared among the boundaries still running (at least one
     /// each): 2 trisects one boundary, or bisects two. The result depends on it and not on
     /// `--jobs`; set it to the number of cores.
@@ -93,6 +97,10 @@ pub struct RefineSection {
 
 fn default_parallel() -> usize {
     2
+}
+
+fn default_votes() -> usize {
+    1
 }
 
 /// How an undecided probe spends the time up to `t_max`.
@@ -365,6 +373,25 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         }
     }
     let seeds = seeds.expect("set by the ends");
+    if s.votes == 0 || s.votes > seeds.len() {
+        return Err(value_err(
+            "refine.votes",
+            s.votes.to_string(),
+            format!(
+                "allowed: 1 to the number of seeds ({} in `refine.seeds`)",
+                seeds.len()
+            ),
+        ));
+    }
+    if s.votes > 1 && s.transition == Transition::TwoRolls {
+        return Err(value_err(
+            "refine.votes",
+            s.votes.to_string(),
+            "`two-rolls` probes are chain steps from one end's final state, of one seed: \
+             votes need `transition = \"onset\"`"
+                .into(),
+        ));
+    }
     // Continuations and two-roll chains are chains along the parameter: `plan` decides whether
     // one is allowed.
     let chain_check = r.plan_probe(&points[0], lo, Some(seeds[0]), &[lo]);
@@ -410,6 +437,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
                 tolerance: s.tolerance,
                 absolute: s.parameter == "chi",
                 seeds: seeds.clone(),
+                votes: s.votes,
                 max_segments,
                 max_jobs: s.max_jobs,
                 start: edge.start(),

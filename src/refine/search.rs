@@ -6,9 +6,11 @@
 //! A point's class comes from its seeds, each a sequence of segments (segment 0 a run of its
 //! own; segment k + 1 continues segment k's final state for another `t_end`). A seed is decided
 //! by its latest segment; an undecided one is continued while `max_segments` allows (and the
-//! parameter can be chained), after which the point's next seed is tried. A point is decided
-//! when its decided seeds agree; seeds that disagree leave it undecided for good (it lies in
-//! the noise of the boundary). Nothing is forced into a class.
+//! parameter can be chained). A point runs its first `votes` seeds together and is decided when
+//! `votes / 2 + 1` decided seeds agree; without such a majority its further seeds are tried one
+//! at a time, and with none left it stays undecided for good (it lies in the noise of the
+//! boundary). With `votes = 1` that is: the next seed only after an undecided one, the first
+//! decided seed decides. Nothing is forced into a class.
 //!
 //! A boundary first runs its two bracket ends. Their classes must differ; then each round puts
 //! `k` points equally spaced (in log when `log`) inside the tightest bracket of decided probes,
@@ -29,6 +31,9 @@ pub struct Search {
     pub absolute: bool,
     /// The seeds a point may use, in order.
     pub seeds: Vec<u64>,
+    /// Seeds run together at every point; `votes / 2 + 1` of them must agree (1: the first
+    /// decided seed decides).
+    pub votes: usize,
     /// Segments a seed may run (1: no continuation).
     pub max_segments: usize,
     /// Most jobs for this boundary, its ends included.
@@ -125,58 +130,75 @@ enum Point {
         seed: u64,
         segments: usize,
     },
-    Need(u64, usize),
+    /// The jobs it needs next: (seed, segment) each.
+    Need(Vec<(u64, usize)>),
     Exhausted(String),
 }
 
-/// A point from its probes (all at one value), using `seeds` in order.
-fn point(probes: &[&Probe], seeds: &[u64], max_segments: usize) -> Point {
+/// A point from its probes (all at one value). Its seeds are tried in the order of `seeds`, the
+/// first `votes` of them together, each continued while `max_segments` allows; it is decided
+/// when `votes / 2 + 1` decided seeds agree. Seeds beyond the first `votes` are tried one at a
+/// time, only once the earlier ones are finished without such a majority; with no seed left
+/// and no majority, it is exhausted. With `votes = 1` a seed is tried only when every earlier
+/// one ended undecided, and the first decided seed decides.
+fn point(probes: &[&Probe], seeds: &[u64], max_segments: usize, votes: usize) -> Point {
+    let needed = votes / 2 + 1;
     let mut decided: Vec<(Class, u64, usize)> = Vec::new();
     let mut why = Vec::new();
-    for &seed in seeds {
-        let mut runs: Vec<&&Probe> = probes.iter().filter(|p| p.seed == seed).collect();
-        if runs.is_empty() {
-            if decided.is_empty() {
-                return Point::Need(seed, 0);
-            }
+    let mut next: Vec<(u64, usize)> = Vec::new();
+    let majority = |decided: &[(Class, u64, usize)]| {
+        decided
+            .iter()
+            .find(|d| decided.iter().filter(|e| e.0 == d.0).count() >= needed)
+            .copied()
+    };
+    for (i, &seed) in seeds.iter().enumerate() {
+        if majority(&decided).is_some() || (i >= votes && !next.is_empty()) {
             break;
         }
+        let mut runs: Vec<&&Probe> = probes.iter().filter(|p| p.seed == seed).collect();
         runs.sort_by_key(|p| p.segment);
-        let last = runs[runs.len() - 1];
-        match &last.outcome {
+        match runs.last().map(|p| (p.segment, &p.outcome)) {
+            None => next.push((seed, 0)),
             // Unfinished jobs are caught before this (the whole boundary waits).
-            Outcome::Unfinished => return Point::Exhausted("unfinished".into()),
-            Outcome::Failed(e) => why.push(format!("seed {seed}: the job failed: {e}")),
-            Outcome::Done(Verdict::Class(c)) => decided.push((*c, seed, last.segment + 1)),
-            Outcome::Done(Verdict::Undecided(w)) => {
-                if last.segment + 1 < max_segments {
-                    return Point::Need(seed, last.segment + 1);
+            Some((_, Outcome::Unfinished)) => return Point::Exhausted("unfinished".into()),
+            Some((_, Outcome::Failed(e))) => why.push(format!("seed {seed}: the job failed: {e}")),
+            Some((segment, Outcome::Done(Verdict::Class(c)))) => {
+                decided.push((*c, seed, segment + 1))
+            }
+            Some((segment, Outcome::Done(Verdict::Undecided(w)))) => {
+                if segment + 1 < max_segments {
+                    next.push((seed, segment + 1));
+                } else {
+                    why.push(format!(
+                        "seed {seed}: undecided after {} segment(s): {w}",
+                        segment + 1
+                    ));
                 }
-                why.push(format!(
-                    "seed {seed}: undecided after {} segment(s): {w}",
-                    last.segment + 1
-                ));
             }
         }
     }
-    match decided.first() {
-        Some(&(class, seed, segments)) => {
-            if let Some(other) = decided.iter().find(|d| d.0 != class) {
-                return Point::Exhausted(format!(
-                    "seeds disagree: seed {seed} {}, seed {} {}",
-                    class.name(),
-                    other.1,
-                    other.0.name()
-                ));
-            }
-            Point::Decided {
-                class,
-                seed,
-                segments,
-            }
-        }
-        None => Point::Exhausted(why.join("; ")),
+    if let Some((class, seed, segments)) = majority(&decided) {
+        return Point::Decided {
+            class,
+            seed,
+            segments,
+        };
     }
+    if !next.is_empty() {
+        return Point::Need(next);
+    }
+    let classes: Vec<String> = decided
+        .iter()
+        .map(|(c, seed, _)| format!("seed {seed} {}", c.name()))
+        .collect();
+    if !classes.is_empty() && (votes > 1 || decided.iter().any(|d| d.0 != decided[0].0)) {
+        why.insert(
+            0,
+            format!("no {needed} of the seeds agree: {}", classes.join(", ")),
+        );
+    }
+    Point::Exhausted(why.join("; "))
 }
 
 fn split(lo: f64, hi: f64, log: bool, k: usize) -> Vec<f64> {
@@ -202,11 +224,12 @@ pub fn is_located(lo: f64, hi: f64, tolerance: f64, absolute: bool) -> bool {
     }
 }
 
-/// The fewest jobs a boundary can be located with (its two ends and `k` probes per round, in
-/// the luckiest case: every round keeps the sub-interval closest to being located).
+/// The fewest jobs a boundary can be located with (its two ends and `k` points per round, each
+/// with `votes` seeds, in the luckiest case: every round keeps the sub-interval closest to
+/// being located).
 pub fn fewest_jobs(s: &Search, k: usize) -> usize {
     let (mut lo, mut hi) = (s.lo.min(s.hi), s.lo.max(s.hi));
-    let mut jobs = 2;
+    let mut jobs = 2 * s.votes;
     for _ in 0..200 {
         if is_located(lo, hi, s.tolerance, s.absolute) {
             return jobs;
@@ -220,7 +243,7 @@ pub fn fewest_jobs(s: &Search, k: usize) -> usize {
             .min_by(|a, b| ratio(*a, s).total_cmp(&ratio(*b, s)))
             .expect("at least one sub-interval");
         (lo, hi) = best;
-        jobs += k;
+        jobs += k * s.votes;
     }
     usize::MAX
 }
@@ -254,8 +277,8 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
             .collect()
     };
     let ends = [
-        point(&at(s.lo, true), &s.seeds, s.max_segments),
-        point(&at(s.hi, true), &s.seeds, s.max_segments),
+        point(&at(s.lo, true), &s.seeds, s.max_segments, s.votes),
+        point(&at(s.hi, true), &s.seeds, s.max_segments, s.votes),
     ];
     if a.waiting {
         // Classes of decided ends are still worth showing.
@@ -269,13 +292,13 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
     let mut exhausted = Vec::new();
     for (e, v) in ends.iter().zip([s.lo, s.hi]) {
         match e {
-            Point::Need(seed, segment) => a.next.push(Need {
+            Point::Need(jobs) => a.next.extend(jobs.iter().map(|&(seed, segment)| Need {
                 value: v,
-                seed: *seed,
-                segment: *segment,
+                seed,
+                segment,
                 end: true,
                 from: None,
-            }),
+            })),
             Point::Exhausted(why) => exhausted.push(format!("end {v}: {why}")),
             Point::Decided { .. } => {}
         }
@@ -326,7 +349,7 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
     values.dedup();
     let points: Vec<(f64, Point)> = values
         .iter()
-        .map(|&v| (v, point(&at(v, false), &seeds, s.max_segments)))
+        .map(|&v| (v, point(&at(v, false), &seeds, s.max_segments, s.votes)))
         .collect();
     // The tightest bracket: the lowest point of the upper class, the highest of the lower class
     // below it.
@@ -361,13 +384,13 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
             continue;
         }
         match p {
-            Point::Need(seed, segment) => a.next.push(Need {
+            Point::Need(jobs) => a.next.extend(jobs.iter().map(|&(seed, segment)| Need {
                 value: *v,
-                seed: *seed,
-                segment: *segment,
+                seed,
+                segment,
                 end: false,
                 from,
-            }),
+            })),
             Point::Exhausted(why) => exhausted.push(format!("{v:.4}: {why}")),
             Point::Decided { .. } => {}
         }
@@ -404,15 +427,19 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
         a.note = notes.join("; ");
         return a;
     }
-    let seed = seeds[0];
-    a.next = split(lo, hi, s.log, k.min(budget_left).max(1))
+    // Each new point runs its first `votes` seeds at once.
+    let first = &seeds[..s.votes.clamp(1, seeds.len())];
+    let points = k.min(budget_left / first.len()).max(1);
+    a.next = split(lo, hi, s.log, points)
         .into_iter()
-        .map(|v| Need {
-            value: v,
-            seed,
-            segment: 0,
-            end: false,
-            from,
+        .flat_map(|v| {
+            first.iter().map(move |&seed| Need {
+                value: v,
+                seed,
+                segment: 0,
+                end: false,
+                from,
+            })
         })
         .collect();
     a.note = notes.join("; ");
@@ -431,6 +458,7 @@ mod tests {
             tolerance: 0.1,
             absolute: true,
             seeds: vec![1, 2],
+            votes: 1,
             max_segments: 2,
             max_jobs: 100,
             start: ProbeStart::Fresh,
@@ -553,6 +581,93 @@ mod tests {
         let a = assess(&s, &probes, 6, 1);
         assert_eq!(a.status, Status::Running);
         assert_eq!((a.lo, a.hi), (0.0, 0.5));
+    }
+
+    fn still() -> Verdict {
+        Verdict::Class(Class::Still)
+    }
+
+    fn convecting() -> Verdict {
+        Verdict::Class(Class::Convecting)
+    }
+
+    fn seeds_of(next: &[Need], value: f64) -> Vec<(u64, usize)> {
+        next.iter()
+            .filter(|n| n.value == value)
+            .map(|n| (n.seed, n.segment))
+            .collect()
+    }
+
+    #[test]
+    fn votes_run_together_and_a_majority_decides() {
+        let mut s = search(0.0, 1.0);
+        (s.seeds, s.votes, s.max_segments) = (vec![1, 2, 3, 4], 3, 1);
+        // Every end and every new point asks for its first three seeds at once.
+        let a = assess(&s, &[], 0, 1);
+        assert_eq!(seeds_of(&a.next, 0.0), [(1, 0), (2, 0), (3, 0)]);
+        assert_eq!(seeds_of(&a.next, 1.0), [(1, 0), (2, 0), (3, 0)]);
+        let mut probes: Vec<Probe> = (1..=3)
+            .flat_map(|seed| {
+                [
+                    done(0.0, seed, 0, true, still()),
+                    done(1.0, seed, 0, true, convecting()),
+                ]
+            })
+            .collect();
+        let a = assess(&s, &probes, probes.len(), 1);
+        assert_eq!(
+            (a.lo_class, a.hi_class),
+            (Some(Class::Still), Some(Class::Convecting))
+        );
+        assert_eq!(seeds_of(&a.next, 0.5), [(1, 0), (2, 0), (3, 0)]);
+        // Two of three convecting: the point is convecting, the bracket [0, 0.5].
+        probes.push(done(0.5, 1, 0, false, convecting()));
+        probes.push(done(0.5, 2, 0, false, still()));
+        probes.push(done(0.5, 3, 0, false, convecting()));
+        let a = assess(&s, &probes, probes.len(), 1);
+        assert_eq!((a.lo, a.hi), (0.0, 0.5));
+        // One each and one undecided: the fourth seed is tried, alone.
+        probes.push(done(0.25, 1, 0, false, convecting()));
+        probes.push(done(0.25, 2, 0, false, still()));
+        probes.push(done(0.25, 3, 0, false, Verdict::Undecided("weak".into())));
+        let a = assess(&s, &probes, probes.len(), 1);
+        assert_eq!(
+            a.next,
+            vec![Need {
+                value: 0.25,
+                seed: 4,
+                segment: 0,
+                end: false,
+                from: None
+            }]
+        );
+        // It breaks the tie.
+        probes.push(done(0.25, 4, 0, false, still()));
+        let a = assess(&s, &probes, probes.len(), 1);
+        assert_eq!((a.lo, a.hi), (0.25, 0.5));
+        // Had it been undecided too, the point could not be decided: the boundary stops.
+        probes.pop();
+        probes.push(done(0.25, 4, 0, false, Verdict::Undecided("weak".into())));
+        let a = assess(&s, &probes, probes.len(), 1);
+        assert_eq!(a.status, Status::Budget, "{a:?}");
+        assert!(
+            a.note
+                .contains("no 2 of the seeds agree: seed 1 convecting, seed 2 still"),
+            "{}",
+            a.note
+        );
+    }
+
+    #[test]
+    fn votes_converge_around_a_threshold_and_count_their_jobs() {
+        let mut s = search(0.0, 1.0);
+        (s.seeds, s.votes) = (vec![1, 2, 3], 3);
+        let (a, probes) = drive(&s, 1, 0.3719);
+        assert_eq!(a.status, Status::Located, "{a:?}");
+        assert!(a.lo < 0.3719 && 0.3719 <= a.hi);
+        assert_eq!(probes.len() % 3, 0);
+        assert!(probes.len() >= fewest_jobs(&s, 1));
+        assert_eq!(fewest_jobs(&s, 1), 3 * fewest_jobs(&search(0.0, 1.0), 1));
     }
 
     #[test]

@@ -31,6 +31,8 @@ struct Threshold {
     cancel_after: Option<(usize, &'static AtomicBool)>,
     /// Only this seed is undecided near R_c (None: every seed).
     undecided_seed: Option<u64>,
+    /// Seed s has its own threshold, R_c exp(spread (s - 2)).
+    spread: f64,
 }
 
 impl Threshold {
@@ -42,6 +44,7 @@ impl Threshold {
             log: Mutex::new(Vec::new()),
             cancel_after: None,
             undecided_seed: None,
+            spread: 0.0,
         }
     }
 }
@@ -82,14 +85,15 @@ impl Runner for Threshold {
         }
         // Tiny deterministic noise from the seed and R.
         let wobble = ((r.to_bits() ^ config.seed.wrapping_mul(0x9e37_79b9)) % 1000) as f64 / 1e4;
-        let near = (r / self.r_c).ln().abs() < self.band;
+        let r_c = self.r_c * (self.spread * (config.seed as f64 - 2.0)).exp();
+        let near = (r / r_c).ln().abs() < self.band;
         let this_seed = self.undecided_seed.map_or(true, |s| s == config.seed);
         let runs_on = config.observe.as_ref().is_some_and(|o| {
             o.until_decided.is_some() && o.t_max.is_some_and(|t| t > config.t_end)
         });
         let (phi, rolls) = if fresh && near && this_seed && !runs_on {
             (0.3, 1)
-        } else if r >= self.r_c {
+        } else if r >= r_c {
             (-5.0 - wobble, 1)
         } else {
             (0.02 + wobble, 0)
@@ -404,6 +408,38 @@ fn without_continuations_an_undecided_point_gets_the_next_seed() {
 }
 
 #[test]
+fn three_votes_locate_the_median_seed_threshold() {
+    let dir = tempfile::tempdir().unwrap();
+    // Seeds 1, 2, 3 convect from R = 10.15, 13.7 and 18.5.
+    let mut toy = Threshold::new(13.7, 0.0);
+    toy.spread = 0.3;
+    let text = ONSET.replace(
+        "max_jobs = 30",
+        "max_jobs = 60\nseeds = [1, 2, 3]\nvotes = 3",
+    );
+    let r = refine::refine_file(&write(dir.path(), "votes.toml", &text)).unwrap();
+    let db = dir.path().join("v.db");
+    let rep = run_refine(&db, &r, &toy, 2);
+    let a = &rep.boundaries[0].assessment;
+    assert_eq!(a.status, Status::Located, "{a:?}");
+    assert!(a.lo < 13.7 && 13.7 <= a.hi, "{a:?}");
+    // Every point ran its three seeds.
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM (SELECT value FROM boundary_probes GROUP BY value HAVING count(DISTINCT seed) != 3)"),
+        0
+    );
+    // One vote follows seed 1 alone.
+    let text = ONSET.replace("max_jobs = 30", "max_jobs = 60\nseeds = [1, 2, 3]");
+    let r = refine::refine_file(&write(dir.path(), "one.toml", &text)).unwrap();
+    let mut toy = Threshold::new(13.7, 0.0);
+    toy.spread = 0.3;
+    let rep = run_refine(&dir.path().join("one.db"), &r, &toy, 2);
+    let a = &rep.boundaries[0].assessment;
+    let seed_1 = 13.7 * (-0.3f64).exp();
+    assert!(a.lo < seed_1 && seed_1 <= a.hi, "{a:?}");
+}
+
+#[test]
 fn same_class_at_both_ends_is_an_error_after_the_two_ends_only() {
     let dir = tempfile::tempdir().unwrap();
     let text = ONSET.replace("bracket = [1.0, 100.0]", "bracket = [20.0, 100.0]");
@@ -479,6 +515,21 @@ fn bad_refine_files_name_the_key_and_write_nothing() {
             "max_jobs = 30",
             "max_jobs = 30\nundecided = \"wait\"",
             "unknown variant `wait`, expected `run-on` or `continue`",
+        ),
+        (
+            "max_jobs = 30",
+            "max_jobs = 30\nseeds = [1, 2]\nvotes = 3",
+            "`refine.votes` = 3: allowed: 1 to the number of seeds (2 in `refine.seeds`)",
+        ),
+        (
+            "transition = \"onset\"",
+            "transition = \"two-rolls\"\nseeds = [1, 2, 3]\nvotes = 3",
+            "votes need `transition = \"onset\"`",
+        ),
+        (
+            "max_jobs = 30",
+            "max_jobs = 12\nseeds = [1, 2, 3]\nvotes = 3",
+            "to this width takes at least",
         ),
     ];
     for (from, to, expected) in cases {

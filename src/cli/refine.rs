@@ -25,7 +25,8 @@ use crate::refine::{self, BoundaryReport, Refinement, Status};
 /// table: `name`, `parameter` (R, F_r, K, chi, r, g), `bracket = [lo, hi]`, `log`,
 /// `transition` ("onset" or "two-rolls"), `tolerance` (relative; absolute for chi), and
 /// optionally `across = { F_r = [...] }`, `seeds`, `max_jobs`, `t_max`, `undecided` ("run-on":
-/// an undecided probe's run goes on until decided, up to `t_max`; or "continue"), `parallel`.
+/// an undecided probe's run goes on until decided, up to `t_max`; or "continue"), `votes`
+/// (seeds run together per point, decided by majority), `parallel`.
 /// The state is the database alone: run the same command again (or `sweep resume`) after an
 /// interruption.
 ///

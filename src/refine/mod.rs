@@ -116,15 +116,6 @@ pub enum Undecided {
     Continue,
 }
 
-impl Undecided {
-    pub fn name(self) -> &'static str {
-        match self {
-            Undecided::RunOn => "run-on",
-            Undecided::Continue => "continue",
-        }
-    }
-}
-
 /// Which boundary of a point a search locates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Edge {

@@ -588,23 +588,30 @@ fn synthetic_spec() -> ObservablesSpec {
 }
 
 fn synthetic_measurement() -> Measurement {
-    let species = vec![
-        Species {
-            diameter: 1.0,
-            mass: 1.0,
-        },
-        Species {
-            diameter: 1.0,
-            mass: 2.0,
-        },
-    ];
-    let g = BoxGeometry {
-        lx: ROLL_LX,
-        lz: ROLL_LZ,
-        z_lo: -0.5,
-        periodic: false,
-    };
+    let (species, g) = two_species_box();
     Measurement::new(&synthetic_spec(), g, &species, 100.0).unwrap()
+}
+
+/// The species and box of the synthetic runs.
+fn two_species_box() -> (Vec<Species>, BoxGeometry) {
+    (
+        vec![
+            Species {
+                diameter: 1.0,
+                mass: 1.0,
+            },
+            Species {
+                diameter: 1.0,
+                mass: 2.0,
+            },
+        ],
+        BoxGeometry {
+            lx: ROLL_LX,
+            lz: ROLL_LZ,
+            z_lo: -0.5,
+            periodic: false,
+        },
+    )
 }
 
 fn deterministic_json(mut r: MeasurementReport) -> String {
@@ -761,22 +768,7 @@ fn unrequested_parts_are_absent() {
 fn stopping_rule_stops_after_the_nominal_window_once_the_target_is_met() {
     let mut s = synthetic_spec();
     s.target_phi_err = Some(10.0);
-    let species = vec![
-        Species {
-            diameter: 1.0,
-            mass: 1.0,
-        },
-        Species {
-            diameter: 1.0,
-            mass: 2.0,
-        },
-    ];
-    let g = BoxGeometry {
-        lx: ROLL_LX,
-        lz: ROLL_LZ,
-        z_lo: -0.5,
-        periodic: false,
-    };
+    let (species, g) = two_species_box();
     let mut m = Measurement::new(&s, g, &species, 100.0).unwrap();
     let mut run = Synthetic {
         rng: ChaCha8Rng::seed_from_u64(5),
@@ -803,27 +795,6 @@ fn decided_spec(until: bool) -> ObservablesSpec {
         s.t_max = Some(200.0);
     }
     s
-}
-
-fn two_species_box() -> (Vec<Species>, BoxGeometry) {
-    (
-        vec![
-            Species {
-                diameter: 1.0,
-                mass: 1.0,
-            },
-            Species {
-                diameter: 1.0,
-                mass: 2.0,
-            },
-        ],
-        BoxGeometry {
-            lx: ROLL_LX,
-            lz: ROLL_LZ,
-            z_lo: -0.5,
-            periodic: false,
-        },
-    )
 }
 
 /// The run-on measurement and the plain one of the same stream (roll speed `amp`, noise seed

@@ -917,24 +917,7 @@ fn plot_draws_each_bracket_and_the_boundaries_across() {
     let db = dir.path().join("r.db");
     run_refine(&db, &r, &Threshold::new(13.7, 0.0), 2);
     let out_dir = dir.path().join("fig");
-    let out = Command::new(sweep_bin())
-        .args([
-            "plot",
-            "--db",
-            db.to_str().unwrap(),
-            "--out",
-            out_dir.to_str().unwrap(),
-            "--no-job-figures",
-            "--format",
-            "svg",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    plot_svg(&db, &out_dir);
     let refine_dir = out_dir.join("refine-onset");
     let mut names: Vec<String> = std::fs::read_dir(&refine_dir)
         .unwrap()
@@ -972,6 +955,14 @@ fn continuations_of_one_probe_are_not_drawn_as_hysteresis() {
         ) > 0
     );
     let out_dir = dir.path().join("fig");
+    plot_svg(&db, &out_dir);
+    let files = walkdir(&out_dir);
+    assert!(files.iter().any(|f| f.contains("bracket-")), "{files:?}");
+    assert!(!files.iter().any(|f| f.contains("hysteresis")), "{files:?}");
+}
+
+/// `sweep plot` of the refinement figures of `db`, as SVG, into `out_dir`.
+fn plot_svg(db: &Path, out_dir: &Path) {
     let out = Command::new(sweep_bin())
         .args([
             "plot",
@@ -988,9 +979,6 @@ fn continuations_of_one_probe_are_not_drawn_as_hysteresis() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let files = walkdir(&out_dir);
-    assert!(files.iter().any(|f| f.contains("bracket-")), "{files:?}");
-    assert!(!files.iter().any(|f| f.contains("hysteresis")), "{files:?}");
 }
 
 /// Every file under `dir`, as paths relative to it.

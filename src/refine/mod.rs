@@ -509,6 +509,18 @@ impl Refinement {
                  `circulation = true` and `rolls = true`",
             ));
         };
+        if !(o.circulation && o.rolls) {
+            return Err(err(
+                if o.circulation {
+                    "observe.rolls"
+                } else {
+                    "observe.circulation"
+                },
+                "false".into(),
+                "a probe is classified by Phi and the roll count: set `observe.circulation = \
+                 true` and `observe.rolls = true`",
+            ));
+        }
         let conflicts = [
             (
                 "observe.target_phi_err",

@@ -359,6 +359,17 @@ fn a_base_scene_with_a_stopping_rule_of_its_own_cannot_run_on() {
     )
     .unwrap();
     assert_eq!(refine::refine_file(&file).unwrap().run_on, None);
+    // Running on needs what the rule reads.
+    std::fs::write(
+        &file,
+        format!(
+            "{}\n[refine]\n{text}",
+            BASE.replace("rolls = true", "rolls = false")
+        ),
+    )
+    .unwrap();
+    let msg = refine::refine_file(&file).unwrap_err().to_string();
+    assert!(msg.contains("`observe.rolls` = false"), "{msg}");
 }
 
 #[test]

@@ -861,6 +861,37 @@ fn an_undecided_run_runs_on_until_its_class_is_decided() {
 }
 
 #[test]
+fn a_run_that_runs_on_stops_at_the_same_snapshot_after_a_resume() {
+    let (species, g) = two_species_box();
+    let new = || Measurement::new(&decided_spec(true), g.clone(), &species, 100.0).unwrap();
+    let stream = || Synthetic {
+        rng: ChaCha8Rng::seed_from_u64(1),
+        events: 0,
+    };
+    let (mut straight, mut run) = (new(), stream());
+    while straight.next_sample().is_finite() {
+        run.step_with(&mut straight, 0.05);
+    }
+    // Interrupted after the window (512 snapshots), while running on (it stops at 928).
+    let (mut first, mut run) = (new(), stream());
+    for _ in 0..700 {
+        run.step_with(&mut first, 0.05);
+    }
+    assert!(!first.target_reached());
+    let mut resumed: Measurement =
+        serde_json::from_str(&serde_json::to_string(&first).unwrap()).unwrap();
+    while resumed.next_sample().is_finite() {
+        run.step_with(&mut resumed, 0.05);
+    }
+    assert_eq!(resumed.samples(), straight.samples());
+    assert!(straight.samples() > 700);
+    assert_eq!(
+        deterministic_json(resumed.finish()),
+        deterministic_json(straight.finish())
+    );
+}
+
+#[test]
 fn a_run_never_decided_stops_at_t_max_and_says_so() {
     // A weak flow that the roll counter never passes: |Phi| grows in significance, no roll.
     let (on, _) = run_on_and_plain(0.03, 1);

@@ -421,15 +421,15 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
         a.note = notes.join("; ");
         return a;
     }
-    if budget_left == 0 {
+    // Each new point runs its first `votes` seeds at once.
+    let first = &seeds[..s.votes.clamp(1, seeds.len())];
+    if budget_left < first.len() {
         a.status = Status::Budget;
         notes.push(format!("max_jobs = {} reached", s.max_jobs));
         a.note = notes.join("; ");
         return a;
     }
-    // Each new point runs its first `votes` seeds at once.
-    let first = &seeds[..s.votes.clamp(1, seeds.len())];
-    let points = k.min(budget_left / first.len()).max(1);
+    let points = k.min(budget_left / first.len());
     a.next = split(lo, hi, s.log, points)
         .into_iter()
         .flat_map(|v| {
@@ -656,6 +656,17 @@ mod tests {
             "{}",
             a.note
         );
+    }
+
+    #[test]
+    fn a_point_with_more_votes_than_jobs_left_is_not_begun() {
+        let mut s = search(0.0, 1.0);
+        (s.seeds, s.votes, s.max_jobs) = (vec![1, 2, 3], 3, 8);
+        let (a, probes) = drive(&s, 1, 0.3719);
+        assert_eq!(a.status, Status::Budget, "{a:?}");
+        // The two ends (6 jobs) and no point of 3 with 2 jobs left.
+        assert_eq!(probes.len(), 6);
+        assert!(a.note.contains("max_jobs = 8 reached"), "{}", a.note);
     }
 
     #[test]

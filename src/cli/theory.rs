@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::config::SceneFile;
 use crate::observe::RowAverage;
 use crate::theory::{
-    compare, threshold, BaseModel, Layer, Lid, Method, Options, Threshold, DEFAULT_CUT,
+    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold, DEFAULT_CUT,
 };
 
 /// Granular hydrodynamics beside the simulations (dilute Navier-Stokes, Khain & Meerson's
@@ -150,9 +150,11 @@ impl ModelArgs {
             );
         }
         Ok(Options {
-            method,
-            n,
-            cut: self.cut,
+            resolution: Resolution {
+                method,
+                n,
+                cut: self.cut,
+            },
             r_max,
             ..Options::default()
         })
@@ -222,8 +224,8 @@ impl<'a, Row: Serialize> BaseJson<'a, Row> {
             dissipation: layer.dissipation,
             t0: layer.t0,
             lid: layer.lid,
-            method: opts.method.name(),
-            n: opts.n,
+            method: opts.resolution.method.name(),
+            n: opts.resolution.n,
             rows,
         };
         Ok(serde_json::to_string_pretty(&j)? + "\n")
@@ -251,7 +253,7 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
         bail!("`--rows` = {}: allowed 2 to 100000", args.rows);
     }
     let state = layer
-        .base_state(opts.resolution())
+        .base_state(opts.resolution)
         .with_context(|| format!("in `{}`", args.scene.display()))?;
     if let Some(md) = md {
         return print_comparison(

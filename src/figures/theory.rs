@@ -21,7 +21,7 @@ use crate::observe::{Fields, RowAverage};
 use crate::plot::colormap::category_color;
 use crate::plot::{LegendPosition, LinePlot, LineStyle, Marker, Point, Series};
 use crate::theory::compare::floor_temperature;
-use crate::theory::{threshold, BaseModel, Layer, Lid, Options, Threshold};
+use crate::theory::{threshold, BaseModel, Layer, Lid, Options, Resolution, Threshold};
 
 /// Values of F_r per decade at which a threshold curve is computed.
 const PER_DECADE: f64 = 4.0;
@@ -173,7 +173,7 @@ pub fn base_state_figures(
                 .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
                 .ok()?;
             let base = layer
-                .base_state(Options::default().resolution())
+                .base_state(Resolution::default())
                 .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
                 .ok()?;
             let name = if name.is_empty() {

@@ -47,6 +47,13 @@ pub struct Resolution {
 /// The default cut: the gas above holds about a millionth of the floor's density.
 pub const DEFAULT_CUT: f64 = 1e-6;
 
+impl Default for Resolution {
+    /// Chebyshev at its default intervals, the default cut.
+    fn default() -> Self {
+        Resolution::new(Method::Chebyshev, Method::Chebyshev.default_intervals())
+    }
+}
+
 impl Resolution {
     /// `n` intervals of `method`, the default cut.
     pub fn new(method: Method, n: usize) -> Resolution {

@@ -3,18 +3,15 @@
 
 use serde::Serialize;
 
-use super::grid::{Method, Resolution, DEFAULT_CUT};
+use super::grid::Resolution;
 use super::stability;
 use super::{Layer, TheoryError};
 
 /// How the threshold is searched.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
-    pub method: Method,
-    /// Grid intervals.
-    pub n: usize,
-    /// Density contrast at which a thinned-out top of the layer is cut ([`Resolution::cut`]).
-    pub cut: f64,
+    /// The discretisation: method, grid intervals and cut.
+    pub resolution: Resolution,
     /// The largest R searched; a mode still stable there has no onset.
     pub r_max: f64,
     /// The largest lateral mode number tried.
@@ -28,23 +25,10 @@ pub struct Options {
 /// 0.1 % the threshold is quoted to.
 pub const CONVERGED: f64 = 1e-3;
 
-impl Options {
-    /// The discretisation these options search with.
-    pub fn resolution(&self) -> Resolution {
-        Resolution {
-            method: self.method,
-            n: self.n,
-            cut: self.cut,
-        }
-    }
-}
-
 impl Default for Options {
     fn default() -> Self {
         Options {
-            method: Method::Chebyshev,
-            n: Method::Chebyshev.default_intervals(),
-            cut: DEFAULT_CUT,
+            resolution: Resolution::default(),
             r_max: 1e4,
             max_mode: 40,
             check: false,
@@ -92,7 +76,7 @@ pub struct Threshold {
 /// for two modes past the lowest (the neutral curve R(k) has one minimum) or `max_mode`.
 pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError> {
     layer.check()?;
-    let res = opts.resolution();
+    let res = opts.resolution;
     let h = layer.height();
     let mut modes = Vec::new();
     let mut best: Option<(usize, f64)> = None;
@@ -132,7 +116,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     let (mut r_c_check, mut n_check, mut converged) = (None, None, None);
     if let (true, Some(m), Some(r)) = (opts.check, mode, r_c) {
         let fine = Resolution {
-            n: opts.n + opts.n / 2,
+            n: res.n + res.n / 2,
             ..res
         };
         let k = layer.wavenumber(m);
@@ -149,8 +133,8 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
         mode,
         rolls: mode.map(|m| layer.rolls(m)),
         frequency,
-        method: opts.method.name(),
-        n: opts.n,
+        method: res.method.name(),
+        n: res.n,
         r_c_check,
         n_check,
         converged,
@@ -162,7 +146,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
 mod tests {
     use super::*;
     use crate::engine::Lateral;
-    use crate::theory::{stability, Lid};
+    use crate::theory::{stability, Lid, Method, DEFAULT_CUT};
 
     /// The paper's fig. 2 box (L_x = L_z, fixed side walls) at F and K.
     fn layer(froude: f64, knudsen: f64) -> Layer {
@@ -182,7 +166,10 @@ mod tests {
 
     fn r_c(froude: f64, knudsen: f64, n: usize) -> (f64, usize) {
         let opts = Options {
-            n,
+            resolution: Resolution {
+                n,
+                ..Resolution::default()
+            },
             ..Options::default()
         };
         let t = threshold(&layer(froude, knudsen), opts).unwrap();
@@ -218,7 +205,13 @@ mod tests {
             let (a, b) = (t.r_c.unwrap(), t.r_c_check.unwrap());
             assert!((a - b).abs() <= CONVERGED * a, "F = {f}: {a} vs {b}");
         }
-        let deep = Options { cut: 1e-8, ..opts };
+        let deep = Options {
+            resolution: Resolution {
+                cut: 1e-8,
+                ..opts.resolution
+            },
+            ..opts
+        };
         let t = threshold(&layer(48.0, 0.071), deep).unwrap();
         assert_eq!(t.converged, Some(false), "{:?} vs {:?}", t.r_c, t.r_c_check);
     }
@@ -229,7 +222,10 @@ mod tests {
     fn threshold_at_large_froude_barely_depends_on_the_cut() {
         let at = |cut| {
             let opts = Options {
-                cut,
+                resolution: Resolution {
+                    cut,
+                    ..Resolution::default()
+                },
                 ..Options::default()
             };
             threshold(&layer(48.0, 0.071), opts).unwrap().r_c.unwrap()
@@ -264,7 +260,7 @@ mod tests {
         let l = layer(0.36, 0.071);
         let t = threshold(&l, Options::default()).unwrap();
         let (rc, k) = (t.r_c.unwrap(), l.wavenumber(t.mode.unwrap()));
-        let res = Options::default().resolution();
+        let res = Resolution::default();
         let below = stability::leading(0.36, 0.071, 0.95 * rc, 1.0, k, res).unwrap();
         let above = stability::leading(0.36, 0.071, 1.05 * rc, 1.0, k, res).unwrap();
         assert!(

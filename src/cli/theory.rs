@@ -327,7 +327,11 @@ fn scenes_of(path: &Path) -> anyhow::Result<Vec<SceneFile>> {
     if has("refine") {
         let r = crate::refine::refine_text(&text, path)?;
         let mut out = Vec::new();
-        for b in &r.boundaries {
+        for (i, b) in r.boundaries.iter().enumerate() {
+            // A two-rolls point has two boundaries (from-lo, from-hi): one threshold.
+            if r.boundaries[..i].iter().any(|p| p.fixed == b.fixed) {
+                continue;
+            }
             let plan = r.plan_probe(&b.fixed, b.search.lo, None, &[])?;
             let job = plan
                 .jobs

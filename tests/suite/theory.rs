@@ -95,6 +95,16 @@ fn threshold_of_a_refine_file_gives_one_row_per_boundary() {
         assert!((got - want).abs() < 1e-12, "{f:?}");
     }
     assert_eq!(v[0]["converged"], serde_json::Value::Null);
+    // A two-rolls refinement has two boundaries at its one point: one threshold.
+    let (ok, out, err) = theory(&[
+        "threshold",
+        "sweeps/refine/two_rolls_R_fig5.toml",
+        "--json",
+        "--no-check",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(froudes(&v).len(), 1, "{out}");
 }
 
 #[test]

@@ -181,7 +181,8 @@ pub fn base_state_figures(
             } else {
                 name
             };
-            Some((layer.clone(), layer.profile(&base, 101), name, line))
+            let profile = layer.profile(&base, 101);
+            Some((layer, profile, name, line))
         })
         .collect();
     if profiles.is_empty() {

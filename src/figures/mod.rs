@@ -683,19 +683,14 @@ pub fn sweep_figures(
             fig = fig.with_log_y().map_err(plot_err(&s))?;
         }
         // The legend avoids the curves' points as it does the runs'.
-        let mut occupied = points.clone();
+        let mut occupied: Vec<(f64, f64)> = points.iter().map(|p| (p.x, p.y)).collect();
         if theory {
             for series in phase_theory(&free) {
-                occupied.extend(series.points.iter().map(|p| PhasePoint {
-                    x: p.x,
-                    y: p.y,
-                    category: 0,
-                }));
+                occupied.extend(series.points.iter().map(|p| (p.x, p.y)));
                 fig = fig.with_curve(series).map_err(plot_err(&s))?;
             }
         }
-        let xy: Vec<(f64, f64)> = occupied.iter().map(|p| (p.x, p.y)).collect();
-        fig = fig.with_legend(emptiest_corner(&xy, log_x, log_y));
+        fig = fig.with_legend(emptiest_corner(&occupied, log_x, log_y));
         out.push(Drawn {
             kind: Kind::PhaseDiagram,
             stem: s,

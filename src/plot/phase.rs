@@ -5,8 +5,7 @@
 use std::collections::BTreeMap;
 
 use super::axes::{draw_frame, Labels, Layout, Range};
-use super::colormap::category_color;
-use super::colormap::Rgb;
+use super::colormap::{category_color, Rgb};
 use super::error::{finite, PlotError};
 use super::lines::Series;
 use super::style::{

@@ -124,19 +124,19 @@ fn store_result(db: &Db, rec: results::ResultRecord, state: Vec<u8>) -> Result<S
     let f = super::results::into_finished(rec.result.clone(), state, final_time);
     db.insert_result(&tx, job_id, &f, &p.code_version, &p.host, p.finished_at)?;
     let put = db.put_state(&tx, job_id, "final", final_time, &f.final_state)?;
-    let stored = (|| {
-        let done = JobStatus::Done;
-        tx.execute(
+    let stored =
+        (|| {
+            tx.execute(
             "UPDATE jobs SET status = ?5, owner = NULL, lease_until = NULL, checkpoint_id = NULL,
                 error = NULL, attempts = attempts + 1, started_at = ?1, heartbeat_at = ?2,
                 finished_at = ?2, progress_t = ?3 WHERE id = ?4",
-            params![p.started_at, p.finished_at, final_time, job_id, done],
+            params![p.started_at, p.finished_at, final_time, job_id, JobStatus::Done],
         )
         .map_err(e)?;
-        let files = db.drop_states(&tx, job_id, "checkpoint", None)?;
-        tx.commit().map_err(e)?;
-        Ok::<_, DbError>(files)
-    })();
+            let files = db.drop_states(&tx, job_id, "checkpoint", None)?;
+            tx.commit().map_err(e)?;
+            Ok::<_, DbError>(files)
+        })();
     match stored {
         Ok(files) => {
             for f in files {

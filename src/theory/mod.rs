@@ -108,8 +108,8 @@ pub struct Layer {
 const CUT: f64 = 16.0;
 
 impl Layer {
-    /// The layer of a validated scene (one species with disks). Its F_r, K, R come from `params::Dimensionless` (one
-    /// place for the paper's numbers); T_0 from `base`.
+    /// The layer of a validated scene (one species with disks). Its F_r, K, R come from
+    /// `params::Dimensionless` (one place for the paper's numbers); T_0 from `base`.
     pub fn of(scene: &Scene, base: BaseModel, lid: Lid) -> Result<Layer, TheoryError> {
         // A second species without disks (a mixture sweep's chi = 0) is no second species.
         if scene.counts.iter().skip(1).any(|&c| c > 0) {

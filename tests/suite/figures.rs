@@ -4,9 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn sweep() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sweep"))
-}
+use crate::sweep;
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

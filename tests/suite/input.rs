@@ -4,7 +4,9 @@
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
+
+use crate::sweep;
 
 use sweep::config::{read_input, InputError, SceneFile, MAX_INPUT_BYTES};
 use sweep::db::Db;
@@ -14,12 +16,6 @@ fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data")
         .join(name)
-}
-
-fn sweep() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
-    c.env_remove("RUST_LOG");
-    c
 }
 
 fn stderr(out: &Output) -> String {

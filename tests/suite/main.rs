@@ -15,3 +15,11 @@ mod refine;
 mod slurm;
 mod theory;
 mod validate;
+
+/// The `sweep` binary under test, without the caller's `RUST_LOG` (so its stderr is the
+/// default one the tests read).
+pub fn sweep() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_sweep"));
+    c.env_remove("RUST_LOG");
+    c
+}

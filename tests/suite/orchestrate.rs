@@ -997,16 +997,12 @@ fn a_real_run_stores_its_typed_summary_column_by_column() {
 mod cli {
     use std::path::{Path, PathBuf};
     use std::process::{Command, Output, Stdio};
+
+    use crate::sweep;
     use std::sync::OnceLock;
     use std::time::{Duration, Instant};
 
     use super::{count, data};
-
-    fn sweep() -> Command {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
-        c.env_remove("RUST_LOG");
-        c
-    }
 
     fn ok(out: Output) -> String {
         assert!(

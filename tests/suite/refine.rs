@@ -5,7 +5,6 @@
 //! refinement with short runs.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Duration;
@@ -17,6 +16,8 @@ use sweep::orchestrate::{
     EngineRunner, Hooks, JobOutcome, JobStart, LogMonitor, RunOptions, Runner,
 };
 use sweep::refine::{self, drive, Refinement, Status};
+
+use crate::sweep;
 
 /// A gas that convects (one roll, Phi = -5 +- 0.1) for R >= `r_c` and is still (Phi ~ 0)
 /// below; a fresh run within `band` of R_c (in ln R) is undecided (one roll at 3 errors) at
@@ -473,10 +474,6 @@ fn same_class_at_both_ends_is_an_error_after_the_two_ends_only() {
     assert!(b.assessment.note.contains("both ends are convecting"));
 }
 
-fn sweep_bin() -> &'static str {
-    env!("CARGO_BIN_EXE_sweep")
-}
-
 #[test]
 fn bad_refine_files_name_the_key_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -548,7 +545,7 @@ fn bad_refine_files_name_the_key_and_write_nothing() {
         assert_ne!(text, ONSET, "{from}");
         let file = write(dir.path(), "bad.toml", &text);
         let db = dir.path().join("bad.db");
-        let out = Command::new(sweep_bin())
+        let out = sweep()
             .args([
                 "refine",
                 file.to_str().unwrap(),
@@ -803,7 +800,7 @@ fn export_writes_the_boundaries_with_fixed_as_an_object() {
     let r = refine::refine_file(&write(dir.path(), "onset.toml", &text)).unwrap();
     let db = dir.path().join("r.db");
     run_refine(&db, &r, &Threshold::new(13.7, 0.0), 2);
-    let out = Command::new(sweep_bin())
+    let out = sweep()
         .args([
             "export",
             "--what",
@@ -835,7 +832,7 @@ fn export_writes_the_boundaries_with_fixed_as_an_object() {
         assert!(row["jobs"].as_i64().unwrap() >= 4);
         assert!(row["cpu_s"].as_f64().unwrap() > 0.0);
     }
-    let out = Command::new(sweep_bin())
+    let out = sweep()
         .args([
             "export",
             "--what",
@@ -974,7 +971,7 @@ fn continuations_of_one_probe_are_not_drawn_as_hysteresis() {
 
 /// `sweep plot` of the refinement figures of `db`, as SVG, into `out_dir`.
 fn plot_svg(db: &Path, out_dir: &Path) {
-    let out = Command::new(sweep_bin())
+    let out = sweep()
         .args([
             "plot",
             "--db",

@@ -2,11 +2,8 @@
 //! scenes the theory refuses with a message naming the value.
 
 use std::path::Path;
-use std::process::Command;
 
-fn sweep() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sweep"))
-}
+use crate::sweep;
 
 /// Runs `sweep theory ARGS`; returns (success, stdout, stderr).
 fn theory(args: &[&str]) -> (bool, String, String) {

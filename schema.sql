@@ -132,7 +132,12 @@ CREATE TABLE results (
     pressure          REAL,               -- virial pressure, periodic elastic boxes only (else NULL)
     virial            REAL,               -- the run's collision virial, sum of sigma_ij |J|
     floor_impulse_rate REAL,              -- upward impulse of the floor per unit time
-    lid_impulse_rate  REAL                -- downward impulse of the lid per unit time
+    lid_impulse_rate  REAL,               -- downward impulse of the lid per unit time
+    phi_err_lower_bound INTEGER,          -- 1 when phi_err is only a lower bound
+    phi_err_blocking  REAL,               -- block averaging's error alone (a lower bound without a plateau)
+    phi_err_plateau   INTEGER,            -- 1 when blocking reached its plateau
+    phi_err_blocks    INTEGER,            -- blocks behind phi_err_blocking
+    phi_tau           REAL                -- Phi's correlation time as fitted (simulated time)
 );
 
 -- Measured fields and time series (JSON as the run reports them), enough to redraw every figure.
@@ -164,17 +169,18 @@ CREATE INDEX states_job ON states (job_id, kind);
 CREATE VIEW points AS
 SELECT j.id AS job_id, j.job_key, j.status, j.seed, j.chain_id, j.chain_pos,
        j.R, j.F_r, j.K, j.chi, j.R_eff, j.restitution_eff, j.r11, j.n, j.n2, j.lx, j.lz,
-       r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.wall_s
+       r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.wall_s, r.phi_err_lower_bound
 FROM jobs j LEFT JOIN results r ON r.job_id = j.id;
 
 -- The phase diagram: one row per (R, F_r, K, chi) point outside chains, averaged over seeds.
--- phi_err combines the per-seed errors with the scatter between seeds when there are several.
+-- phi_err combines the per-seed errors; phi_err_lower_bound is 1 when any of them is a lower bound.
 CREATE VIEW phase_diagram AS
 SELECT j.R, j.F_r, j.K, j.chi, MIN(j.R_eff) AS R_eff,
        COUNT(r.job_id) AS runs, COUNT(*) AS planned,
        AVG(r.phi) AS phi,
        CASE WHEN COUNT(r.job_id) = 0 THEN NULL
             ELSE sqrt(SUM(r.phi_err * r.phi_err)) / COUNT(r.job_id) END AS phi_err,
+       MAX(r.phi_err_lower_bound) AS phi_err_lower_bound,
        AVG(r.phi_abs) AS phi_abs,
        MAX(r.rolls) AS rolls_max, MIN(r.rolls) AS rolls_min,
        CAST(ROUND(AVG(r.rolls)) AS INTEGER) AS rolls
@@ -187,7 +193,8 @@ CREATE VIEW hysteresis AS
 SELECT c.id AS chain_id, c.parameter, j.chain_pos, j.seed,
        CASE c.parameter WHEN 'r' THEN j.r11 WHEN 'g' THEN j.gravity WHEN 'chi' THEN j.chi
                         WHEN 'R' THEN j.R WHEN 'F_r' THEN j.F_r END AS value,
-       j.R, j.F_r, j.K, j.chi, j.status, r.phi, r.phi_err, r.phi_abs, r.rolls
+       j.R, j.F_r, j.K, j.chi, j.status, r.phi, r.phi_err, r.phi_abs, r.rolls,
+       r.phi_err_lower_bound
 FROM chains c JOIN jobs j ON j.chain_id = c.id LEFT JOIN results r ON r.job_id = j.id
 ORDER BY c.id, j.chain_pos;
 
@@ -202,6 +209,7 @@ SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
        r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.kinetic, r.potential, r.injected,
        r.dissipated, r.drift_rel, r.collisions, r.events, r.collisions_per_s, r.wall_s,
        r.max_overlap, r.pressure, r.virial, r.floor_impulse_rate, r.lid_impulse_rate,
+       r.phi_err_lower_bound, r.phi_err_blocking, r.phi_err_plateau, r.phi_err_blocks, r.phi_tau,
        r.code_version, r.host,
        strftime('%Y-%m-%dT%H:%M:%fZ', r.finished_at, 'unixepoch') AS finished_at,
        r.finished_at AS finished_at_unix

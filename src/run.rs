@@ -186,7 +186,24 @@ pub struct Params {
 pub struct Summary {
     pub params: Params,
     pub phi: Option<f64>,
+    /// Phi's standard error (`observe::Estimate::err`): blocking's, or the correlated-series
+    /// model's where that is larger.
     pub phi_err: Option<f64>,
+    /// Whether `phi_err` is only a lower bound (the window is no longer than Phi's correlation
+    /// time, or too short for any estimate but blocking's).
+    #[serde(default)]
+    pub phi_err_lower_bound: Option<bool>,
+    /// Block averaging's error alone, its plateau verdict and its number of blocks: without a
+    /// plateau it is a lower bound.
+    #[serde(default)]
+    pub phi_err_blocking: Option<f64>,
+    #[serde(default)]
+    pub phi_err_plateau: Option<bool>,
+    #[serde(default)]
+    pub phi_err_blocks: Option<u64>,
+    /// Phi's correlation time as the model fitted it, in simulated time.
+    #[serde(default)]
+    pub phi_tau: Option<f64>,
     pub phi_abs: Option<f64>,
     pub rolls: Option<usize>,
     pub convergence: Vec<crate::observe::ConvergenceRow>,
@@ -375,6 +392,8 @@ fn summarise(
     };
     let collisions = by_kind.pair + by_kind.floor + by_kind.wall + by_kind.lid;
     let events = engine.events();
+    let phi_estimate = m.and_then(|m| m.phi_estimate.as_ref());
+    let dt_sample = config.observe.as_ref().map(|o| o.dt_sample);
     // Runs start at t = 0 (a chain step's clock restarts), so the run lasted t_reached.
     let duration = engine.time();
     let virial = a.virial - a0.virial;
@@ -400,6 +419,11 @@ fn summarise(
         },
         phi: m.and_then(|m| m.phi),
         phi_err: m.and_then(|m| m.phi_err),
+        phi_err_lower_bound: phi_estimate.map(|e| e.lower_bound),
+        phi_err_blocking: phi_estimate.map(|e| e.err_blocking),
+        phi_err_plateau: phi_estimate.map(|e| e.plateau),
+        phi_err_blocks: phi_estimate.map(|e| e.blocks),
+        phi_tau: phi_estimate.and_then(|e| e.tau_samples).zip(dt_sample).map(|(t, dt)| t * dt),
         phi_abs: m.and_then(|m| m.phi_abs),
         rolls: m.and_then(|m| m.rolls),
         convergence: m.and_then(|m| m.convergence.clone()).unwrap_or_default(),

@@ -9,6 +9,7 @@ use clap::Args;
 
 use super::args::DbArgs;
 use crate::db::Db;
+use crate::observe::format_err;
 
 /// Show job counts per state and per sweep, running jobs and failures.
 #[derive(Args, Debug)]
@@ -199,7 +200,11 @@ pub fn format_points(rows: &[crate::db::PointRow]) -> String {
             r.status.as_str(),
             r.chain.map_or("-".into(), |(c, p)| format!("{c}:{p}")),
             f(r.phi),
-            r.phi_err.map_or("-".into(), |v| format!("{v:.4}")),
+            r.phi_err.map_or("-".into(), |v| format_err(
+                v,
+                r.phi_err_lower_bound.unwrap_or(false),
+                4
+            )),
             r.phi_abs.map_or("-".into(), |v| format!("{v:.4}")),
             r.rolls.map_or("-".into(), |v| v.to_string()),
             r.label

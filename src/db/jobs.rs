@@ -110,6 +110,11 @@ fn to_json<T: serde::Serialize + ?Sized>(v: &T) -> String {
 result_columns!(|s| {
     phi: Option<f64> = s.phi,
     phi_err: Option<f64> = s.phi_err,
+    phi_err_lower_bound: Option<bool> = s.phi_err_lower_bound,
+    phi_err_blocking: Option<f64> = s.phi_err_blocking,
+    phi_err_plateau: Option<bool> = s.phi_err_plateau,
+    phi_err_blocks: Option<i64> = s.phi_err_blocks.map(|b| b as i64),
+    phi_tau: Option<f64> = s.phi_tau,
     phi_abs: Option<f64> = s.phi_abs,
     rolls: Option<i64> = s.rolls.map(|r| r as i64),
     convergence_json: Option<String> = Some(to_json(&s.convergence)),

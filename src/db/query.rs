@@ -103,6 +103,8 @@ pub struct PointRow {
     pub chain: Option<(i64, i64)>,
     pub phi: Option<f64>,
     pub phi_err: Option<f64>,
+    /// Whether `phi_err` is only a lower bound.
+    pub phi_err_lower_bound: Option<bool>,
     pub phi_abs: Option<f64>,
     pub rolls: Option<i64>,
 }
@@ -248,7 +250,7 @@ impl Db {
             .conn
             .prepare(&format!(
                 "SELECT sj.point, j.id, j.job_key, j.status, {LABEL_SQL}, j.chain_id, j.chain_pos,
-                    r.phi, r.phi_err, r.phi_abs, r.rolls
+                    r.phi, r.phi_err, r.phi_abs, r.rolls, r.phi_err_lower_bound
                  FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id LEFT JOIN results r ON r.job_id = j.id
                  WHERE sj.sweep_id = ?1 ORDER BY sj.point"
             ))
@@ -268,6 +270,7 @@ impl Db {
                     phi_err: r.get(8)?,
                     phi_abs: r.get(9)?,
                     rolls: r.get(10)?,
+                    phi_err_lower_bound: r.get(11)?,
                 })
             })
             .map_err(e)?
@@ -379,7 +382,7 @@ impl Db {
             .conn
             .prepare(&format!(
                 "SELECT j.id, j.job_key, j.status, {LABEL_SQL}, j.chain_id, j.chain_pos,
-                    r.phi, r.phi_err, r.phi_abs, r.rolls
+                    r.phi, r.phi_err, r.phi_abs, r.rolls, r.phi_err_lower_bound
                  FROM jobs j LEFT JOIN results r ON r.job_id = j.id WHERE j.id = ?1"
             ))
             .map_err(e)?;
@@ -400,6 +403,7 @@ impl Db {
                         phi_err: r.get(7)?,
                         phi_abs: r.get(8)?,
                         rolls: r.get(9)?,
+                        phi_err_lower_bound: r.get(10)?,
                     })
                 })
                 .map_err(e)?;

@@ -113,6 +113,57 @@ SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
        strftime('%Y-%m-%dT%H:%M:%fZ', r.finished_at, 'unixepoch') AS finished_at,
        r.finished_at AS finished_at_unix
 FROM jobs j JOIN results r ON r.job_id = j.id;",
+    // v4 -> v5: Phi's error says what kind it is: lower bound or not, blocking's value, its
+    // plateau and blocks, Phi's correlation time (issue: blocking without a plateau).
+    "ALTER TABLE results ADD COLUMN phi_err_lower_bound INTEGER;
+ALTER TABLE results ADD COLUMN phi_err_blocking REAL;
+ALTER TABLE results ADD COLUMN phi_err_plateau INTEGER;
+ALTER TABLE results ADD COLUMN phi_err_blocks INTEGER;
+ALTER TABLE results ADD COLUMN phi_tau REAL;
+DROP VIEW points;
+DROP VIEW phase_diagram;
+DROP VIEW hysteresis;
+DROP VIEW results_full;
+CREATE VIEW points AS
+SELECT j.id AS job_id, j.job_key, j.status, j.seed, j.chain_id, j.chain_pos,
+       j.R, j.F_r, j.K, j.chi, j.R_eff, j.restitution_eff, j.r11, j.n, j.n2, j.lx, j.lz,
+       r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.wall_s, r.phi_err_lower_bound
+FROM jobs j LEFT JOIN results r ON r.job_id = j.id;
+CREATE VIEW phase_diagram AS
+SELECT j.R, j.F_r, j.K, j.chi, MIN(j.R_eff) AS R_eff,
+       COUNT(r.job_id) AS runs, COUNT(*) AS planned,
+       AVG(r.phi) AS phi,
+       CASE WHEN COUNT(r.job_id) = 0 THEN NULL
+            ELSE sqrt(SUM(r.phi_err * r.phi_err)) / COUNT(r.job_id) END AS phi_err,
+       MAX(r.phi_err_lower_bound) AS phi_err_lower_bound,
+       AVG(r.phi_abs) AS phi_abs,
+       MAX(r.rolls) AS rolls_max, MIN(r.rolls) AS rolls_min,
+       CAST(ROUND(AVG(r.rolls)) AS INTEGER) AS rolls
+FROM jobs j LEFT JOIN results r ON r.job_id = j.id
+WHERE j.chain_id IS NULL
+GROUP BY j.R, j.F_r, j.K, j.chi;
+CREATE VIEW hysteresis AS
+SELECT c.id AS chain_id, c.parameter, j.chain_pos, j.seed,
+       CASE c.parameter WHEN 'r' THEN j.r11 WHEN 'g' THEN j.gravity WHEN 'chi' THEN j.chi
+                        WHEN 'R' THEN j.R WHEN 'F_r' THEN j.F_r END AS value,
+       j.R, j.F_r, j.K, j.chi, j.status, r.phi, r.phi_err, r.phi_abs, r.rolls,
+       r.phi_err_lower_bound
+FROM chains c JOIN jobs j ON j.chain_id = c.id LEFT JOIN results r ON r.job_id = j.id
+ORDER BY c.id, j.chain_pos;
+CREATE VIEW results_full AS
+SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
+       j.n, j.n1, j.n2, j.lx, j.lz, j.lateral, j.gravity, j.base_kind, j.amplitude, j.omega,
+       j.base_restitution, j.sigma1, j.mass1, j.sigma2, j.mass2, j.r11, j.r22, j.r12, j.law,
+       j.t_end, j.window_t1, j.window_t2,
+       j.req_R, j.req_F_r, j.req_K, j.req_chi, j.R, j.F_r, j.K, j.chi, j.n_layers, j.restitution_eff, j.R_eff,
+       r.phi, r.phi_err, r.phi_abs, r.rolls, r.temperature, r.kinetic, r.potential, r.injected,
+       r.dissipated, r.drift_rel, r.collisions, r.events, r.collisions_per_s, r.wall_s,
+       r.max_overlap, r.pressure, r.virial, r.floor_impulse_rate, r.lid_impulse_rate,
+       r.phi_err_lower_bound, r.phi_err_blocking, r.phi_err_plateau, r.phi_err_blocks, r.phi_tau,
+       r.code_version, r.host,
+       strftime('%Y-%m-%dT%H:%M:%fZ', r.finished_at, 'unixepoch') AS finished_at,
+       r.finished_at AS finished_at_unix
+FROM jobs j JOIN results r ON r.job_id = j.id;",
 ];
 
 /// The version `schema.sql` describes, stored in `PRAGMA user_version`.

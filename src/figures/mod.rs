@@ -36,7 +36,7 @@ use std::path::PathBuf;
 
 use crate::db::{Db, DbError};
 use crate::engine::State;
-use crate::observe::{Fields, SubWindow};
+use crate::observe::{ConvergenceRow, Fields, SubWindow};
 use crate::plot::{
     Disk, DiskSnapshot, Extent, Figure, LegendPosition, LinePlot, LineStyle, Marker, PhaseDiagram,
     PhasePoint, PlotError, Point, ScalarMap, Series, VectorMap,
@@ -268,6 +268,43 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// The convergence table of `job` as two series against the time at which each row ends: Phi
+/// with its error, and the rows whose error is only a lower bound (open markers, no bar).
+fn convergence_series(job: &JobRow, t_first: f64) -> Result<Vec<Series>, FigureError> {
+    let Some(text) = &job.convergence_json else {
+        return Ok(Vec::new());
+    };
+    let rows: Vec<ConvergenceRow> =
+        serde_json::from_str(text).map_err(|source| FigureError::Json {
+            job: job.id,
+            what: "convergence_json",
+            source,
+        })?;
+    let (mut sure, mut bound) = (Vec::new(), Vec::new());
+    for r in &rows {
+        let (Some(phi), Some(err)) = (r.phi, r.phi_err) else {
+            continue;
+        };
+        let t = t_first + r.t_avg;
+        if r.phi_err_lower_bound {
+            bound.push(Point::new(t, phi));
+        } else {
+            sure.push(Point::with_err(t, phi, err));
+        }
+    }
+    let mut out = Vec::new();
+    if !sure.is_empty() {
+        out.push(Series::new("Φ so far ± error", sure).with_marker(Marker::Square));
+    }
+    if !bound.is_empty() {
+        out.push(
+            Series::new("Φ so far, error only a lower bound", bound)
+                .with_marker(Marker::OpenCircle),
+        );
+    }
+    Ok(out)
+}
+
 /// The per-job figures: maps from the fields, the snapshot from the final state, Phi(t); with
 /// `theory`, the base state beside the fields of a job without rolls.
 pub fn job_figures(
@@ -309,12 +346,14 @@ pub fn job_figures(
                 .iter()
                 .map(|w| Point::new(0.5 * (w.t_start + w.t_end), w.phi))
                 .collect();
-            let fig = LinePlot::new(vec![Series::new("", pts).with_marker(Marker::Circle)])
+            let mut lines = vec![Series::new("sub-window", pts).with_marker(Marker::Circle)];
+            lines.extend(convergence_series(job, series[0].t_start)?);
+            let fig = LinePlot::new(lines)
                 .map_err(plot_err(&s))?
                 .with_reference_line(0.0, "Φ = 0")
                 .map_err(plot_err(&s))?
                 .with_title(format!(
-                    "Circulation Φ(t), {point}\n{result} (over the window);\none point per sub-window of {} time units\n{params}",
+                    "Circulation Φ(t), {point}\n{result} (over the window);\none point per sub-window of {} time units, and Φ over the window so far\n{params}",
                     num(series[0].t_end - series[0].t_start)
                 ))
                 .with_x_label("t (simulation time units)")

@@ -39,6 +39,10 @@ pub struct JobRow {
     pub r_eff_big: f64,
     pub phi: Option<f64>,
     pub phi_err: Option<f64>,
+    /// Whether `phi_err` is only a lower bound.
+    pub phi_err_lower_bound: bool,
+    /// Phi over growing parts of the window (`observe::ConvergenceRow`s, JSON).
+    pub convergence_json: Option<String>,
     pub rolls: Option<i64>,
     pub wall_s: Option<f64>,
     /// The job's complete scene file, as JSON (the theory overlays rebuild its scene).
@@ -92,7 +96,8 @@ impl JobRow {
             p.push(format!("r_eff = {}", num(self.r_eff)));
         }
         if let (Some(phi), Some(err)) = (self.phi, self.phi_err) {
-            p.push(format!("Φ = {} ± {}", num(phi), num_sig(err, 2)));
+            let bound = if self.phi_err_lower_bound { "≥" } else { "" };
+            p.push(format!("Φ = {} ± {bound}{}", num(phi), num_sig(err, 2)));
         }
         if let Some(rolls) = self.rolls {
             p.push(format!("{rolls} roll{}", if rolls == 1 { "" } else { "s" }));
@@ -148,7 +153,8 @@ pub fn load_jobs(db: &Db, sweep: Option<&str>) -> Result<Vec<JobRow>, FigureErro
                       j.lx, j.lz, j.lateral, j.gravity, j.amplitude, j.omega, j.sigma1,
                       j.sigma2, j.r11, j.r22, j.t_end, j.window_t1, j.window_t2,
                       j.R, j.F_r, j.K, j.chi, j.restitution_eff, j.R_eff,
-                      r.phi, r.phi_err, r.rolls, r.wall_s, j.config_json
+                      r.phi, r.phi_err, r.rolls, r.wall_s, j.config_json,
+                      r.phi_err_lower_bound, r.convergence_json
                FROM jobs j LEFT JOIN results r ON r.job_id = j.id
                            LEFT JOIN chains c ON c.id = j.chain_id
                WHERE ?1 IS NULL OR j.id IN (SELECT sj.job_id FROM sweep_jobs sj
@@ -191,6 +197,8 @@ pub fn load_jobs(db: &Db, sweep: Option<&str>) -> Result<Vec<JobRow>, FigureErro
                 rolls: r.get(29)?,
                 wall_s: r.get(30)?,
                 config_json: r.get(31)?,
+                phi_err_lower_bound: r.get::<_, Option<bool>>(32)?.unwrap_or(false),
+                convergence_json: r.get(33)?,
             })
         })?
         .collect::<Result<Vec<_>, _>>()?;

@@ -12,8 +12,10 @@
 //! `Phi_j = Phi[P_jc / (s_j Mbar_c)]` the circulation of block `j`'s momentum field divided by
 //! the window-averaged mass per snapshot `Mbar_c = M_c / K` (`s_j` snapshots in block `j`, `K`
 //! in the window). Dividing by the window mass rather than the block's own keeps sparsely
-//! filled cells from blowing up a block's value. The per-block series `Phi_j` is
-//! block-averaged ([`block_average`]) for the standard error; the sub-window series `Phi(t)`
+//! filled cells from blowing up a block's value. The per-block series `Phi_j` gives the
+//! standard error twice: block-averaged ([`block_average`], a lower bound without a plateau)
+//! and by the correlated-series model ([`correlated_mean_error`]), whose error holds in
+//! windows of a few correlation times; Phi's error is the larger. The sub-window series `Phi(t)`
 //! uses the same `Phi_j` over longer runs of blocks, so its sample-weighted mean is Phi.
 //! `|Phi|` is the mean over sub-windows of `|Phi_i|`, with the standard error of those few
 //! values (rarely a plateau with the default 10 sub-windows; the report says so).
@@ -28,6 +30,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::block_average;
+use super::correlated::correlated_mean_error;
 use super::circulation::{CirclePaths, CirculationWeights};
 use super::classify::{classify, Evidence, Verdict};
 use super::fields::{mixture_velocity, Fields};
@@ -269,18 +272,28 @@ impl Measurement {
             .map(|b| self.block_phi(&state, b, moments.block_len()))
             .collect();
         let coverage = moments.full_samples() as f64 / moments.samples() as f64;
-        let estimate = block_average(&series)
-            .map(|ba| Estimate::from_blocks(state.phi, &ba, moments.block_len(), coverage));
+        let model = correlated_mean_error(&series);
+        let estimate = block_average(&series).map(|ba| {
+            Estimate::from_blocks_and_model(
+                state.phi,
+                &ba,
+                model.as_ref(),
+                moments.block_len(),
+                coverage,
+            )
+        });
         Some((state.phi, estimate))
     }
 
     fn convergence_row(&self, wall_s: f64) -> ConvergenceRow {
         let estimate = self.phi_estimate();
+        let err = estimate.as_ref().and_then(|e| e.1.as_ref());
         ConvergenceRow {
             t_avg: self.taken.saturating_sub(1) as f64 * self.spec.dt_sample,
             samples: self.taken,
             phi: estimate.as_ref().map(|e| e.0),
-            phi_err: estimate.and_then(|e| e.1).map(|e| e.err),
+            phi_err: err.map(|e| e.err),
+            phi_err_lower_bound: err.is_some_and(|e| e.lower_bound),
             events: self.last_events,
             wall_s,
         }

@@ -16,6 +16,7 @@
 mod blocking;
 mod circulation;
 mod classify;
+mod correlated;
 mod fields;
 mod grid;
 mod measurement;
@@ -28,6 +29,7 @@ mod spec;
 mod temperature;
 
 pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
+pub use correlated::{correlated_mean_error, CorrelatedError};
 pub use circulation::{circulation, CirclePaths, CirculationWeights};
 pub use classify::{
     classify, Class, Evidence, Transition, Verdict, MIN_SUBWINDOWS, Z_ROLL, Z_STILL, Z_SUB,
@@ -36,7 +38,7 @@ pub use fields::{Fields, SpeciesFields};
 pub use grid::Grid;
 pub use measurement::{BoxGeometry, Measurement};
 pub use profile::RowAverage;
-pub use report::{ConvergenceRow, Estimate, MeasurementReport, SubWindow};
+pub use report::{format_err, ConvergenceRow, Estimate, MeasurementReport, SubWindow};
 pub use rolls::{count_rolls, height_integrated_stream_function, RollProfile, ROLL_THRESHOLD};
 pub use series::{Series, SeriesSummary};
 pub use spec::ObservablesSpec;

@@ -4,22 +4,38 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::BlockAverage;
+use super::correlated::CorrelatedError;
 use super::classify::Transition;
 use super::fields::Fields;
 use super::rolls::RollProfile;
 use super::series::{Series, SeriesSummary};
 
-/// A number with its standard error from block averaging.
+/// A number with its standard error, and what kind of error it is.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
     pub value: f64,
+    /// The standard error: block averaging's for fields and temperatures; for Phi the larger of
+    /// blocking's and the correlated-series model's (`observe::correlated`).
     pub err: f64,
-    /// Statistical uncertainty of `err`.
+    /// Statistical uncertainty of the blocking error, `err_blocking / sqrt(2 (blocks - 1))`.
     pub err_err: f64,
     /// Snapshots per block at the chosen block size.
     pub block_samples: u64,
     /// Whether the block-size criterion found a plateau (see `blocking`).
     pub plateau: bool,
+    /// Blocks at the chosen block size: the independent blocks behind `err_blocking`.
+    #[serde(default)]
+    pub blocks: u64,
+    /// Block averaging's error alone: a lower bound where `plateau` is false.
+    #[serde(default)]
+    pub err_blocking: f64,
+    /// The correlation time the model fitted, in snapshots (None where only blocking was used).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau_samples: Option<f64>,
+    /// Whether `err` is itself only a lower bound: blocking without a plateau and no model, or
+    /// a model whose correlation time is as long as the window.
+    #[serde(default)]
+    pub lower_bound: bool,
 }
 
 impl Estimate {
@@ -39,8 +55,40 @@ impl Estimate {
             err_err: blocks.std_err_err * s,
             block_samples: blocks.block_size as u64 * block_len,
             plateau: blocks.plateau,
+            blocks: blocks.blocks as u64,
+            err_blocking: blocks.std_err * s,
+            tau_samples: None,
+            lower_bound: !blocks.plateau,
         }
     }
+
+    /// [`Estimate::from_blocks`] with the correlated-series model of the same per-block values
+    /// beside it: `err` is the larger of the two, a lower bound only when the model's is.
+    pub fn from_blocks_and_model(
+        value: f64,
+        blocks: &BlockAverage,
+        model: Option<&CorrelatedError>,
+        block_len: u64,
+        coverage: f64,
+    ) -> Estimate {
+        let mut e = Estimate::from_blocks(value, blocks, block_len, coverage);
+        if let Some(m) = model {
+            e.err = e.err.max(m.std_err * coverage.sqrt());
+            e.tau_samples = Some(m.tau * block_len as f64);
+            e.lower_bound = m.lower_bound;
+        }
+        e
+    }
+
+    /// `err`, with `>=` before it where it is a lower bound, for tables.
+    pub fn describe_err(&self, decimals: usize) -> String {
+        format_err(self.err, self.lower_bound, decimals)
+    }
+}
+
+/// An error for tables: `0.128`, or `>=0.128` where it is only a lower bound.
+pub fn format_err(err: f64, lower_bound: bool, decimals: usize) -> String {
+    format!("{}{err:.decimals$}", if lower_bound { ">=" } else { "" })
 }
 
 /// Phi of one sub-window.
@@ -63,6 +111,9 @@ pub struct ConvergenceRow {
     pub phi: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi_err: Option<f64>,
+    /// Whether `phi_err` is only a lower bound (see `Estimate::lower_bound`).
+    #[serde(default)]
+    pub phi_err_lower_bound: bool,
     /// `Snapshot::events` at the last snapshot.
     pub events: u64,
     /// Wall-clock seconds since the first snapshot (summed over resumed segments). The only

@@ -9,12 +9,13 @@
 //! series) and variance `(1 - f) s2`, and `w_t` white noise of variance `f s2`. The fast
 //! fluctuations of a flow field are the white part, the slow wandering of a roll the AR(1) part.
 //!
-//! Fit: for each `(tau, f)` on a fixed grid, a scalar Kalman filter gives the exact Gaussian
+//! Fit: pure white noise (`f = 1`), and each `(tau, f)` on a fixed grid, a scalar Kalman filter gives the exact Gaussian
 //! likelihood of the series (run on the series and on a series of ones, so that the unknown
 //! mean is profiled by generalised least squares and the restricted likelihood (REML) removes
 //! the degree of freedom it uses: a maximum likelihood with the mean estimated from the same
-//! short window shrinks the variance, REML does not); `s2` is profiled in closed form. The
-//! error reported is the exact standard error of the *arithmetic* mean of `n` elements under
+//! short window shrinks the variance, REML does not); `s2` is profiled in closed form. A
+//! correlated model is chosen over white noise only when Akaike's criterion prefers it (its
+//! log-likelihood higher by 2, for its two more parameters). The error reported is the exact standard error of the *arithmetic* mean of `n` elements under
 //! the best `(tau, f)`:
 //!
 //! `Var(mean) = s2 [ (1 - f) v_n(rho) + f / n ]`,
@@ -36,6 +37,11 @@ const TAU_POINTS: usize = 40;
 const TAU_MIN: f64 = 0.3;
 /// White-noise fractions `f` of the variance searched.
 const WHITE: [f64; 11] = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.97];
+/// How much higher the restricted log-likelihood of a correlated model must be than white
+/// noise's for it to be chosen: Akaike's criterion for its two more parameters (`tau`, `f`).
+// NOTE: without it, a small slow component that a white series happens to fit (a few per cent
+// of the variance with `tau` near the window's length) doubled the error at random moments.
+const MODEL_PENALTY: f64 = 2.0;
 /// Fewest elements for a fit (with fewer, the likelihood has nothing to choose by).
 pub const MIN_ELEMENTS: usize = 8;
 
@@ -108,6 +114,14 @@ pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
     let x: Vec<f64> = series.iter().map(|v| (v - mean) / scale).collect();
     let tau_max = n as f64;
     let step = (tau_max / TAU_MIN).ln() / (TAU_POINTS - 1) as f64;
+    // Pure white noise first: a correlated model must beat it by `MODEL_PENALTY`.
+    let (ll_white, s2_white) = restricted_likelihood(&x, 0.0, 1.0)?;
+    let white = CorrelatedError {
+        std_err: (s2_white / n as f64).sqrt() * scale,
+        tau: 0.0,
+        white: 1.0,
+        lower_bound: false,
+    };
     let mut best: Option<(f64, CorrelatedError)> = None;
     for i in 0..TAU_POINTS {
         let tau = TAU_MIN * (step * i as f64).exp();
@@ -131,7 +145,10 @@ pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
             ));
         }
     }
-    best.map(|(_, e)| e)
+    Some(match best {
+        Some((ll, e)) if ll > ll_white + MODEL_PENALTY => e,
+        _ => white,
+    })
 }
 
 #[cfg(test)]
@@ -161,7 +178,7 @@ mod tests {
     #[test]
     fn the_ar1_mean_variance_is_the_direct_sum() {
         // n Var(mean) = 1 + 2 sum_{k<n} (1 - k/n) rho^k, summed term by term.
-        for (n, rho) in [(1usize, 0.5), (7, 0.3), (50, 0.95), (400, 0.999)] {
+        for (n, rho) in [(1usize, 0.5f64), (7, 0.3), (50, 0.95), (400, 0.999)] {
             let direct: f64 = 1.0
                 + 2.0
                     * (1..n)

@@ -7,6 +7,7 @@
 //! - `cooling`: homogeneous cooling states (Haff's law, the mixture temperature ratio).
 //! - `gravity`: an elastic gas under gravity (barometric profile, contact theorem).
 //! - `driven`: the vibrated dilute layer (temperature scaling, exact steady-state balances).
+//! - `phi_error`: Phi's printed error against the scatter of independent windows of one run.
 //!
 //! A case returns one or more [`Check`]s; a check passes when |measured - expected| <= tolerance,
 //! and every tolerance is built from the measured standard error and the stated accuracy of the
@@ -16,6 +17,7 @@ mod cooling;
 mod driven;
 mod equilibrium;
 mod gravity;
+mod phi_error;
 pub mod theory;
 
 pub use cooling::mixture_case as mixture_point;
@@ -137,6 +139,14 @@ pub fn suite() -> Vec<Case> {
             quick: true,
             long: false,
             run: driven::vibrated_layer,
+        },
+        Case {
+            name: "phi-error",
+            source: "the printed error of Phi against the scatter of Phi over consecutive \
+                     windows of one long run of the fig. 2 one-roll scene (docs/VALIDATION.md)",
+            quick: false,
+            long: true,
+            run: phi_error::phi_error,
         },
         Case {
             name: "long-drift-1e9",

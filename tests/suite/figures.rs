@@ -164,10 +164,33 @@ fn svgs_show_what_the_database_holds() {
     assert!(text.contains("pure gas"));
     assert!(text.contains("mixtures χ = 0.5"));
 
-    // Phi(t): one point per sub-window.
+    // Phi(t): one point per sub-window, and one per row of the convergence table, the rows
+    // whose error is only a lower bound in a series of their own.
+    let rows: Vec<serde_json::Value> = serde_json::from_str(
+        &rusqlite::Connection::open(&d.db)
+            .unwrap()
+            .query_row(
+                "SELECT convergence_json FROM results WHERE job_id = ?1",
+                [job],
+                |r| r.get::<_, String>(0),
+            )
+            .unwrap(),
+    )
+    .unwrap();
+    let with_phi = rows.iter().filter(|r| r["phi_err"].is_number()).count();
+    let bounds = rows
+        .iter()
+        .filter(|r| r["phi_err"].is_number() && r["phi_err_lower_bound"] == true)
+        .count();
+    assert!(with_phi >= 2, "{rows:?}");
     let text = svg(&dir.join(format!("phi-time-job{job}.svg")));
     let doc = roxmltree::Document::parse(&text).unwrap();
-    assert_eq!(count_class(&doc, "marker"), 4);
+    assert_eq!(count_class(&doc, "marker"), 4 + with_phi);
+    assert_eq!(
+        text.contains("error only a lower bound"),
+        bounds > 0,
+        "{bounds} lower-bound rows"
+    );
 }
 
 #[test]

@@ -11,6 +11,7 @@ mod orchestrate;
 mod paper_scenes;
 mod plan;
 mod plot;
+mod readme;
 mod refine;
 mod slurm;
 mod theory;

@@ -1,0 +1,177 @@
+//! Phi's printed error against the truth: one long run of the paper's fig. 2 one-roll scene cut
+//! into consecutive windows of 10, 50 and 200 time units, each measured on its own as a run
+//! with that window would be; the root mean square of the printed errors is set beside the
+//! scatter of the windows' Phi, which is the true error of one window's Phi.
+
+use anyhow::Context;
+
+use super::{mean_and_error, Check, Effort};
+use crate::config::SceneFile;
+use crate::engine::{build, initial_state, EngineOptions, NoObserver, Observer, Snapshot};
+use crate::observe::{BoxGeometry, Measurement, ObservablesSpec};
+
+/// The scene: the paper's fig. 2 centre (F_r = 0.36, K = 0.071, R = 32), one roll.
+const SCENE: &str = include_str!("../../sweeps/scenes/one-roll.toml");
+
+/// What one window printed.
+#[derive(Clone, Copy, Debug)]
+struct Window {
+    phi: f64,
+    err: f64,
+    err_blocking: f64,
+    lower_bound: bool,
+}
+
+/// Consecutive windows of one length, each its own measurement.
+struct Windows<'a> {
+    spec: ObservablesSpec,
+    geometry: &'a BoxGeometry,
+    species: &'a [crate::engine::Species],
+    current: Measurement,
+    /// Windows wanted.
+    count: usize,
+    done: Vec<Window>,
+}
+
+impl<'a> Windows<'a> {
+    fn new(
+        base: &ObservablesSpec,
+        length: f64,
+        count: usize,
+        t0: f64,
+        geometry: &'a BoxGeometry,
+        species: &'a [crate::engine::Species],
+    ) -> anyhow::Result<Windows<'a>> {
+        let mut spec = base.clone();
+        spec.window = [0.0, length];
+        spec.fields = false;
+        spec.series = false;
+        spec.rolls = false;
+        let current = Measurement::new(&spec, geometry.clone(), species, t0)?;
+        Ok(Windows {
+            spec,
+            geometry,
+            species,
+            current,
+            count,
+            done: Vec::new(),
+        })
+    }
+
+    /// Ends the current window once it has its last snapshot, and opens the next one a
+    /// snapshot interval later (so no snapshot is shared).
+    fn roll_over(&mut self, t_now: f64) {
+        if self.current.next_sample().is_finite() || self.done.len() >= self.count {
+            return;
+        }
+        let next = Measurement::new(
+            &self.spec,
+            self.geometry.clone(),
+            self.species,
+            t_now + self.spec.dt_sample,
+        )
+        .expect("the spec was accepted for the first window");
+        let r = std::mem::replace(&mut self.current, next).finish();
+        if let (Some(phi), Some(e)) = (r.phi, r.phi_estimate) {
+            self.done.push(Window {
+                phi,
+                err: e.err,
+                err_blocking: e.err_blocking,
+                lower_bound: e.lower_bound,
+            });
+        }
+    }
+}
+
+/// Every length's windows, fed from one trajectory.
+struct AllWindows<'a>(Vec<Windows<'a>>);
+
+impl Observer for AllWindows<'_> {
+    fn next_sample(&self) -> f64 {
+        self.0
+            .iter()
+            .filter(|w| w.done.len() < w.count)
+            .map(|w| w.current.next_sample())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    fn sample(&mut self, snap: &Snapshot<'_>) {
+        for w in &mut self.0 {
+            if w.done.len() < w.count && w.current.next_sample() <= snap.time {
+                w.current.sample(snap);
+                w.roll_over(snap.time);
+            }
+        }
+    }
+}
+
+/// The case: windows of 10, 50 and 200 time units (40 each at full effort, 12 quick); a check
+/// per length on ln(rms printed error / scatter of Phi), whose goal is [ln 0.8, ln 1.25].
+pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
+    let count = match effort {
+        Effort::Quick => 12,
+        Effort::Full => 40,
+    };
+    let config = SceneFile::parse(SCENE)
+        .context("sweeps/scenes/one-roll.toml")?
+        .into_run()
+        .context("sweeps/scenes/one-roll.toml")?;
+    let spec = config.observe.clone().context("the scene measures Phi")?;
+    let scene = &config.scene;
+    let start = initial_state(scene, config.seed, config.temperature)?;
+    let mut engine = build(
+        scene,
+        start,
+        EngineOptions {
+            epoch: config.epoch,
+            ..EngineOptions::default()
+        },
+    )?;
+    // The scene's own warm-up: its window starts at t = 250.
+    let t0 = spec.window[0];
+    engine.advance_to(t0, &mut NoObserver)?;
+    let geometry = BoxGeometry::of_scene(scene);
+    let lengths = [10.0, 50.0, 200.0];
+    let mut all = AllWindows(
+        lengths
+            .iter()
+            .map(|&l| Windows::new(&spec, l, count, t0, &geometry, &scene.species))
+            .collect::<anyhow::Result<_>>()?,
+    );
+    let t_last = t0 + count as f64 * (200.0 + spec.dt_sample) + 1.0;
+    engine.advance_to(t_last, &mut all)?;
+    let mut checks = Vec::new();
+    for (w, length) in all.0.iter().zip(lengths) {
+        let n = w.done.len();
+        if n < count {
+            anyhow::bail!("windows of {length}: {n} of {count} measured");
+        }
+        let phis: Vec<f64> = w.done.iter().map(|x| x.phi).collect();
+        let (_, sem) = mean_and_error(&phis);
+        let scatter = sem * (n as f64).sqrt();
+        let rms = |f: fn(&Window) -> f64| {
+            (w.done.iter().map(|x| f(x).powi(2)).sum::<f64>() / n as f64).sqrt()
+        };
+        let (printed, blocking) = (rms(|x| x.err), rms(|x| x.err_blocking));
+        let bounds = w.done.iter().filter(|x| x.lower_bound).count();
+        // The scatter of n values is known to 1 / sqrt(2 (n - 1)) relative (Gaussian values).
+        let rel = 1.0 / (2.0 * (n as f64 - 1.0)).sqrt();
+        checks.push(Check {
+            name: format!("phi-error window {length}"),
+            measured: (printed / scatter).ln(),
+            error: rel,
+            expected: 0.0,
+            tolerance: 1.25f64.ln(),
+            note: format!(
+                "{n} windows of {length}: rms printed error {printed:.4} against the scatter of \
+                 Phi {scatter:.4} (ratio {:.2}, the scatter known to +-{:.0} %); blocking alone \
+                 {blocking:.4} (ratio {:.2}); {bounds} printed as lower bounds; goal ratio in \
+                 [0.8, 1.25]",
+                printed / scatter,
+                100.0 * rel,
+                blocking / scatter
+            ),
+        });
+    }
+    Ok(checks)
+}

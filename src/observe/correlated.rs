@@ -241,6 +241,7 @@ mod tests {
                 bounds += e.lower_bound as usize;
             }
             let mean = sum / reps as f64;
+            println!("AR(1), window of {windows} tau: mean error / exact {mean:.3}, {bounds} of {reps} lower bounds");
             assert!(
                 (0.8..=1.25).contains(&mean),
                 "window of {windows} tau: mean estimated error / exact = {mean:.3}"

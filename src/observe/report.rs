@@ -14,8 +14,9 @@ use super::series::{Series, SeriesSummary};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
     pub value: f64,
-    /// The standard error: block averaging's for fields and temperatures; for Phi the larger of
-    /// blocking's and the correlated-series model's (`observe::correlated`).
+    /// The standard error: block averaging's for fields and temperatures; for Phi blocking's at
+    /// a plateau, else the larger of blocking's and the correlated-series model's
+    /// (`observe::correlated`).
     pub err: f64,
     /// Statistical uncertainty of the blocking error, `err_blocking / sqrt(2 (blocks - 1))`.
     pub err_err: f64,
@@ -29,7 +30,7 @@ pub struct Estimate {
     /// Block averaging's error alone: a lower bound where `plateau` is false.
     #[serde(default)]
     pub err_blocking: f64,
-    /// The correlation time the model fitted, in snapshots (None where only blocking was used).
+    /// The correlation time the model fitted, in snapshots (None where the model was not used).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tau_samples: Option<f64>,
     /// Whether `err` is itself only a lower bound: blocking without a plateau and no model, or
@@ -63,7 +64,11 @@ impl Estimate {
     }
 
     /// [`Estimate::from_blocks`] with the correlated-series model of the same per-block values
-    /// beside it: `err` is the larger of the two, a lower bound only when the model's is.
+    /// beside it: where blocking reached its plateau, its error; otherwise the larger of the
+    /// two, a lower bound only when the model's is.
+    // NOTE: at a plateau blocking measures the integrated correlation directly; the model,
+    // which has no negative correlations, overestimated it there by 1.5 times on the one-roll
+    // scene (docs/VALIDATION.md, section 10).
     pub fn from_blocks_and_model(
         value: f64,
         blocks: &BlockAverage,
@@ -72,7 +77,7 @@ impl Estimate {
         coverage: f64,
     ) -> Estimate {
         let mut e = Estimate::from_blocks(value, blocks, block_len, coverage);
-        if let Some(m) = model {
+        if let Some(m) = model.filter(|_| !blocks.plateau) {
             e.err = e.err.max(m.std_err * coverage.sqrt());
             e.tau_samples = Some(m.tau * block_len as f64);
             e.lower_bound = m.lower_bound;

@@ -154,6 +154,12 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
         };
         let (printed, blocking) = (rms(|x| x.err), rms(|x| x.err_blocking));
         let bounds = w.done.iter().filter(|x| x.lower_bound).count();
+        let median = |f: fn(&Window) -> f64| {
+            let mut v: Vec<f64> = w.done.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            0.5 * (v[(n - 1) / 2] + v[n / 2])
+        };
+        let (med, med_blocking) = (median(|x| x.err), median(|x| x.err_blocking));
         // The scatter of n values is known to 1 / sqrt(2 (n - 1)) relative (Gaussian values).
         let rel = 1.0 / (2.0 * (n as f64 - 1.0)).sqrt();
         checks.push(Check {
@@ -165,11 +171,14 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
             note: format!(
                 "{n} windows of {length}: rms printed error {printed:.4} against the scatter of \
                  Phi {scatter:.4} (ratio {:.2}, the scatter known to +-{:.0} %); blocking alone \
-                 {blocking:.4} (ratio {:.2}); {bounds} printed as lower bounds; goal ratio in \
-                 [0.8, 1.25]",
+                 {blocking:.4} (ratio {:.2}); medians: printed {med:.4} (ratio {:.2}), blocking \
+                 {med_blocking:.4} (ratio {:.2}); {bounds} printed as lower bounds; goal ratio \
+                 in [0.8, 1.25]",
                 printed / scatter,
                 100.0 * rel,
-                blocking / scatter
+                blocking / scatter,
+                med / scatter,
+                med_blocking / scatter
             ),
         });
     }

@@ -14,6 +14,7 @@
 //!   is located, unbracketed or out of budget. Its state is the database alone.
 
 pub mod drive;
+pub mod ensemble;
 pub mod search;
 pub mod store;
 

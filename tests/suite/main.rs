@@ -3,6 +3,7 @@
 
 mod db;
 mod engine;
+mod ensemble;
 mod extreme;
 mod figures;
 mod input;

@@ -1,0 +1,65 @@
+//! The ensemble threshold's statistics on synthetic probes with a known answer (no
+//! simulation): the 95 % interval's coverage of the true threshold, and how many probes the
+//! placement by information needs against bisection with votes.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use sweep::refine::ensemble::{fit, Scale, Trial};
+
+/// P(upper) under a logistic with threshold `m` and slope `s` (in u = x, or ln x with `log`).
+fn truth(x: f64, m: f64, s: f64, log: bool) -> f64 {
+    let u = |v: f64| if log { v.ln() } else { v };
+    1.0 / (1.0 + (-s * (u(x) - u(m))).exp())
+}
+
+/// How often the 95 % interval holds the true threshold, over `reps` data sets of `seeds`
+/// Bernoulli trials at each of `values`, drawn from the curve (m, s).
+fn coverage(scale: Scale, values: &[f64], seeds: usize, m: f64, s: f64, reps: usize) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(20_261_218);
+    let mut covered = 0;
+    for _ in 0..reps {
+        let trials: Vec<Trial> = values
+            .iter()
+            .flat_map(|&x| std::iter::repeat(x).take(seeds))
+            .map(|x| Trial {
+                x,
+                upper: rng.gen::<f64>() < truth(x, m, s, scale.log),
+            })
+            .collect();
+        let Ok(f) = fit(&trials, &scale) else {
+            // One class only: no interval, counted as a miss.
+            continue;
+        };
+        if f.ci_lo <= m && m <= f.ci_hi {
+            covered += 1;
+        }
+    }
+    covered as f64 / reps as f64
+}
+
+/// 1000 repetitions: the binomial standard error of a 95 % coverage is sqrt(0.95 0.05 / 1000)
+/// = 0.7 %, so [93 %, 97 %] is the nominal 95 % within about 3 standard errors.
+#[test]
+fn the_95_percent_interval_covers_the_true_threshold_in_93_to_97_percent() {
+    // The fig. 2 onset's shape: threshold 7.4, band [6.2, 8.9] in R (s = ln 9 / 0.18 in ln R),
+    // bracket [2, 40] in log, 8 values across the band's neighbourhood, 5 seeds each.
+    let scale = Scale {
+        lo: 2.0,
+        hi: 40.0,
+        log: true,
+    };
+    let values: Vec<f64> = (0..8).map(|i| 5.0 * (2.2f64).powf(i as f64 / 7.0)).collect();
+    let c = coverage(scale, &values, 5, 7.4, 2.197 / 0.18, 1000);
+    eprintln!("log design: coverage {c}");
+    assert!((0.93..=0.97).contains(&c), "log design: coverage {c}");
+    // A linear parameter with few values and a shallow curve: 6 values, 6 seeds each.
+    let scale = Scale {
+        lo: 0.0,
+        hi: 1.0,
+        log: false,
+    };
+    let values: Vec<f64> = (0..6).map(|i| 0.2 + 0.1 * i as f64).collect();
+    let c = coverage(scale, &values, 6, 0.43, 2.197 / 0.12, 1000);
+    eprintln!("linear design: coverage {c}");
+    assert!((0.93..=0.97).contains(&c), "linear design: coverage {c}");
+}

@@ -231,7 +231,10 @@ CREATE TABLE refinements (
     UNIQUE (path, content_hash)
 );
 
--- One boundary: a transition along `parameter` at the `across` point `fixed_json`.
+-- One boundary: a transition along `parameter` at the `across` point `fixed_json`. `lo` and
+-- `hi` are one realisation's bracket; `estimate`, `ci_lo`, `ci_hi`, `band_lo` and `band_hi` the
+-- ensemble's (refine/ensemble.rs): a logistic P(class of `hi` | value) fitted to every decided
+-- realisation of every seed.
 CREATE TABLE boundaries (
     id             INTEGER PRIMARY KEY,
     refinement_id  INTEGER NOT NULL REFERENCES refinements(id),
@@ -239,15 +242,24 @@ CREATE TABLE boundaries (
     transition     TEXT NOT NULL CHECK (transition IN ('onset', 'two-rolls')),
     edge           TEXT NOT NULL CHECK (edge IN ('onset', 'from-lo', 'from-hi')),
     fixed_json     TEXT NOT NULL,         -- the `across` coordinates, a JSON object
-    lo             REAL,                  -- the bracket: the boundary lies in [lo, hi]
+    lo             REAL,                  -- one realisation's bracket: its crossing lies in [lo, hi]
     hi             REAL,
     lo_class       TEXT,                  -- still | convecting | one-roll | two-rolls
     hi_class       TEXT,
-    status         TEXT NOT NULL CHECK (status IN ('located', 'unbracketed', 'running', 'budget')),
+    status         TEXT NOT NULL CHECK (status IN ('located', 'within-band', 'unbracketed', 'running', 'budget')),
     jobs           INTEGER NOT NULL DEFAULT 0,   -- probes run or planned, bracket ends included
     cpu_s          REAL NOT NULL DEFAULT 0,      -- sum of the probes' run walls (one core each)
     note           TEXT,                  -- why the status: undecided points, exhausted budgets
     updated_at     REAL NOT NULL,
+    estimate       REAL,                  -- the ensemble threshold: P = 1/2 (NULL: no fit yet)
+    ci_lo          REAL,                  -- its 95 % profile-likelihood interval
+    ci_hi          REAL,
+    ci_open        TEXT CHECK (ci_open IN ('lo', 'hi', 'both')),  -- a side cut by the bracket: a bound
+    band_lo        REAL,                  -- P = 0.1 and 0.9: the spread of single realisations
+    band_hi        REAL,
+    separated      INTEGER,               -- 1: the classes do not overlap; the band is an upper bound
+    runs           INTEGER NOT NULL DEFAULT 0,   -- decided realisations in the fit
+    undecided      INTEGER NOT NULL DEFAULT 0,   -- undecided realisations (never classed)
     UNIQUE (refinement_id, edge, fixed_json)
 );
 
@@ -269,10 +281,10 @@ CREATE INDEX boundary_probes_job ON boundary_probes (job_id);
 CREATE VIEW boundary_intervals AS
 SELECT b.id AS boundary_id, f.name AS refine, b.parameter, b.transition, b.edge,
        b.fixed_json AS fixed, b.lo, b.hi, b.lo_class, b.hi_class, b.status, b.jobs, b.cpu_s,
-       b.note
+       b.estimate, b.ci_lo, b.ci_hi, b.ci_open, b.band_lo, b.band_hi, b.separated, b.runs,
+       b.undecided, b.note
 FROM boundaries b JOIN refinements f ON f.id = b.refinement_id
 ORDER BY f.id, b.id;
-
 -- Every probe of every boundary with its job's point and result (Phi against the parameter).
 CREATE VIEW boundary_points AS
 SELECT p.boundary_id, f.name AS refine, b.edge, b.fixed_json AS fixed, b.parameter, p.value,

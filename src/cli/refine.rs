@@ -195,7 +195,8 @@ fn fixed_label(b: &BoundaryReport) -> String {
     format!(" at {}", parts.join(", "))
 }
 
-/// The table printed at the end: one line per boundary.
+/// The table printed at the end: one line per boundary (its bracket, status and cost), then
+/// the ensemble threshold with its interval and band.
 pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -240,6 +241,7 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
             b.jobs,
             b.cpu_s
         );
+        let _ = writeln!(s, "    {}", ensemble_line(&r.section.parameter, a));
         if !a.note.is_empty() {
             let _ = writeln!(s, "    note: {}", a.note);
         }
@@ -247,9 +249,44 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
     s
 }
 
+/// `ensemble: R_c = 7.41, 95 % [6.9, 8.0], band [6.2, 8.9], 40 decided + 3 undecided`, with
+/// what an open side or separated classes mean.
+pub fn ensemble_line(parameter: &str, a: &refine::Assessment) -> String {
+    let Some(f) = &a.fit else {
+        return format!(
+            "ensemble: no fit yet (both classes needed), {} undecided",
+            a.undecided
+        );
+    };
+    let side = |open: bool, v: f64| {
+        if open {
+            format!("{v:.5} (open: the bracket's end)")
+        } else {
+            format!("{v:.5}")
+        }
+    };
+    let mut line = format!(
+        "ensemble: {parameter} = {:.5}, 95 % [{}, {}], band [{:.5}, {:.5}], {} decided + {} undecided",
+        f.estimate,
+        side(f.open_lo, f.ci_lo),
+        side(f.open_hi, f.ci_hi),
+        f.band_lo,
+        f.band_hi,
+        f.runs,
+        a.undecided
+    );
+    if f.separated {
+        line.push_str(
+            "; the classes do not overlap: the band is an upper bound, the slope comes from the \
+             Jeffreys penalty",
+        );
+    }
+    line
+}
+
 fn dry_run(args: &RefineArgs, r: &Refinement) -> anyhow::Result<ExitCode> {
     let mut out = format!(
-        "refine `{}`: {} boundaries along {} ({}), bracket [{}, {}], tolerance {} ({}), \
+        "refine `{}`: {} boundaries along {} ({}), bracket [{}, {}], {} {} ({}), \
          t_end {} per segment, {} segment(s) per seed, seeds {:?}, at most {} jobs each\n",
         r.name,
         r.boundaries.len(),
@@ -257,7 +294,13 @@ fn dry_run(args: &RefineArgs, r: &Refinement) -> anyhow::Result<ExitCode> {
         r.transition.name(),
         r.section.bracket[0],
         r.section.bracket[1],
-        r.section.tolerance,
+        match r.boundaries[0].search.goal {
+            refine::Goal::Bracket(_) => "tolerance",
+            refine::Goal::Interval(_) => "ci",
+        },
+        match r.boundaries[0].search.goal {
+            refine::Goal::Bracket(w) | refine::Goal::Interval(w) => w,
+        },
         if r.section.parameter == "chi" {
             "absolute"
         } else {

@@ -113,6 +113,83 @@ SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
        strftime('%Y-%m-%dT%H:%M:%fZ', r.finished_at, 'unixepoch') AS finished_at,
        r.finished_at AS finished_at_unix
 FROM jobs j JOIN results r ON r.job_id = j.id;",
+    // v4 -> v5: the ensemble threshold's columns on `boundaries` and the status `within-band`
+    // (a CHECK constraint: the table is rebuilt). With foreign keys on, `boundary_probes` is
+    // rebuilt with it, referencing the new table, so that no drop leaves a dangling reference;
+    // the renames then point it at `boundaries`.
+    r#"
+DROP VIEW boundary_intervals;
+DROP VIEW boundary_points;
+-- One boundary: a transition along `parameter` at the `across` point `fixed_json`. `lo` and
+-- `hi` are one realisation's bracket; `estimate`, `ci_lo`, `ci_hi`, `band_lo` and `band_hi` the
+-- ensemble's (refine/ensemble.rs): a logistic P(class of `hi` | value) fitted to every decided
+-- realisation of every seed.
+CREATE TABLE boundaries_new (
+    id             INTEGER PRIMARY KEY,
+    refinement_id  INTEGER NOT NULL REFERENCES refinements(id),
+    parameter      TEXT NOT NULL,         -- R, F_r, K, chi, r or g
+    transition     TEXT NOT NULL CHECK (transition IN ('onset', 'two-rolls')),
+    edge           TEXT NOT NULL CHECK (edge IN ('onset', 'from-lo', 'from-hi')),
+    fixed_json     TEXT NOT NULL,         -- the `across` coordinates, a JSON object
+    lo             REAL,                  -- one realisation's bracket: its crossing lies in [lo, hi]
+    hi             REAL,
+    lo_class       TEXT,                  -- still | convecting | one-roll | two-rolls
+    hi_class       TEXT,
+    status         TEXT NOT NULL CHECK (status IN ('located', 'within-band', 'unbracketed', 'running', 'budget')),
+    jobs           INTEGER NOT NULL DEFAULT 0,   -- probes run or planned, bracket ends included
+    cpu_s          REAL NOT NULL DEFAULT 0,      -- sum of the probes' run walls (one core each)
+    note           TEXT,                  -- why the status: undecided points, exhausted budgets
+    updated_at     REAL NOT NULL,
+    estimate       REAL,                  -- the ensemble threshold: P = 1/2 (NULL: no fit yet)
+    ci_lo          REAL,                  -- its 95 % profile-likelihood interval
+    ci_hi          REAL,
+    ci_open        TEXT CHECK (ci_open IN ('lo', 'hi', 'both')),  -- a side cut by the bracket: a bound
+    band_lo        REAL,                  -- P = 0.1 and 0.9: the spread of single realisations
+    band_hi        REAL,
+    separated      INTEGER,               -- 1: the classes do not overlap; the band is an upper bound
+    runs           INTEGER NOT NULL DEFAULT 0,   -- decided realisations in the fit
+    undecided      INTEGER NOT NULL DEFAULT 0,   -- undecided realisations (never classed)
+    UNIQUE (refinement_id, edge, fixed_json)
+);
+
+INSERT INTO boundaries_new (id, refinement_id, parameter, transition, edge, fixed_json, lo, hi,
+                            lo_class, hi_class, status, jobs, cpu_s, note, updated_at)
+SELECT id, refinement_id, parameter, transition, edge, fixed_json, lo, hi, lo_class, hi_class,
+       status, jobs, cpu_s, note, updated_at FROM boundaries;
+CREATE TABLE boundary_probes_new (
+    boundary_id  INTEGER NOT NULL REFERENCES boundaries_new(id),
+    job_id       INTEGER NOT NULL REFERENCES jobs(id),
+    value        REAL NOT NULL,           -- the requested value of the parameter
+    seed         INTEGER NOT NULL,
+    segment      INTEGER NOT NULL,
+    is_end       INTEGER NOT NULL,        -- 1 for a bracket end
+    PRIMARY KEY (boundary_id, job_id)
+);
+INSERT INTO boundary_probes_new SELECT boundary_id, job_id, value, seed, segment, is_end
+FROM boundary_probes;
+DROP TABLE boundary_probes;
+DROP TABLE boundaries;
+ALTER TABLE boundaries_new RENAME TO boundaries;
+ALTER TABLE boundary_probes_new RENAME TO boundary_probes;
+CREATE INDEX boundary_probes_job ON boundary_probes (job_id);
+-- The boundaries with their refinement's name: what `sweep export --what boundaries` writes.
+CREATE VIEW boundary_intervals AS
+SELECT b.id AS boundary_id, f.name AS refine, b.parameter, b.transition, b.edge,
+       b.fixed_json AS fixed, b.lo, b.hi, b.lo_class, b.hi_class, b.status, b.jobs, b.cpu_s,
+       b.estimate, b.ci_lo, b.ci_hi, b.ci_open, b.band_lo, b.band_hi, b.separated, b.runs,
+       b.undecided, b.note
+FROM boundaries b JOIN refinements f ON f.id = b.refinement_id
+ORDER BY f.id, b.id;
+-- Every probe of every boundary with its job's point and result (Phi against the parameter).
+CREATE VIEW boundary_points AS
+SELECT p.boundary_id, f.name AS refine, b.edge, b.fixed_json AS fixed, b.parameter, p.value,
+       p.seed, p.segment, p.is_end, j.id AS job_id, j.status, j.R, j.F_r, j.K, j.chi,
+       r.phi, r.phi_err, r.rolls, r.wall_s
+FROM boundary_probes p JOIN boundaries b ON b.id = p.boundary_id
+     JOIN refinements f ON f.id = b.refinement_id JOIN jobs j ON j.id = p.job_id
+     LEFT JOIN results r ON r.job_id = j.id
+ORDER BY p.boundary_id, p.value, p.seed, p.segment;
+"#,
 ];
 
 /// The version `schema.sql` describes, stored in `PRAGMA user_version`.

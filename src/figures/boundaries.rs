@@ -1,6 +1,7 @@
 //! The figures of `sweep refine`, from the `boundary_intervals` view and each boundary's probes:
 //! Phi against the parameter for each boundary's probes, marked by their verdicts, with its
-//! bracket (`bracket`),
+//! bracket and the ensemble fit (the curve P(upper) scaled to the plot's height, the estimate
+//! and its 95 % interval) (`bracket`),
 //! and, for a refinement with `across`, every boundary as an interval [lo, hi] at its `across`
 //! value (`boundaries`).
 //!
@@ -29,6 +30,39 @@ struct Boundary {
     lo: Option<f64>,
     hi: Option<f64>,
     status: String,
+    /// The ensemble fit: estimate, interval, band (None before both classes are seen).
+    fit: Option<[f64; 5]>,
+    /// The refinement's `log`: the curve is a logistic in ln x.
+    log: bool,
+}
+
+/// `refine.log` of a stored refine file's text.
+fn log_of(text: &str) -> bool {
+    toml::from_str::<toml::Table>(text)
+        .ok()
+        .and_then(|t| t.get("refine")?.get("log")?.as_bool())
+        .unwrap_or(false)
+}
+
+/// The fitted curve P(upper) over [x0, x1], drawn from `y0` (P = 0) to `y1` (P = 1): a logistic
+/// through the estimate whose P = 0.9 falls at band_hi (in ln x when `log`).
+fn fitted_curve(
+    fit: &[f64; 5],
+    log: bool,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Vec<Point> {
+    let u = |x: f64| if log { x.ln() } else { x };
+    let [estimate, _, _, _, band_hi] = *fit;
+    let s = 9f64.ln() / (u(band_hi) - u(estimate));
+    (0..=80)
+        .map(|i| {
+            let t = u(x0) + (u(x1) - u(x0)) * i as f64 / 80.0;
+            let x = if log { t.exp() } else { t };
+            let p = 1.0 / (1.0 + (-s * (t - u(estimate))).exp());
+            Point::new(x, y0 + p * (y1 - y0))
+        })
+        .collect()
 }
 
 fn wide(values: impl Iterator<Item = f64>) -> bool {
@@ -66,8 +100,9 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
     let c = db.conn();
     let mut st = c.prepare(
         "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
-                i.status
+                i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, f.text
          FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
+              JOIN refinements f ON f.id = b.refinement_id
          WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)",
     )?;
     let boundaries: Vec<Boundary> = st
@@ -83,6 +118,11 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                 lo: r.get(6)?,
                 hi: r.get(7)?,
                 status: r.get(8)?,
+                fit: match (r.get(9)?, r.get(10)?, r.get(11)?, r.get(12)?, r.get(13)?) {
+                    (Some(a), Some(b), Some(c), Some(d), Some(e)) => Some([a, b, c, d, e]),
+                    _ => None,
+                },
+                log: log_of(&r.get::<_, String>(14)?),
             })
         })?
         .collect::<Result<_, _>>()?;
@@ -168,6 +208,41 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                 );
             }
         }
+        if let Some(fit) = &b.fit {
+            let xs = pts.iter().map(|p| p.0);
+            let x_range = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
+                (a.0.min(x), a.1.max(x))
+            });
+            series.push(
+                Series::new(
+                    "fit P(upper): 0 at the bottom, 1 at the top",
+                    fitted_curve(fit, b.log, x_range, (y_lo, y_hi)),
+                )
+                .with_line(LineStyle::Solid)
+                .with_marker(Marker::None)
+                .with_color(category_color(4)),
+            );
+            series.push(
+                Series::new(
+                    "ensemble estimate",
+                    vec![Point::new(fit[0], y_lo), Point::new(fit[0], y_hi)],
+                )
+                .with_line(LineStyle::Solid)
+                .with_marker(Marker::None)
+                .with_color(category_color(5)),
+            );
+            for (i, x) in [fit[1], fit[2]].into_iter().enumerate() {
+                series.push(
+                    Series::new(
+                        if i == 0 { "its 95 % interval" } else { "" },
+                        vec![Point::new(x, y_lo), Point::new(x, y_hi)],
+                    )
+                    .with_line(LineStyle::Dotted)
+                    .with_marker(Marker::None)
+                    .with_color(category_color(5)),
+                );
+            }
+        }
         let mut title = if b.edge == b.transition {
             format!("{}: {}", b.refine, b.transition)
         } else {
@@ -183,6 +258,14 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             b.hi.map_or("-".into(), num),
             b.status
         ));
+        if let Some(f) = &b.fit {
+            title.push_str(&format!(
+                "; ensemble {} [{}, {}] (95 %)",
+                num(f[0]),
+                num(f[1]),
+                num(f[2])
+            ));
+        }
         let mut plot = LinePlot::new(series)
             .map_err(&e)?
             .with_title(title)

@@ -206,7 +206,7 @@ impl Data {
         ll + 0.5 * det.ln()
     }
 
-/// max over the slope at threshold m: (the value, the maximising ln s).
+    /// max over the slope at threshold m: (the value, the maximising ln s).
     fn profile(&self, m: f64) -> (f64, f64) {
         let f = |t: f64| self.objective(m, t);
         maximise(f, LN_S_MIN, LN_S_MAX, S_GRID)
@@ -217,10 +217,25 @@ impl Data {
 /// in the grid cells on either side of it. Deterministic (a fixed sequence of evaluations).
 fn maximise(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> (f64, f64) {
     let h = (b - a) / n as f64;
+    let grid: Vec<(f64, f64)> = (0..=n)
+        .map(|i| {
+            let x = a + h * i as f64;
+            (x, f(x))
+        })
+        .collect();
+    refine_maximum(f, &grid, h, a, b)
+}
+
+/// The golden-section step of `maximise`, from `f` already evaluated on a grid of step `h`.
+fn refine_maximum(
+    f: impl Fn(f64) -> f64,
+    grid: &[(f64, f64)],
+    h: f64,
+    a: f64,
+    b: f64,
+) -> (f64, f64) {
     let (mut best, mut at) = (f64::NEG_INFINITY, a);
-    for i in 0..=n {
-        let x = a + h * i as f64;
-        let v = f(x);
+    for &(x, v) in grid {
         if v > best {
             (best, at) = (v, x);
         }
@@ -229,7 +244,7 @@ fn maximise(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> (f64, f64) {
     const R: f64 = 0.618_033_988_749_894_9;
     let (mut x1, mut x2) = (hi - R * (hi - lo), lo + R * (hi - lo));
     let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..22 {
+    for _ in 0..18 {
         if f1 >= f2 {
             hi = x2;
             (x2, f2) = (x1, f1);
@@ -275,14 +290,14 @@ pub fn fit(trials: &[Trial], scale: &Scale) -> Result<Fit, NoFit> {
             (m, data.profile(m).0)
         })
         .collect();
-    let (best, m_hat) = maximise(|m| data.profile(m).0, a, b, M_GRID);
+    let (best, m_hat) = refine_maximum(|m| data.profile(m).0, &grid, h, a, b);
     let (_, t_hat) = data.profile(m_hat);
     let cut = best - 0.5 * CHI2_1_95;
     // The interval's ends: the first grid point on each side below the cut, then bisection in
     // that cell.
     let crossing = |outer: f64, inner: f64| -> f64 {
         let (mut out, mut inn) = (outer, inner);
-        for _ in 0..30 {
+        for _ in 0..22 {
             let mid = 0.5 * (out + inn);
             if data.profile(mid).0 < cut {
                 out = mid;
@@ -350,8 +365,14 @@ mod tests {
         let f = fit(&t, &LINEAR).unwrap();
         assert!((f.estimate - 5.0).abs() < 1e-4, "{f:?}");
         assert!(((5.0 - f.ci_lo) - (f.ci_hi - 5.0)).abs() < 1e-3, "{f:?}");
-        assert!(((5.0 - f.band_lo) - (f.band_hi - 5.0)).abs() < 1e-3, "{f:?}");
-        assert!(f.ci_lo < 5.0 && f.ci_hi > 5.0 && !f.open_lo && !f.open_hi, "{f:?}");
+        assert!(
+            ((5.0 - f.band_lo) - (f.band_hi - 5.0)).abs() < 1e-3,
+            "{f:?}"
+        );
+        assert!(
+            f.ci_lo < 5.0 && f.ci_hi > 5.0 && !f.open_lo && !f.open_hi,
+            "{f:?}"
+        );
         assert!(!f.separated && f.runs == 24);
     }
 
@@ -371,7 +392,10 @@ mod tests {
         }
         let f = fit(&t, &LINEAR).unwrap();
         assert!((f.estimate - 6.0).abs() < 0.02, "{f:?}");
-        assert!((f.band_lo - 5.0).abs() < 0.05 && (f.band_hi - 7.0).abs() < 0.05, "{f:?}");
+        assert!(
+            (f.band_lo - 5.0).abs() < 0.05 && (f.band_hi - 7.0).abs() < 0.05,
+            "{f:?}"
+        );
         assert!(f.ci_hi - f.ci_lo < 0.15, "{f:?}");
         assert!((f.probability(&LINEAR, 7.0) - 0.9).abs() < 0.01);
     }

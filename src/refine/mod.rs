@@ -15,6 +15,7 @@
 
 pub mod drive;
 pub mod ensemble;
+pub mod placement;
 pub mod search;
 pub mod store;
 
@@ -28,7 +29,7 @@ use crate::db::DbError;
 pub use crate::observe::{classify, Class, Evidence, Transition, Verdict};
 use crate::plan::{self, Axis, GridSpec, Plan, PlanError};
 pub use drive::{drive, BoundaryReport, DriveReport};
-pub use search::{assess, Assessment, Need, Outcome, Probe, ProbeStart, Search, Status};
+pub use search::{assess, Assessment, Goal, Need, Outcome, Probe, ProbeStart, Search, Status};
 
 /// The parameters a refinement may bisect (the same names and conversions as `[grid]`).
 pub const PARAMETERS: [&str; 6] = ["R", "F_r", "K", "chi", "r", "g"];
@@ -68,8 +69,14 @@ pub struct RefineSection {
     #[serde(default)]
     pub log: bool,
     pub transition: Transition,
-    /// Bracket width at which a boundary is located: relative to its centre, absolute for chi.
-    pub tolerance: f64,
+    /// Bracket width at which a boundary is located (bisection): relative to its centre,
+    /// absolute for chi.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Width of the ensemble threshold's 95 % interval at which a boundary is located, with
+    /// probes placed by information: relative to the estimate, absolute for chi.
+    #[serde(default)]
+    pub ci: Option<f64>,
     /// One boundary per point of these axes (their product).
     #[serde(default)]
     pub across: BTreeMap<String, Axis>,
@@ -194,22 +201,59 @@ pub fn refine_file(path: &Path) -> Result<Refinement, RefineError> {
     refine_text(&text, path)
 }
 
-/// Validates a refine file's text; `path` names it and locates `scene = "..."`.
-pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
-    let syntax = |message: String| RefineError::Syntax {
-        path: path.into(),
-        message,
-    };
-    let value_err = |key: &str, value: String, reason: String| RefineError::Value {
+/// A `RefineError::Value` for `path`.
+fn value_err(path: &Path, key: &str, value: String, reason: String) -> RefineError {
+    RefineError::Value {
         path: path.into(),
         key: key.into(),
         value,
         reason,
+    }
+}
+
+/// Validates a refine file's text; `path` names it and locates `scene = "..."`.
+pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
+    let (base, section) = split_tables(text, path)?;
+    let (lo, hi) = check_section(&section, path)?;
+    let points = across_points(&section, path)?;
+    let mut r = Refinement {
+        name: section.name.clone(),
+        path: path.into(),
+        text: text.into(),
+        content_hash: plan::hex_sha256(text.as_bytes()),
+        transition: section.transition,
+        section,
+        base,
+        t_end: 0.0,
+        continues: false,
+        run_on: None,
+        boundaries: Vec::new(),
+    };
+    let seeds = r.plan_ends(&points, lo, hi)?;
+    r.check_votes(&seeds)?;
+    r.check_chains(&points[0], lo, seeds[0])?;
+    let max_segments = r.segments_per_seed()?;
+    if let (Undecided::RunOn, Some(t_max)) = (r.section.undecided, r.section.t_max) {
+        if t_max > r.t_end {
+            r.enable_run_on(&points[0], lo, seeds[0], t_max)?;
+        }
+    }
+    r.add_boundaries(&points, lo, hi, &seeds, max_segments)?;
+    r.warn_unchainable();
+    Ok(r)
+}
+
+/// The base tables and the `[refine]` table of a refine file.
+fn split_tables(text: &str, path: &Path) -> Result<(toml::Table, RefineSection), RefineError> {
+    let syntax = |message: String| RefineError::Syntax {
+        path: path.into(),
+        message,
     };
     let mut base: toml::Table = toml::from_str(text).map_err(|e| syntax(e.to_string()))?;
     for key in ["sweep", "grid", "chain"] {
         if base.contains_key(key) {
             return Err(value_err(
+                path,
                 key,
                 "(a table)".into(),
                 "a refine file has no `[sweep]`, `[grid]` or `[chain]`: `[refine]` plans its \
@@ -224,6 +268,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
             .map_err(|e: toml::de::Error| syntax(format!("[refine]: {}", e.message().trim())))?,
         Some(other) => {
             return Err(value_err(
+                path,
                 "refine",
                 other.to_string(),
                 "must be a table `[refine]`".into(),
@@ -231,78 +276,104 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         }
         None => {
             return Err(value_err(
+                path,
                 "refine",
                 "(missing)".into(),
                 "a refine file needs a `[refine]` table".into(),
             ))
         }
     };
-    let s = &section;
+    Ok((base, section))
+}
+
+/// The checks of `[refine]` that need no planning; returns the bracket.
+fn check_section(s: &RefineSection, path: &Path) -> Result<(f64, f64), RefineError> {
+    let err = |key: &str, value: String, reason: &str| value_err(path, key, value, reason.into());
     if !PARAMETERS.contains(&s.parameter.as_str()) {
-        return Err(value_err(
+        return Err(err(
             "refine.parameter",
             format!("\"{}\"", s.parameter),
-            format!("allowed: {}", PARAMETERS.join(", ")),
+            &format!("allowed: {}", PARAMETERS.join(", ")),
         ));
     }
     let bracket_str = format!("{:?}", s.bracket);
     let (lo, hi) = match s.bracket[..] {
         [lo, hi] if lo.is_finite() && hi.is_finite() && lo < hi => (lo, hi),
         _ => {
-            return Err(value_err(
+            return Err(err(
                 "refine.bracket",
                 bracket_str,
-                "allowed: [lo, hi], two finite numbers with lo < hi".into(),
+                "allowed: [lo, hi], two finite numbers with lo < hi",
             ))
         }
     };
     if s.log && lo <= 0.0 {
-        return Err(value_err(
+        return Err(err(
             "refine.bracket",
             bracket_str,
-            "with `log = true` both ends must be > 0".into(),
+            "with `log = true` both ends must be > 0",
         ));
     }
-    if !(s.tolerance.is_finite() && s.tolerance > 0.0) {
-        return Err(value_err(
-            "refine.tolerance",
-            s.tolerance.to_string(),
-            "allowed: > 0".into(),
+    match (s.tolerance, s.ci) {
+        (Some(_), Some(_)) => {
+            return Err(err(
+                "refine.ci",
+                s.ci.unwrap_or_default().to_string(),
+                "give `refine.tolerance` (a bracket, by bisection) or `refine.ci` (the \
+                 ensemble threshold's interval, probes placed by information), not both",
+            ))
+        }
+        (None, None) => {
+            return Err(err(
+                "refine.tolerance",
+                "(missing)".into(),
+                "give `refine.tolerance` (a bracket, by bisection) or `refine.ci` (the \
+                 ensemble threshold's interval, probes placed by information)",
+            ))
+        }
+        (Some(t), None) | (None, Some(t)) if !(t.is_finite() && t > 0.0) => {
+            let key = if s.ci.is_some() {
+                "refine.ci"
+            } else {
+                "refine.tolerance"
+            };
+            return Err(err(key, t.to_string(), "allowed: > 0"));
+        }
+        _ => {}
+    }
+    if s.ci.is_some() && s.transition != Transition::Onset {
+        return Err(err(
+            "refine.ci",
+            s.ci.unwrap_or_default().to_string(),
+            "placement by information needs independent realisations at every value: \
+             `transition = \"onset\"` (`two-rolls` probes are chain steps of one seed)",
         ));
     }
     if s.max_jobs < 2 {
-        return Err(value_err(
+        return Err(err(
             "refine.max_jobs",
             s.max_jobs.to_string(),
-            "allowed: >= 2 (the two bracket ends)".into(),
+            "allowed: >= 2 (the two bracket ends)",
         ));
     }
     if s.parallel == 0 {
-        return Err(value_err(
-            "refine.parallel",
-            "0".into(),
-            "allowed: >= 1".into(),
-        ));
+        return Err(err("refine.parallel", "0".into(), "allowed: >= 1"));
     }
     if let Some(seeds) = &s.seeds {
         if seeds.is_empty() {
-            return Err(value_err(
-                "refine.seeds",
-                "[]".into(),
-                "an empty list".into(),
-            ));
+            return Err(err("refine.seeds", "[]".into(), "an empty list"));
         }
         for (i, x) in seeds.iter().enumerate() {
             if seeds[..i].contains(x) {
-                return Err(value_err(
-                    "refine.seeds",
-                    x.to_string(),
-                    "appears twice".into(),
-                ));
+                return Err(err("refine.seeds", x.to_string(), "appears twice"));
             }
         }
     }
-    // `across`: grid axis names, each with its values.
+    Ok((lo, hi))
+}
+
+/// The points of `across` (the product of its axes, each a grid axis name with its values).
+fn across_points(s: &RefineSection, path: &Path) -> Result<Vec<Vec<(String, f64)>>, RefineError> {
     let mut across: Vec<(String, Vec<f64>)> = Vec::new();
     for (name, axis) in &s.across {
         let key = format!("refine.across.{name}");
@@ -310,6 +381,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         probe.insert(name.clone(), toml::Value::Float(1.0));
         if let Err(e) = probe.try_into::<GridSpec>() {
             return Err(value_err(
+                path,
                 &key,
                 axis.to_string(),
                 format!("not a grid axis: {}", e.message().trim()),
@@ -317,6 +389,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         }
         if *name == s.parameter {
             return Err(value_err(
+                path,
                 &key,
                 axis.to_string(),
                 "is the refined parameter".into(),
@@ -324,7 +397,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
         }
         let values = axis
             .values()
-            .map_err(|why| value_err(&key, axis.to_string(), why))?;
+            .map_err(|why| value_err(path, &key, axis.to_string(), why))?;
         across.push((name.clone(), values));
     }
     let mut points: Vec<Vec<(String, f64)>> = vec![Vec::new()];
@@ -340,138 +413,7 @@ pub fn refine_text(text: &str, path: &Path) -> Result<Refinement, RefineError> {
             })
             .collect();
     }
-    let mut r = Refinement {
-        name: s.name.clone(),
-        path: path.into(),
-        text: text.into(),
-        content_hash: plan::hex_sha256(text.as_bytes()),
-        transition: s.transition,
-        section: section.clone(),
-        base,
-        t_end: 0.0,
-        continues: false,
-        run_on: None,
-        boundaries: Vec::new(),
-    };
-    // Every point's two ends must plan; they give the default seed and t_end.
-    let mut seeds = section.seeds.clone();
-    for fixed in &points {
-        for v in [lo, hi] {
-            let seed = seeds.as_ref().map(|s| s[0]);
-            let p = r.plan_probe(fixed, v, seed, &[])?;
-            let job = p.jobs.last().expect("a plan with a job");
-            r.t_end = job.scene.run.t_end;
-            seeds.get_or_insert_with(|| vec![job.seed]);
-        }
-    }
-    let seeds = seeds.expect("set by the ends");
-    if s.votes == 0 || s.votes > seeds.len() {
-        return Err(value_err(
-            "refine.votes",
-            s.votes.to_string(),
-            format!(
-                "allowed: 1 to the number of seeds ({} in `refine.seeds`)",
-                seeds.len()
-            ),
-        ));
-    }
-    if s.votes > 1 && s.transition == Transition::TwoRolls {
-        return Err(value_err(
-            "refine.votes",
-            s.votes.to_string(),
-            "`two-rolls` probes are chain steps from one end's final state, of one seed: \
-             votes need `transition = \"onset\"`"
-                .into(),
-        ));
-    }
-    // Continuations and two-roll chains are chains along the parameter: `plan` decides whether
-    // one is allowed.
-    let chain_check = r.plan_probe(&points[0], lo, Some(seeds[0]), &[lo]);
-    match (s.transition, chain_check) {
-        (_, Ok(_)) => r.continues = true,
-        (Transition::Onset, Err(_)) => r.continues = false,
-        (Transition::TwoRolls, Err(e)) => return Err(e),
-    }
-    let max_segments = match s.t_max {
-        None => 1,
-        Some(t) if t.is_finite() && t >= r.t_end => {
-            ((t / r.t_end) * (1.0 + 1e-12)).floor() as usize
-        }
-        Some(t) => {
-            return Err(value_err(
-                "refine.t_max",
-                t.to_string(),
-                format!("allowed: >= run.t_end = {}", r.t_end),
-            ))
-        }
-    };
-    let max_segments = if r.continues && s.undecided == Undecided::Continue {
-        max_segments
-    } else {
-        1
-    };
-    if let (Undecided::RunOn, Some(t_max)) = (s.undecided, s.t_max) {
-        if t_max > r.t_end {
-            r.enable_run_on(&points[0], lo, seeds[0], t_max)?;
-        }
-    }
-    let edges: &[Edge] = match s.transition {
-        Transition::Onset => &[Edge::Onset],
-        Transition::TwoRolls => &[Edge::FromLo, Edge::FromHi],
-    };
-    let running = points.len() * edges.len();
-    for fixed in &points {
-        for &edge in edges {
-            let search = Search {
-                lo,
-                hi,
-                log: s.log,
-                tolerance: s.tolerance,
-                absolute: s.parameter == "chi",
-                seeds: seeds.clone(),
-                votes: s.votes,
-                max_segments,
-                max_jobs: s.max_jobs,
-                start: edge.start(),
-            };
-            let k = per_boundary(s.parallel, running);
-            let fewest = search::fewest_jobs(&search, k);
-            if fewest > s.max_jobs {
-                return Err(value_err(
-                    "refine.tolerance",
-                    s.tolerance.to_string(),
-                    format!(
-                        "locating a boundary in {bracket_str} to this width takes at least {} \
-                         jobs ({k} per round), more than `refine.max_jobs` = {}: raise \
-                         `max_jobs` or the tolerance",
-                        if fewest == usize::MAX {
-                            "unbounded".to_string()
-                        } else {
-                            fewest.to_string()
-                        },
-                        s.max_jobs
-                    ),
-                ));
-            }
-            r.boundaries.push(BoundarySpec {
-                edge,
-                fixed: fixed.clone(),
-                search,
-            });
-        }
-    }
-    if let Some(t) = s.t_max {
-        if !r.continues && t > r.t_end && s.undecided == Undecided::Continue {
-            tracing::warn!(
-                "`{}`: `refine.t_max` = {t}: `{}` cannot be chained, so undecided probes get \
-                 another seed instead of a continuation (`refine.undecided = \"run-on\"` \
-                 lets their runs go on instead)",
-                path.display(),
-                s.parameter
-            );
-        }
-    }
-    Ok(r)
+    Ok(points)
 }
 
 /// Interior probes per boundary when `running` boundaries share `parallel`.
@@ -480,6 +422,183 @@ pub fn per_boundary(parallel: usize, running: usize) -> usize {
 }
 
 impl Refinement {
+    fn err(&self, key: &str, value: String, reason: String) -> RefineError {
+        value_err(&self.path, key, value, reason)
+    }
+
+    /// Plans every point's two ends (they must plan); sets `t_end`, and returns the seeds (the
+    /// base scene's `init.seed` without `refine.seeds`).
+    fn plan_ends(
+        &mut self,
+        points: &[Vec<(String, f64)>],
+        lo: f64,
+        hi: f64,
+    ) -> Result<Vec<u64>, RefineError> {
+        let mut seeds = self.section.seeds.clone();
+        for fixed in points {
+            for v in [lo, hi] {
+                let seed = seeds.as_ref().map(|s| s[0]);
+                let p = self.plan_probe(fixed, v, seed, &[])?;
+                let job = p.jobs.last().expect("a plan with a job");
+                self.t_end = job.scene.run.t_end;
+                seeds.get_or_insert_with(|| vec![job.seed]);
+            }
+        }
+        Ok(seeds.expect("set by the ends"))
+    }
+
+    fn check_votes(&self, seeds: &[u64]) -> Result<(), RefineError> {
+        let s = &self.section;
+        if s.votes == 0 || s.votes > seeds.len() {
+            return Err(self.err(
+                "refine.votes",
+                s.votes.to_string(),
+                format!(
+                    "allowed: 1 to the number of seeds ({} in `refine.seeds`)",
+                    seeds.len()
+                ),
+            ));
+        }
+        if s.votes > 1 && s.transition == Transition::TwoRolls {
+            return Err(self.err(
+                "refine.votes",
+                s.votes.to_string(),
+                "`two-rolls` probes are chain steps from one end's final state, of one seed: \
+                 votes need `transition = \"onset\"`"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Continuations and two-roll chains are chains along the parameter: `plan` decides whether
+    /// one is allowed (`continues`); a two-roll refinement needs them.
+    fn check_chains(
+        &mut self,
+        fixed: &[(String, f64)],
+        lo: f64,
+        seed: u64,
+    ) -> Result<(), RefineError> {
+        match (
+            self.transition,
+            self.plan_probe(fixed, lo, Some(seed), &[lo]),
+        ) {
+            (_, Ok(_)) => self.continues = true,
+            (Transition::Onset, Err(_)) => self.continues = false,
+            (Transition::TwoRolls, Err(e)) => return Err(e),
+        }
+        Ok(())
+    }
+
+    /// The segments a seed may run: `t_max / t_end` with continuations, else 1.
+    fn segments_per_seed(&self) -> Result<usize, RefineError> {
+        let s = &self.section;
+        let max_segments = match s.t_max {
+            None => 1,
+            Some(t) if t.is_finite() && t >= self.t_end => {
+                ((t / self.t_end) * (1.0 + 1e-12)).floor() as usize
+            }
+            Some(t) => {
+                return Err(self.err(
+                    "refine.t_max",
+                    t.to_string(),
+                    format!("allowed: >= run.t_end = {}", self.t_end),
+                ))
+            }
+        };
+        Ok(if self.continues && s.undecided == Undecided::Continue {
+            max_segments
+        } else {
+            1
+        })
+    }
+
+    /// One boundary per point and edge, each with its search; a tolerance that `max_jobs`
+    /// cannot reach even in the luckiest case is refused.
+    fn add_boundaries(
+        &mut self,
+        points: &[Vec<(String, f64)>],
+        lo: f64,
+        hi: f64,
+        seeds: &[u64],
+        max_segments: usize,
+    ) -> Result<(), RefineError> {
+        let s = &self.section;
+        let edges: &[Edge] = match s.transition {
+            Transition::Onset => &[Edge::Onset],
+            Transition::TwoRolls => &[Edge::FromLo, Edge::FromHi],
+        };
+        let running = points.len() * edges.len();
+        let goal = match (s.tolerance, s.ci) {
+            (_, Some(ci)) => Goal::Interval(ci),
+            (Some(t), None) => Goal::Bracket(t),
+            (None, None) => unreachable!("checked by check_section"),
+        };
+        let mut boundaries = Vec::new();
+        for fixed in points {
+            for &edge in edges {
+                let search = Search {
+                    lo,
+                    hi,
+                    log: s.log,
+                    goal,
+                    absolute: s.parameter == "chi",
+                    seeds: seeds.to_vec(),
+                    votes: s.votes,
+                    max_segments,
+                    max_jobs: s.max_jobs,
+                    start: edge.start(),
+                };
+                let k = per_boundary(s.parallel, running);
+                let fewest = search::fewest_jobs(&search, k);
+                if fewest > s.max_jobs {
+                    let (key, value) = match goal {
+                        Goal::Bracket(t) => ("refine.tolerance", t),
+                        Goal::Interval(ci) => ("refine.ci", ci),
+                    };
+                    return Err(self.err(
+                        key,
+                        value.to_string(),
+                        format!(
+                            "locating a boundary in {:?} to this width takes at least {} \
+                             jobs ({k} per round), more than `refine.max_jobs` = {}: raise \
+                             `max_jobs` or `{key}`",
+                            s.bracket,
+                            if fewest == usize::MAX {
+                                "unbounded".to_string()
+                            } else {
+                                fewest.to_string()
+                            },
+                            s.max_jobs
+                        ),
+                    ));
+                }
+                boundaries.push(BoundarySpec {
+                    edge,
+                    fixed: fixed.clone(),
+                    search,
+                });
+            }
+        }
+        self.boundaries = boundaries;
+        Ok(())
+    }
+
+    fn warn_unchainable(&self) {
+        let s = &self.section;
+        if let Some(t) = s.t_max {
+            if !self.continues && t > self.t_end && s.undecided == Undecided::Continue {
+                tracing::warn!(
+                    "`{}`: `refine.t_max` = {t}: `{}` cannot be chained, so undecided probes \
+                     get another seed instead of a continuation (`refine.undecided = \
+                     \"run-on\"` lets their runs go on instead)",
+                    self.path.display(),
+                    s.parameter
+                );
+            }
+        }
+    }
+
     /// Lets every probe's run go on to `t_max` until decided, after checking that the base
     /// scene measures what the rule reads and has no stopping rule of its own; the bracket's
     /// lower end is planned again to check the probes' scenes.

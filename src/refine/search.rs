@@ -12,11 +12,23 @@
 //! boundary). With `votes = 1` that is: the next seed only after an undecided one, the first
 //! decided seed decides. Nothing is forced into a class.
 //!
-//! A boundary first runs its two bracket ends. Their classes must differ; then each round puts
-//! `k` points equally spaced (in log when `log`) inside the tightest bracket of decided probes,
-//! and waits for every probe of the round before the next. It is located when
-//! `hi - lo <= tolerance * (hi + lo) / 2` (relative) or `hi - lo <= tolerance` (absolute).
+//! A boundary first runs its two bracket ends. Their classes must differ; then each round adds
+//! `k` probes and waits for every probe of the round before the next. Where they go depends on
+//! the goal:
+//! - `Goal::Bracket(tolerance)` (bisection): `k` points equally spaced (in log when `log`)
+//!   inside the tightest bracket of decided points; the bracket is narrow enough when
+//!   `hi - lo <= tolerance * (hi + lo) / 2` (relative) or `hi - lo <= tolerance` (absolute).
+//!   It is then `located`, unless the ensemble fit measures a transition band wider than the
+//!   bracket: one realisation's bracket inside the band is `within-band`, not a location.
+//! - `Goal::Interval(ci)` (placement by information, `placement`): every (value, seed) is one
+//!   realisation; `k` new ones go where they shrink the threshold's posterior most, until the
+//!   ensemble fit's 95 % interval is narrower than `ci` (relative to the estimate, or absolute).
+//!
+//! Either way the ensemble fit (`ensemble`) of every decided realisation is reported beside the
+//! bracket; undecided realisations are counted, never classed.
 
+use super::ensemble::{self, Fit, Scale, Trial};
+use super::placement;
 use crate::observe::{Class, Verdict};
 
 /// How one boundary is searched.
@@ -26,8 +38,9 @@ pub struct Search {
     pub lo: f64,
     pub hi: f64,
     pub log: bool,
-    pub tolerance: f64,
-    /// `tolerance` is an absolute width (chi) rather than relative.
+    /// When the search stops, and where its probes go.
+    pub goal: Goal,
+    /// The goal's width is absolute (chi) rather than relative.
     pub absolute: bool,
     /// The seeds a point may use, in order.
     pub seeds: Vec<u64>,
@@ -40,6 +53,15 @@ pub struct Search {
     pub max_jobs: usize,
     /// Where interior probes start.
     pub start: ProbeStart,
+}
+
+/// What a search aims at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Goal {
+    /// A bracket of decided points, by bisection, to this width.
+    Bracket(f64),
+    /// The ensemble threshold's 95 % interval to this width, by placement by information.
+    Interval(f64),
 }
 
 /// Where the interior probes of a boundary start.
@@ -87,7 +109,12 @@ pub struct Need {
 /// Where a boundary's search stands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Status {
+    /// The goal is reached: the ensemble interval (`Goal::Interval`), or a bracket no narrower
+    /// than the measured transition band (`Goal::Bracket`).
     Located,
+    /// The bracket reached its tolerance inside the transition band: it is one realisation's
+    /// crossing, narrower than the spread between realisations (read the ensemble estimate).
+    WithinBand,
     /// The two ends fall in the same class.
     Unbracketed,
     Running,
@@ -99,6 +126,7 @@ impl Status {
     pub fn name(self) -> &'static str {
         match self {
             Status::Located => "located",
+            Status::WithinBand => "within-band",
             Status::Unbracketed => "unbracketed",
             Status::Running => "running",
             Status::Budget => "budget",
@@ -120,6 +148,10 @@ pub struct Assessment {
     pub next: Vec<Need>,
     /// Some job of this boundary is unfinished.
     pub waiting: bool,
+    /// The ensemble fit of the decided realisations (None before both classes are seen).
+    pub fit: Option<Fit>,
+    /// Realisations whose latest segment is undecided (never classed, not in the fit).
+    pub undecided: usize,
 }
 
 /// How one point stands.
@@ -227,11 +259,16 @@ pub fn is_located(lo: f64, hi: f64, tolerance: f64, absolute: bool) -> bool {
 /// The fewest jobs a boundary can be located with (its two ends and `k` points per round, each
 /// with `votes` seeds, in the luckiest case: every round keeps the sub-interval closest to
 /// being located).
+/// With `Goal::Interval` no such bound exists short of the data: the two ends and one round.
 pub fn fewest_jobs(s: &Search, k: usize) -> usize {
     let (mut lo, mut hi) = (s.lo.min(s.hi), s.lo.max(s.hi));
     let mut jobs = 2 * s.votes;
+    let tolerance = match s.goal {
+        Goal::Bracket(t) => t,
+        Goal::Interval(_) => return jobs + k,
+    };
     for _ in 0..200 {
-        if is_located(lo, hi, s.tolerance, s.absolute) {
+        if is_located(lo, hi, tolerance, s.absolute) {
             return jobs;
         }
         let mut cuts = vec![lo];
@@ -240,7 +277,7 @@ pub fn fewest_jobs(s: &Search, k: usize) -> usize {
         let best = cuts
             .windows(2)
             .map(|w| (w[0], w[1]))
-            .min_by(|a, b| ratio(*a, s).total_cmp(&ratio(*b, s)))
+            .min_by(|a, b| ratio(*a, tolerance, s).total_cmp(&ratio(*b, tolerance, s)))
             .expect("at least one sub-interval");
         (lo, hi) = best;
         jobs += k * s.votes;
@@ -248,11 +285,11 @@ pub fn fewest_jobs(s: &Search, k: usize) -> usize {
     usize::MAX
 }
 
-fn ratio((lo, hi): (f64, f64), s: &Search) -> f64 {
+fn ratio((lo, hi): (f64, f64), tolerance: f64, s: &Search) -> f64 {
     let allowed = if s.absolute {
-        s.tolerance
+        tolerance
     } else {
-        s.tolerance * 0.5 * (hi + lo).abs()
+        tolerance * 0.5 * (hi + lo).abs()
     };
     (hi - lo).abs() / allowed
 }
@@ -269,25 +306,75 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
         note: String::new(),
         next: Vec::new(),
         waiting: probes.iter().any(|p| p.outcome == Outcome::Unfinished),
+        fit: None,
+        undecided: 0,
     };
-    let at = |v: f64, end: bool| -> Vec<&Probe> {
-        probes
-            .iter()
-            .filter(|p| p.value == v && p.end == end)
-            .collect()
+    let ends = assess_ends(s, probes, &mut a);
+    // The fit from every decided realisation, once the ends give the two classes (also while a
+    // round runs, so that the boundary's row keeps its estimate).
+    let (trials, undecided) = match (a.lo_class, a.hi_class) {
+        (Some(c_lo), Some(c_hi)) if c_lo != c_hi => realisations(probes, c_hi),
+        _ => (Vec::new(), 0),
     };
-    let ends = [
-        point(&at(s.lo, true), &s.seeds, s.max_segments, s.votes),
-        point(&at(s.hi, true), &s.seeds, s.max_segments, s.votes),
-    ];
-    if a.waiting {
-        // Classes of decided ends are still worth showing.
-        for (i, e) in ends.iter().enumerate() {
-            if let Point::Decided { class, .. } = e {
-                *[&mut a.lo_class, &mut a.hi_class][i] = Some(*class);
-            }
-        }
+    a.fit = ensemble::fit(&trials, &s.scale()).ok();
+    a.undecided = undecided;
+    let Some((lo_end, hi_end)) = ends else {
         return a;
+    };
+    // Interior points: their seeds, and where their chains start.
+    let (seeds, from) = match s.start {
+        ProbeStart::Fresh => (s.seeds.clone(), None),
+        ProbeStart::FromLo => (vec![lo_end.seed], Some((s.lo, lo_end.segments))),
+        ProbeStart::FromHi => (vec![hi_end.seed], Some((s.hi, hi_end.segments))),
+    };
+    let classes = (lo_end.class, hi_end.class);
+    let budget_left = s.max_jobs.saturating_sub(jobs);
+    match s.goal {
+        Goal::Bracket(tolerance) => bisect(
+            s,
+            probes,
+            &seeds,
+            from,
+            classes,
+            tolerance,
+            budget_left,
+            k,
+            &mut a,
+        ),
+        Goal::Interval(ci) => place(s, probes, &trials, ci, budget_left, k, &mut a),
+    }
+    a
+}
+
+/// A decided bracket end: its class, the seed that decided it and that seed's segments.
+#[derive(Clone, Copy, Debug)]
+struct End {
+    class: Class,
+    seed: u64,
+    segments: usize,
+}
+
+/// The two ends: their classes into `a`, the jobs they still need into `a.next`, and the
+/// status when the search cannot go on (waiting, an end undecided for good, one class at both
+/// ends). Returns the ends when both are decided, in different classes, and nothing waits.
+fn assess_ends(s: &Search, probes: &[Probe], a: &mut Assessment) -> Option<(End, End)> {
+    let ends = [s.lo, s.hi].map(|v| point(&at(probes, v, true), &s.seeds, s.max_segments, s.votes));
+    let decided = ends.clone().map(|e| match e {
+        Point::Decided {
+            class,
+            seed,
+            segments,
+        } => Some(End {
+            class,
+            seed,
+            segments,
+        }),
+        _ => None,
+    });
+    a.lo_class = decided[0].map(|e| e.class);
+    a.hi_class = decided[1].map(|e| e.class);
+    if a.waiting {
+        return None;
     }
     let mut exhausted = Vec::new();
     for (e, v) in ends.iter().zip([s.lo, s.hi]) {
@@ -303,64 +390,84 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
             Point::Decided { .. } => {}
         }
     }
-    let (lo_end, hi_end) = match (&ends[0], &ends[1]) {
-        (
-            Point::Decided {
-                class: c0,
-                seed: s0,
-                segments: n0,
-            },
-            Point::Decided {
-                class: c1,
-                seed: s1,
-                segments: n1,
-            },
-        ) => ((*c0, *s0, *n0), (*c1, *s1, *n1)),
-        _ => {
-            if let Point::Decided { class, .. } = ends[0] {
-                a.lo_class = Some(class);
-            }
-            if let Point::Decided { class, .. } = ends[1] {
-                a.hi_class = Some(class);
-            }
-            if !exhausted.is_empty() {
-                a.status = Status::Budget;
-                a.note = exhausted.join("; ");
-                a.next.clear();
-            }
-            return a;
+    let [Some(lo_end), Some(hi_end)] = decided else {
+        if !exhausted.is_empty() {
+            a.status = Status::Budget;
+            a.note = exhausted.join("; ");
+            a.next.clear();
         }
+        return None;
     };
-    a.lo_class = Some(lo_end.0);
-    a.hi_class = Some(hi_end.0);
-    if lo_end.0 == hi_end.0 {
+    if lo_end.class == hi_end.class {
         a.status = Status::Unbracketed;
-        a.note = format!("both ends are {}: widen the bracket", lo_end.0.name());
-        return a;
+        a.note = format!("both ends are {}: widen the bracket", lo_end.class.name());
+        return None;
     }
-    // Interior points: their seeds, and where their chains start.
-    let (seeds, from) = match s.start {
-        ProbeStart::Fresh => (s.seeds.clone(), None),
-        ProbeStart::FromLo => (vec![lo_end.1], Some((s.lo, lo_end.2))),
-        ProbeStart::FromHi => (vec![hi_end.1], Some((s.hi, hi_end.2))),
-    };
-    let mut values: Vec<f64> = probes.iter().filter(|p| !p.end).map(|p| p.value).collect();
-    values.sort_by(f64::total_cmp);
-    values.dedup();
-    let points: Vec<(f64, Point)> = values
+    Some((lo_end, hi_end))
+}
+
+/// The probes at value `v` among the ends (`end`) or the interior probes.
+fn at(probes: &[Probe], v: f64, end: bool) -> Vec<&Probe> {
+    probes
         .iter()
-        .map(|&v| (v, point(&at(v, false), &seeds, s.max_segments, s.votes)))
-        .collect();
-    // The tightest bracket: the lowest point of the upper class, the highest of the lower class
-    // below it.
-    let (c_lo, c_hi) = (lo_end.0, hi_end.0);
+        .filter(|p| p.value == v && p.end == end)
+        .collect()
+}
+
+/// Every realisation (value, seed) by its latest finished segment: the decided ones as trials
+/// (`upper`: of class `upper`), and the number of undecided ones. A failed job is neither.
+fn realisations(probes: &[Probe], upper: Class) -> (Vec<Trial>, usize) {
+    let mut latest: Vec<&Probe> = Vec::new();
+    for p in probes {
+        match latest
+            .iter_mut()
+            .find(|q| q.value == p.value && q.seed == p.seed && q.end == p.end)
+        {
+            Some(q) if q.segment < p.segment => *q = p,
+            Some(_) => {}
+            None => latest.push(p),
+        }
+    }
+    let mut trials = Vec::new();
+    let mut undecided = 0;
+    for p in latest {
+        match &p.outcome {
+            Outcome::Done(Verdict::Class(c)) => trials.push(Trial {
+                x: p.value,
+                upper: *c == upper,
+            }),
+            Outcome::Done(Verdict::Undecided(_)) => undecided += 1,
+            Outcome::Failed(_) | Outcome::Unfinished => {}
+        }
+    }
+    (trials, undecided)
+}
+
+impl Search {
+    /// The bracket as the ensemble fit and the placement see it.
+    pub fn scale(&self) -> Scale {
+        Scale {
+            lo: self.lo,
+            hi: self.hi,
+            log: self.log,
+        }
+    }
+}
+
+/// The tightest bracket of decided interior points, with the lower-class points found above it.
+fn tightest_bracket(
+    s: &Search,
+    points: &[(f64, Point)],
+    (c_lo, c_hi): (Class, Class),
+) -> (f64, f64, Vec<String>) {
+    // The lowest point of the upper class, the highest of the lower class below it.
     let (mut lo, mut hi) = (s.lo, s.hi);
-    for (v, p) in &points {
+    for (v, p) in points {
         if matches!(p, Point::Decided { class, .. } if *class == c_hi) && *v < hi {
             hi = *v;
         }
     }
-    for (v, p) in &points {
+    for (v, p) in points {
         if matches!(p, Point::Decided { class, .. } if *class == c_lo) && *v > lo && *v < hi {
             lo = *v;
         }
@@ -378,7 +485,38 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
             mixed.join(", ")
         ));
     }
+    (lo, hi, notes)
+}
+
+/// `Goal::Bracket`: the next round of bisection (or the undecided points it must finish first),
+/// or the status it ends with.
+#[allow(clippy::too_many_arguments)]
+fn bisect(
+    s: &Search,
+    probes: &[Probe],
+    seeds: &[u64],
+    from: Option<(f64, usize)>,
+    classes: (Class, Class),
+    tolerance: f64,
+    budget_left: usize,
+    k: usize,
+    a: &mut Assessment,
+) {
+    let mut values: Vec<f64> = probes.iter().filter(|p| !p.end).map(|p| p.value).collect();
+    values.sort_by(f64::total_cmp);
+    values.dedup();
+    let points: Vec<(f64, Point)> = values
+        .iter()
+        .map(|&v| {
+            (
+                v,
+                point(&at(probes, v, false), seeds, s.max_segments, s.votes),
+            )
+        })
+        .collect();
+    let (lo, hi, mut notes) = tightest_bracket(s, &points, classes);
     (a.lo, a.hi) = (lo, hi);
+    let mut exhausted = Vec::new();
     for (v, p) in &points {
         if *v <= lo || *v >= hi {
             continue;
@@ -395,55 +533,162 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
             Point::Decided { .. } => {}
         }
     }
-    let budget_left = s.max_jobs.saturating_sub(jobs);
-    if !a.next.is_empty() {
-        if a.next.len() > budget_left {
-            a.next.truncate(budget_left);
-            if a.next.is_empty() {
-                a.status = Status::Budget;
-                notes.push(format!("max_jobs = {} reached", s.max_jobs));
-            }
+    let (status, next) = if !a.next.is_empty() {
+        a.next.truncate(budget_left);
+        if a.next.is_empty() {
+            notes.push(format!("max_jobs = {} reached", s.max_jobs));
+            (Status::Budget, Vec::new())
+        } else {
+            (Status::Running, std::mem::take(&mut a.next))
         }
-        a.note = notes.join("; ");
-        return a;
-    }
-    if !exhausted.is_empty() {
-        a.status = Status::Budget;
+    } else if !exhausted.is_empty() {
         notes.push(format!(
             "undecided inside the bracket: {}",
             exhausted.join("; ")
         ));
-        a.note = notes.join("; ");
-        return a;
+        (Status::Budget, Vec::new())
+    } else if is_located(lo, hi, tolerance, s.absolute) {
+        (
+            bracket_status(lo, hi, a.fit.as_ref(), &mut notes),
+            Vec::new(),
+        )
+    } else {
+        // Each new point runs its first `votes` seeds at once.
+        let first = &seeds[..s.votes.clamp(1, seeds.len())];
+        if budget_left < first.len() {
+            notes.push(format!("max_jobs = {} reached", s.max_jobs));
+            (Status::Budget, Vec::new())
+        } else {
+            let points = k.min(budget_left / first.len());
+            let next = split(lo, hi, s.log, points)
+                .into_iter()
+                .flat_map(|v| {
+                    first.iter().map(move |&seed| Need {
+                        value: v,
+                        seed,
+                        segment: 0,
+                        end: false,
+                        from,
+                    })
+                })
+                .collect();
+            (Status::Running, next)
+        }
+    };
+    a.status = status;
+    a.next = next;
+    a.note = notes.join("; ");
+}
+
+/// A bracket at its tolerance: `located`, or `within-band` when the fit measured (the classes
+/// overlap) a transition band wider than it.
+fn bracket_status(lo: f64, hi: f64, fit: Option<&Fit>, notes: &mut Vec<String>) -> Status {
+    match fit {
+        Some(f) if !f.separated && hi - lo < f.band_hi - f.band_lo => {
+            notes.push(format!(
+                "the bracket is narrower than the transition band [{:.4}, {:.4}]: one \
+                 realisation's crossing; the ensemble threshold is {:.4} [{:.4}, {:.4}]",
+                f.band_lo, f.band_hi, f.estimate, f.ci_lo, f.ci_hi
+            ));
+            Status::WithinBand
+        }
+        _ => Status::Located,
     }
-    if is_located(lo, hi, s.tolerance, s.absolute) {
-        a.status = Status::Located;
-        a.note = notes.join("; ");
-        return a;
+}
+
+/// `Goal::Interval`: undecided realisations continued first, then `k` new realisations where
+/// the placement rule puts them, until the fit's interval is narrow enough.
+fn place(
+    s: &Search,
+    probes: &[Probe],
+    trials: &[Trial],
+    ci: f64,
+    budget_left: usize,
+    k: usize,
+    a: &mut Assessment,
+) {
+    (a.lo, a.hi) = mixing_range(s, trials);
+    let mut notes = Vec::new();
+    if let Some(f) = &a.fit {
+        if f.width(s.absolute) <= ci {
+            a.status = Status::Located;
+            return;
+        }
+        if f.separated {
+            notes.push("the classes do not overlap yet: the band is an upper bound".to_string());
+        }
     }
-    // Each new point runs its first `votes` seeds at once.
-    let first = &seeds[..s.votes.clamp(1, seeds.len())];
-    if budget_left < first.len() {
-        a.status = Status::Budget;
-        notes.push(format!("max_jobs = {} reached", s.max_jobs));
-        a.note = notes.join("; ");
-        return a;
-    }
-    let points = k.min(budget_left / first.len());
-    a.next = split(lo, hi, s.log, points)
-        .into_iter()
-        .flat_map(|v| {
-            first.iter().map(move |&seed| Need {
-                value: v,
+    let mut next = continuations(s, probes);
+    if next.is_empty() {
+        let used: Vec<(f64, u64)> = probes.iter().map(|p| (p.value, p.seed)).collect();
+        next = placement::next_probes(&s.scale(), trials, &s.seeds, &used, k)
+            .into_iter()
+            .map(|(value, seed)| Need {
+                value,
                 seed,
                 segment: 0,
                 end: false,
-                from,
+                from: None,
             })
-        })
-        .collect();
+            .collect();
+    }
+    next.truncate(budget_left);
+    if next.is_empty() {
+        a.status = Status::Budget;
+        notes.push(if budget_left == 0 {
+            format!("max_jobs = {} reached", s.max_jobs)
+        } else {
+            "every candidate value has used every seed".to_string()
+        });
+    }
+    a.next = next;
     a.note = notes.join("; ");
-    a
+}
+
+/// The jobs that continue undecided interior realisations with segments left.
+fn continuations(s: &Search, probes: &[Probe]) -> Vec<Need> {
+    let mut next: Vec<Need> = Vec::new();
+    for p in probes.iter().filter(|p| !p.end) {
+        let latest = probes
+            .iter()
+            .filter(|q| !q.end && q.value == p.value && q.seed == p.seed)
+            .all(|q| q.segment <= p.segment);
+        if latest
+            && matches!(p.outcome, Outcome::Done(Verdict::Undecided(_)))
+            && p.segment + 1 < s.max_segments
+        {
+            next.push(Need {
+                value: p.value,
+                seed: p.seed,
+                segment: p.segment + 1,
+                end: false,
+                from: None,
+            });
+        }
+    }
+    next
+}
+
+/// The values between which single realisations' classes mix: every decided realisation below
+/// `lo` is of the lower class, every one above `hi` of the upper (the bracket's ends when they
+/// do not mix).
+fn mixing_range(s: &Search, trials: &[Trial]) -> (f64, f64) {
+    let lowest_upper = trials
+        .iter()
+        .filter(|t| t.upper)
+        .map(|t| t.x)
+        .fold(s.hi, f64::min);
+    let highest_lower = trials
+        .iter()
+        .filter(|t| !t.upper)
+        .map(|t| t.x)
+        .fold(s.lo, f64::max);
+    // Without mixing the bracket is the gap between the classes.
+    if highest_lower < lowest_upper {
+        (highest_lower, lowest_upper)
+    } else {
+        (lowest_upper, highest_lower)
+    }
 }
 
 #[cfg(test)]
@@ -455,7 +700,7 @@ mod tests {
             lo,
             hi,
             log: false,
-            tolerance: 0.1,
+            goal: Goal::Bracket(0.1),
             absolute: true,
             seeds: vec![1, 2],
             votes: 1,
@@ -525,7 +770,7 @@ mod tests {
     #[test]
     fn bisection_in_log_with_a_relative_tolerance() {
         let mut s = search(1.0, 100.0);
-        (s.log, s.absolute, s.tolerance) = (true, false, 0.2);
+        (s.log, s.absolute, s.goal) = (true, false, Goal::Bracket(0.2));
         let (a, _) = drive(&s, 2, 13.7);
         assert_eq!(a.status, Status::Located);
         assert!(a.lo < 13.7 && 13.7 <= a.hi);

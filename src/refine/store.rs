@@ -10,10 +10,12 @@ use crate::observe::SubWindow;
 use crate::observe::{classify, Evidence, Transition};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
-/// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, note.
+/// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi,
+/// ci_open, band_lo, band_hi, separated, runs, undecided, note.
 pub const EXPORT_SQL: &str =
     "SELECT refine, parameter, transition, edge, fixed, lo, hi, lo_class, \
-    hi_class, status, jobs, cpu_s, note FROM boundary_intervals";
+    hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi, ci_open, band_lo, band_hi, \
+    separated, runs, undecided, note FROM boundary_intervals";
 
 /// A probe as stored, with its job and what it measured.
 #[derive(Clone, Debug)]
@@ -245,7 +247,7 @@ pub fn job_id(db: &Db, key: &str) -> Result<i64, DbError> {
         .map_err(sql(db))
 }
 
-/// Writes a boundary's summary row.
+/// Writes a boundary's summary row: its bracket, status and ensemble fit.
 pub fn update(
     db: &Db,
     boundary: i64,
@@ -253,10 +255,20 @@ pub fn update(
     jobs: usize,
     cpu_s: f64,
 ) -> Result<(), DbError> {
+    let f = a.fit.as_ref();
+    let ci_open = f.and_then(|f| match (f.open_lo, f.open_hi) {
+        (true, true) => Some("both"),
+        (true, false) => Some("lo"),
+        (false, true) => Some("hi"),
+        (false, false) => None,
+    });
     db.conn()
         .execute(
             "UPDATE boundaries SET lo = ?2, hi = ?3, lo_class = ?4, hi_class = ?5, status = ?6,
-                 jobs = ?7, cpu_s = ?8, note = ?9, updated_at = ?10 WHERE id = ?1",
+                 jobs = ?7, cpu_s = ?8, note = ?9, updated_at = ?10, estimate = ?11, ci_lo = ?12,
+                 ci_hi = ?13, ci_open = ?14, band_lo = ?15, band_hi = ?16, separated = ?17,
+                 runs = ?18, undecided = ?19
+             WHERE id = ?1",
             params![
                 boundary,
                 a.lo,
@@ -267,7 +279,16 @@ pub fn update(
                 jobs as i64,
                 cpu_s,
                 (!a.note.is_empty()).then_some(a.note.as_str()),
-                now()
+                now(),
+                f.map(|f| f.estimate),
+                f.map(|f| f.ci_lo),
+                f.map(|f| f.ci_hi),
+                ci_open,
+                f.map(|f| f.band_lo),
+                f.map(|f| f.band_hi),
+                f.map(|f| i64::from(f.separated)),
+                f.map_or(0, |f| f.runs as i64),
+                a.undecided as i64,
             ],
         )
         .map_err(sql(db))?;

@@ -5,6 +5,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sweep::refine::ensemble::{fit, Scale, Trial};
+use sweep::refine::{assess, Class, Goal, Outcome, Probe, ProbeStart, Search, Status, Verdict};
 
 /// P(upper) under a logistic with threshold `m` and slope `s` (in u = x, or ln x with `log`).
 fn truth(x: f64, m: f64, s: f64, log: bool) -> f64 {
@@ -48,7 +49,9 @@ fn the_95_percent_interval_covers_the_true_threshold_in_93_to_97_percent() {
         hi: 40.0,
         log: true,
     };
-    let values: Vec<f64> = (0..8).map(|i| 5.0 * (2.2f64).powf(i as f64 / 7.0)).collect();
+    let values: Vec<f64> = (0..8)
+        .map(|i| 5.0 * (2.2f64).powf(i as f64 / 7.0))
+        .collect();
     let c = coverage(scale, &values, 5, 7.4, 2.197 / 0.18, 1000);
     eprintln!("log design: coverage {c}");
     assert!((0.93..=0.97).contains(&c), "log design: coverage {c}");
@@ -62,4 +65,88 @@ fn the_95_percent_interval_covers_the_true_threshold_in_93_to_97_percent() {
     let c = coverage(scale, &values, 6, 0.43, 2.197 / 0.12, 1000);
     eprintln!("linear design: coverage {c}");
     assert!((0.93..=0.97).contains(&c), "linear design: coverage {c}");
+}
+
+/// The class of realisation (value, seed) of data set `rep`, drawn once from the curve (m, s)
+/// in ln x: the same every time it is asked, as a seed's run is.
+fn realise(rep: u64, value: f64, seed: u64, m: f64, s: f64) -> Verdict {
+    let key = rep.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ value.to_bits() ^ seed.rotate_left(32);
+    let mut rng = ChaCha8Rng::seed_from_u64(key);
+    Verdict::Class(if rng.gen::<f64>() < truth(value, m, s, true) {
+        Class::Convecting
+    } else {
+        Class::Still
+    })
+}
+
+/// The jobs a search runs (rounds of `k`) before its ensemble interval is within `target`
+/// relative to the estimate; None if it stops first.
+fn jobs_to_width(
+    s: &Search,
+    k: usize,
+    rep: u64,
+    target: f64,
+    (m, slope): (f64, f64),
+) -> Option<usize> {
+    let mut probes: Vec<Probe> = Vec::new();
+    loop {
+        let a = assess(s, &probes, probes.len(), k);
+        if a.fit.as_ref().is_some_and(|f| f.width(false) <= target) {
+            return Some(probes.len());
+        }
+        if a.status != Status::Running || a.next.is_empty() {
+            return None;
+        }
+        for n in a.next {
+            probes.push(Probe {
+                value: n.value,
+                seed: n.seed,
+                segment: n.segment,
+                end: n.end,
+                outcome: Outcome::Done(realise(rep, n.value, n.seed, m, slope)),
+            });
+        }
+    }
+}
+
+fn median(mut v: Vec<usize>) -> usize {
+    v.sort_unstable();
+    v[v.len() / 2]
+}
+
+/// The fig. 2 onset's shape again (threshold 7.4, band [6.2, 8.9], bracket [2, 40] in log),
+/// two probes per round, to the goal of +-10 % (a relative width of 0.2). Bisection
+/// with three votes (seeds 1-3, tolerance 0.1 %, so that it bisects on until the width is
+/// reached or the bracket closes) against placement by information (seeds 1-30). Over 20 data
+/// sets, a search that stops before the width counts as never reaching it; the placement needs
+/// fewer jobs in the median, and reaches the width in every data set.
+#[test]
+fn placement_by_information_reaches_the_width_with_fewer_jobs_than_bisection_with_votes() {
+    let curve = (7.4, 2.197 / 0.18);
+    let base = Search {
+        lo: 2.0,
+        hi: 40.0,
+        log: true,
+        goal: Goal::Bracket(1e-3),
+        absolute: false,
+        seeds: vec![1, 2, 3],
+        votes: 3,
+        max_segments: 1,
+        max_jobs: 300,
+        start: ProbeStart::Fresh,
+    };
+    let informed = Search {
+        goal: Goal::Interval(0.2),
+        seeds: (1..=30).collect(),
+        votes: 1,
+        ..base.clone()
+    };
+    let (mut bisection, mut placement) = (Vec::new(), Vec::new());
+    for rep in 0..20 {
+        bisection.push(jobs_to_width(&base, 2, rep, 0.2, curve).unwrap_or(usize::MAX));
+        placement.push(jobs_to_width(&informed, 2, rep, 0.2, curve).unwrap_or(usize::MAX));
+    }
+    eprintln!("jobs to +-10 %: bisection with votes {bisection:?}, placement {placement:?}");
+    assert!(placement.iter().all(|&n| n < usize::MAX), "{placement:?}");
+    assert!(median(placement) < median(bisection));
 }

@@ -433,8 +433,14 @@ fn three_votes_locate_the_median_seed_threshold() {
     let db = dir.path().join("v.db");
     let rep = run_refine(&db, &r, &toy, 2);
     let a = &rep.boundaries[0].assessment;
-    assert_eq!(a.status, Status::Located, "{a:?}");
     assert!(a.lo < 13.7 && 13.7 <= a.hi, "{a:?}");
+    // The bracket of majorities is narrower than the spread of the seeds' own thresholds: not a
+    // location. The ensemble's band holds the three seeds' thresholds, its interval the median.
+    assert_eq!(a.status, Status::WithinBand, "{a:?}");
+    let f = a.fit.as_ref().unwrap();
+    assert!(f.band_lo < 10.15 && 18.5 < f.band_hi, "{f:?}");
+    assert!(f.ci_lo < 13.7 && 13.7 < f.ci_hi, "{f:?}");
+    assert_eq!(f.runs, rep.boundaries[0].jobs);
     // Every point ran its three seeds.
     assert_eq!(
         count(&db, "SELECT count(*) FROM (SELECT value FROM boundary_probes GROUP BY value HAVING count(DISTINCT seed) != 3)"),

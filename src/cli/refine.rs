@@ -63,7 +63,7 @@ pub fn run(args: RefineArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
     }
     if let Some(sweep) = &args.verdicts {
         let db = args.db.open()?;
-        print_stdout(&refine::store::verdicts_table(&db, sweep, r.transition)?)?;
+        print_stdout(&refine::store::verdicts_table(&db, sweep, &r)?)?;
         return Ok(ExitCode::SUCCESS);
     }
     Db::open_with(&args.db.db, true, args.db.busy())?;
@@ -249,39 +249,15 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
     s
 }
 
-/// `ensemble: R_c = 7.41, 95 % [6.9, 8.0], band [6.2, 8.9], 40 decided + 3 undecided`, with
-/// what an open side or separated classes mean.
+/// The ensemble fit's line of the table (`Fit::describe`), or why there is none yet.
 pub fn ensemble_line(parameter: &str, a: &refine::Assessment) -> String {
-    let Some(f) = &a.fit else {
-        return format!(
+    match &a.fit {
+        Some(f) => f.describe(parameter, a.undecided),
+        None => format!(
             "ensemble: no fit yet (both classes needed), {} undecided",
             a.undecided
-        );
-    };
-    let side = |open: bool, v: f64| {
-        if open {
-            format!("{v:.5} (open: the bracket's end)")
-        } else {
-            format!("{v:.5}")
-        }
-    };
-    let mut line = format!(
-        "ensemble: {parameter} = {:.5}, 95 % [{}, {}], band [{:.5}, {:.5}], {} decided + {} undecided",
-        f.estimate,
-        side(f.open_lo, f.ci_lo),
-        side(f.open_hi, f.ci_hi),
-        f.band_lo,
-        f.band_hi,
-        f.runs,
-        a.undecided
-    );
-    if f.separated {
-        line.push_str(
-            "; the classes do not overlap: the band is an upper bound, the slope comes from the \
-             Jeffreys penalty",
-        );
+        ),
     }
-    line
 }
 
 fn dry_run(args: &RefineArgs, r: &Refinement) -> anyhow::Result<ExitCode> {

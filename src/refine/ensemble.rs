@@ -106,6 +106,35 @@ impl Fit {
         logistic(self.slope * (scale.position(x) - m))
     }
 
+    /// `ensemble: R = 7.41, 95 % [6.9, 8.0], band [6.2, 8.9], 40 decided + 3 undecided`, with
+    /// what an open side or separated classes mean.
+    pub fn describe(&self, parameter: &str, undecided: usize) -> String {
+        let side = |open: bool, v: f64| {
+            if open {
+                format!("{v:.5} (open: the bracket's end)")
+            } else {
+                format!("{v:.5}")
+            }
+        };
+        let mut line = format!(
+            "ensemble: {parameter} = {:.5}, 95 % [{}, {}], band [{:.5}, {:.5}], {} decided + \
+             {undecided} undecided",
+            self.estimate,
+            side(self.open_lo, self.ci_lo),
+            side(self.open_hi, self.ci_hi),
+            self.band_lo,
+            self.band_hi,
+            self.runs,
+        );
+        if self.separated {
+            line.push_str(
+                "; the classes do not overlap: the band is an upper bound, the slope comes \
+                 from the Jeffreys penalty",
+            );
+        }
+        line
+    }
+
     /// The interval's width as the stopping rule reads it: relative to the estimate, or
     /// absolute. An open interval has no width (infinite).
     pub fn width(&self, absolute: bool) -> f64 {

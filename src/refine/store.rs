@@ -3,11 +3,12 @@
 
 use rusqlite::{params, OptionalExtension};
 
+use super::ensemble::{self, Scale, Trial};
 use super::search::{Assessment, Outcome, Probe};
 use super::Refinement;
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
-use crate::observe::{classify, Evidence, Transition};
+use crate::observe::{classify, Class, Evidence, Transition};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
 /// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi,
@@ -307,8 +308,11 @@ pub fn pending_jobs(db: &Db) -> Result<i64, DbError> {
 }
 
 /// One line per finished job of sweep `sweep` (by name): its point, its measurement and the
-/// verdict of `classify` for `transition` (`sweep refine --verdicts`).
-pub fn verdicts_table(db: &Db, sweep: &str, transition: Transition) -> Result<String, DbError> {
+/// verdict of `classify` for `r`'s transition (`sweep refine --verdicts`); then the ensemble fit
+/// of every decided job along `r`'s parameter (R, F_r, K or chi) inside its bracket, all jobs
+/// pooled, with the class of the upper side (convecting, or two rolls) as the upper class.
+pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, DbError> {
+    let transition = r.transition;
     use std::fmt::Write as _;
     let e = sql(db);
     let mut st = db
@@ -351,16 +355,58 @@ pub fn verdicts_table(db: &Db, sweep: &str, transition: Transition) -> Result<St
         "{:>6} {:>9} {:>8} {:>7} {:>6} {:>5}  {:<32} verdict\n",
         "job", "R", "F_r", "K", "chi", "seed", "measured"
     );
-    for (id, [r, fr, k, chi], seed, ev) in rows {
-        let verdict = match classify(transition, &ev) {
+    let column = ["R", "F_r", "K", "chi"]
+        .iter()
+        .position(|p| *p == r.section.parameter);
+    let upper = match transition {
+        Transition::Onset => Class::Convecting,
+        Transition::TwoRolls => Class::TwoRolls,
+    };
+    let scale = Scale {
+        lo: r.section.bracket[0],
+        hi: r.section.bracket[1],
+        log: r.section.log,
+    };
+    let (mut trials, mut undecided) = (Vec::new(), 0);
+    for (id, point, seed, ev) in rows {
+        let [big_r, fr, k, chi] = point;
+        let v = classify(transition, &ev);
+        let verdict = match &v {
             super::Verdict::Class(c) => c.name().to_string(),
             super::Verdict::Undecided(why) => format!("undecided: {why}"),
         };
         let _ = writeln!(
             out,
-            "{id:>6} {r:>9.4} {fr:>8.4} {k:>7.4} {chi:>6.3} {seed:>5}  {:<32} {verdict}",
+            "{id:>6} {big_r:>9.4} {fr:>8.4} {k:>7.4} {chi:>6.3} {seed:>5}  {:<32} {verdict}",
             ev.describe()
         );
+        let Some(x) = column.map(|c| point[c]) else {
+            continue;
+        };
+        if !(scale.lo..=scale.hi).contains(&x) {
+            continue;
+        }
+        match v {
+            super::Verdict::Class(c) => trials.push(Trial {
+                x,
+                upper: c == upper,
+            }),
+            super::Verdict::Undecided(_) => undecided += 1,
+        }
     }
+    let _ = match (column, ensemble::fit(&trials, &scale)) {
+        (None, _) => writeln!(
+            out,
+            "ensemble: no fit along `{}` (the table holds R, F_r, K and chi)",
+            r.section.parameter
+        ),
+        (Some(_), Err(_)) => writeln!(
+            out,
+            "ensemble: no fit ({} decided jobs in the bracket, both classes needed; {undecided} \
+             undecided)",
+            trials.len()
+        ),
+        (Some(_), Ok(f)) => writeln!(out, "{}", f.describe(&r.section.parameter, undecided)),
+    };
     Ok(out)
 }

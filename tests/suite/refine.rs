@@ -796,6 +796,86 @@ fn a_version_1_database_is_migrated_to_hold_boundaries() {
     assert_eq!(v, sweep::db::schema::VERSION);
 }
 
+/// The step that adds the ensemble's columns rebuilds `boundaries` (its status CHECK changes)
+/// with `boundary_probes`: rows, ids and the probes' reference to their boundary survive it.
+#[test]
+fn the_ensemble_migration_keeps_boundaries_and_their_probes() {
+    use sweep::db::schema::{migrate_with, MIGRATIONS};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("old.db");
+    let rebuild = MIGRATIONS
+        .iter()
+        .position(|m| m.contains("CREATE TABLE boundaries_new"))
+        .unwrap();
+    {
+        let mut conn = rusqlite::Connection::open(&path).unwrap();
+        migrate_with(&mut conn, &path, include_str!("../data/schema-v1.sql"), &[]).unwrap();
+        migrate_with(&mut conn, &path, "unused", &MIGRATIONS[..rebuild]).unwrap();
+        // Two jobs with placeholder values in every required column (only their ids matter).
+        conn.execute_batch(
+            "INSERT INTO jobs (id, job_key, seed, n, n1, n2, lx, lz, lateral, gravity, base_kind, amplitude, omega, phase, base_restitution, sigma1, mass1, r11, law, temperature0, t_end, epoch, R, F_r, K, chi, n_layers, restitution_eff, R_eff, config_json, created_at)
+               VALUES (11, 'a', 1, 1, 1, 1, 1, 1, 'x', 1, 'x', 1, 1, 1, 1, 1, 1, 1, 'x', 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 'x', 1), (12, 'b', 1, 1, 1, 1, 1, 1, 'x', 1, 'x', 1, 1, 1, 1, 1, 1, 1, 'x', 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 'x', 1);
+             INSERT INTO refinements (id, name, path, content_hash, text, planned_at)
+               VALUES (3, 'old', 'old.toml', 'h', 't', 0);
+             INSERT INTO boundaries (id, refinement_id, parameter, transition, edge, fixed_json,
+                                     lo, hi, status, jobs, updated_at)
+               VALUES (5, 3, 'R', 'onset', 'onset', '{}', 6.1, 7.4, 'located', 2, 0);
+             INSERT INTO boundary_probes VALUES (5, 11, 6.1, 1, 0, 0), (5, 12, 7.4, 1, 0, 0);",
+        )
+        .unwrap();
+    }
+    let db = Db::open(&path).unwrap();
+    let c = db.conn();
+    let row: (f64, f64, String, Option<f64>, i64) = c
+        .query_row(
+            "SELECT lo, hi, status, estimate, runs FROM boundaries WHERE id = 5",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )
+        .unwrap();
+    assert_eq!(row, (6.1, 7.4, "located".to_string(), None, 0));
+    let probes: i64 = c
+        .query_row(
+            "SELECT count(*) FROM boundary_points WHERE boundary_id = 5",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(probes, 2);
+    // The probes reference `boundaries` (not the table it was rebuilt as), and every one resolves.
+    let parents: Vec<String> = c
+        .prepare("SELECT \"table\" FROM pragma_foreign_key_list('boundary_probes')")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert!(parents.contains(&"boundaries".to_string()), "{parents:?}");
+    assert!(!parents.iter().any(|p| p.ends_with("_new")), "{parents:?}");
+    let dangling: i64 = c
+        .query_row(
+            "SELECT count(*) FROM pragma_foreign_key_check('boundary_probes') WHERE parent = 'boundaries'",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(dangling, 0);
+    // The new status is allowed, and the view has the ensemble's keys.
+    c.execute(
+        "UPDATE boundaries SET status = 'within-band', estimate = 7.0 WHERE id = 5",
+        [],
+    )
+    .unwrap();
+    let estimate: f64 = c
+        .query_row(
+            "SELECT estimate FROM boundary_intervals WHERE boundary_id = 5",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(estimate, 7.0);
+}
+
 #[test]
 fn export_writes_the_boundaries_with_fixed_as_an_object() {
     let dir = tempfile::tempdir().unwrap();

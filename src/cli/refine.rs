@@ -19,19 +19,22 @@ use crate::orchestrate::{EngineRunner, RunOptions};
 use crate::refine::{self, BoundaryReport, Refinement, Status};
 
 /// Locate phase boundaries adaptively: rounds of probes, each an ordinary job, until every
-/// boundary of FILE is bracketed to its tolerance.
+/// boundary of FILE reaches its goal: the ensemble threshold's 95 % interval within `ci`
+/// (probes placed by information), or a bracket within `tolerance` (bisection). Every boundary
+/// reports the ensemble threshold (P = 1/2 over realisations), its interval and band.
 ///
 /// FILE is a base scene (the tables of a sweep file, or `scene = "..."`) with a `[refine]`
 /// table: `name`, `parameter` (R, F_r, K, chi, r, g), `bracket = [lo, hi]`, `log`,
-/// `transition` ("onset" or "two-rolls"), `tolerance` (relative; absolute for chi), and
+/// `transition` ("onset" or "two-rolls"), `ci` or `tolerance` (relative; absolute for chi), and
 /// optionally `across = { F_r = [...] }`, `seeds`, `max_jobs`, `t_max`, `undecided` ("run-on":
 /// an undecided probe's run goes on until decided, up to `t_max`; or "continue"), `votes`
 /// (seeds run together per point, decided by majority), `parallel`.
 /// The state is the database alone: run the same command again (or `sweep resume`) after an
 /// interruption.
 ///
-/// Exit codes: 0 every boundary located or out of budget (see the table), 1 error (including a
-/// bracket whose two ends fall in the same class), 3 some jobs failed, 130 interrupted.
+/// Exit codes: 0 every boundary located, within its band or out of budget (see the table), 1
+/// error (including a bracket whose two ends fall in the same class), 3 some jobs failed, 130
+/// interrupted.
 #[derive(Args, Debug)]
 pub struct RefineArgs {
     /// The refine file.

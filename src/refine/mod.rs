@@ -1,5 +1,6 @@
-//! `sweep refine`: phase boundaries located adaptively, each as a bracket [lo, hi] with the
-//! classes of its two ends, by probes that are ordinary planned jobs.
+//! `sweep refine`: phase boundaries located adaptively, each as the ensemble threshold with
+//! its 95 % interval and band, beside one realisation's bracket [lo, hi] with the classes of its
+//! two ends, by probes that are ordinary planned jobs.
 //!
 //! A refine file is a base scene in the tables of a sweep file (or `scene = "..."`) and a
 //! `[refine]` table. Every probe is planned by `plan::plan_text` from a generated sweep file
@@ -8,7 +9,10 @@
 //! R, F_r, K and chi and every check of `plan` are the ones of `sweep plan`.
 //!
 //! - a probe's class (or undecided) comes from its measurement by `observe::classify`;
-//! - `search`: one boundary's bracket and next probes as a pure function of its probes;
+//! - `ensemble`: the estimator, pure: the ensemble threshold, its interval and band;
+//! - `placement`: the placement rule, pure: where the next realisations go (`refine.ci`);
+//! - `search`: one boundary's bracket, status, fit and next probes as a pure function of its
+//!   probes;
 //! - `store`: the `refinements`, `boundaries` and `boundary_probes` tables;
 //! - `drive`: the loop plan -> run (`orchestrate::run_pending`) -> assess, until every boundary
 //!   is located, unbracketed or out of budget. Its state is the database alone.

@@ -19,19 +19,22 @@ use crate::orchestrate::{EngineRunner, RunOptions};
 use crate::refine::{self, BoundaryReport, Refinement, Status};
 
 /// Locate phase boundaries adaptively: rounds of probes, each an ordinary job, until every
-/// boundary of FILE is bracketed to its tolerance.
+/// boundary of FILE reaches its goal: the ensemble threshold's 95 % interval within `ci`
+/// (probes placed by information), or a bracket within `tolerance` (bisection). Every boundary
+/// reports the ensemble threshold (P = 1/2 over realisations), its interval and band.
 ///
 /// FILE is a base scene (the tables of a sweep file, or `scene = "..."`) with a `[refine]`
 /// table: `name`, `parameter` (R, F_r, K, chi, r, g), `bracket = [lo, hi]`, `log`,
-/// `transition` ("onset" or "two-rolls"), `tolerance` (relative; absolute for chi), and
+/// `transition` ("onset" or "two-rolls"), `ci` or `tolerance` (relative; absolute for chi), and
 /// optionally `across = { F_r = [...] }`, `seeds`, `max_jobs`, `t_max`, `undecided` ("run-on":
 /// an undecided probe's run goes on until decided, up to `t_max`; or "continue"), `votes`
 /// (seeds run together per point, decided by majority), `parallel`.
 /// The state is the database alone: run the same command again (or `sweep resume`) after an
 /// interruption.
 ///
-/// Exit codes: 0 every boundary located or out of budget (see the table), 1 error (including a
-/// bracket whose two ends fall in the same class), 3 some jobs failed, 130 interrupted.
+/// Exit codes: 0 every boundary located, within its band or out of budget (see the table), 1
+/// error (including a bracket whose two ends fall in the same class), 3 some jobs failed, 130
+/// interrupted.
 #[derive(Args, Debug)]
 pub struct RefineArgs {
     /// The refine file.
@@ -63,7 +66,7 @@ pub fn run(args: RefineArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
     }
     if let Some(sweep) = &args.verdicts {
         let db = args.db.open()?;
-        print_stdout(&refine::store::verdicts_table(&db, sweep, r.transition)?)?;
+        print_stdout(&refine::store::verdicts_table(&db, sweep, &r)?)?;
         return Ok(ExitCode::SUCCESS);
     }
     Db::open_with(&args.db.db, true, args.db.busy())?;
@@ -195,7 +198,8 @@ fn fixed_label(b: &BoundaryReport) -> String {
     format!(" at {}", parts.join(", "))
 }
 
-/// The table printed at the end: one line per boundary.
+/// The table printed at the end: one line per boundary (its bracket, status and cost), then
+/// the ensemble threshold with its interval and band.
 pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
     let mut s = String::new();
     let _ = writeln!(
@@ -240,6 +244,7 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
             b.jobs,
             b.cpu_s
         );
+        let _ = writeln!(s, "    {}", ensemble_line(&r.section.parameter, a));
         if !a.note.is_empty() {
             let _ = writeln!(s, "    note: {}", a.note);
         }
@@ -247,9 +252,20 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
     s
 }
 
+/// The ensemble fit's line of the table (`Fit::describe`), or why there is none yet.
+pub fn ensemble_line(parameter: &str, a: &refine::Assessment) -> String {
+    match &a.fit {
+        Some(f) => f.describe(parameter, a.undecided),
+        None => format!(
+            "ensemble: no fit yet (both classes needed), {} undecided",
+            a.undecided
+        ),
+    }
+}
+
 fn dry_run(args: &RefineArgs, r: &Refinement) -> anyhow::Result<ExitCode> {
     let mut out = format!(
-        "refine `{}`: {} boundaries along {} ({}), bracket [{}, {}], tolerance {} ({}), \
+        "refine `{}`: {} boundaries along {} ({}), bracket [{}, {}], {} {} ({}), \
          t_end {} per segment, {} segment(s) per seed, seeds {:?}, at most {} jobs each\n",
         r.name,
         r.boundaries.len(),
@@ -257,7 +273,13 @@ fn dry_run(args: &RefineArgs, r: &Refinement) -> anyhow::Result<ExitCode> {
         r.transition.name(),
         r.section.bracket[0],
         r.section.bracket[1],
-        r.section.tolerance,
+        match r.boundaries[0].search.goal {
+            refine::Goal::Bracket(_) => "tolerance",
+            refine::Goal::Interval(_) => "ci",
+        },
+        match r.boundaries[0].search.goal {
+            refine::Goal::Bracket(w) | refine::Goal::Interval(w) => w,
+        },
         if r.section.parameter == "chi" {
             "absolute"
         } else {

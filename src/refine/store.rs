@@ -3,17 +3,20 @@
 
 use rusqlite::{params, OptionalExtension};
 
+use super::ensemble::{self, Scale, Trial};
 use super::search::{Assessment, Outcome, Probe};
 use super::Refinement;
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
-use crate::observe::{classify, Evidence, Transition};
+use crate::observe::{classify, Class, Evidence, Transition};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
-/// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, note.
+/// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi,
+/// ci_open, band_lo, band_hi, separated, runs, undecided, note.
 pub const EXPORT_SQL: &str =
     "SELECT refine, parameter, transition, edge, fixed, lo, hi, lo_class, \
-    hi_class, status, jobs, cpu_s, note FROM boundary_intervals";
+    hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi, ci_open, band_lo, band_hi, \
+    separated, runs, undecided, note FROM boundary_intervals";
 
 /// A probe as stored, with its job and what it measured.
 #[derive(Clone, Debug)]
@@ -245,7 +248,7 @@ pub fn job_id(db: &Db, key: &str) -> Result<i64, DbError> {
         .map_err(sql(db))
 }
 
-/// Writes a boundary's summary row.
+/// Writes a boundary's summary row: its bracket, status and ensemble fit.
 pub fn update(
     db: &Db,
     boundary: i64,
@@ -253,10 +256,20 @@ pub fn update(
     jobs: usize,
     cpu_s: f64,
 ) -> Result<(), DbError> {
+    let f = a.fit.as_ref();
+    let ci_open = f.and_then(|f| match (f.open_lo, f.open_hi) {
+        (true, true) => Some("both"),
+        (true, false) => Some("lo"),
+        (false, true) => Some("hi"),
+        (false, false) => None,
+    });
     db.conn()
         .execute(
             "UPDATE boundaries SET lo = ?2, hi = ?3, lo_class = ?4, hi_class = ?5, status = ?6,
-                 jobs = ?7, cpu_s = ?8, note = ?9, updated_at = ?10 WHERE id = ?1",
+                 jobs = ?7, cpu_s = ?8, note = ?9, updated_at = ?10, estimate = ?11, ci_lo = ?12,
+                 ci_hi = ?13, ci_open = ?14, band_lo = ?15, band_hi = ?16, separated = ?17,
+                 runs = ?18, undecided = ?19
+             WHERE id = ?1",
             params![
                 boundary,
                 a.lo,
@@ -267,7 +280,16 @@ pub fn update(
                 jobs as i64,
                 cpu_s,
                 (!a.note.is_empty()).then_some(a.note.as_str()),
-                now()
+                now(),
+                f.map(|f| f.estimate),
+                f.map(|f| f.ci_lo),
+                f.map(|f| f.ci_hi),
+                ci_open,
+                f.map(|f| f.band_lo),
+                f.map(|f| f.band_hi),
+                f.map(|f| i64::from(f.separated)),
+                f.map_or(0, |f| f.runs as i64),
+                a.undecided as i64,
             ],
         )
         .map_err(sql(db))?;
@@ -286,8 +308,11 @@ pub fn pending_jobs(db: &Db) -> Result<i64, DbError> {
 }
 
 /// One line per finished job of sweep `sweep` (by name): its point, its measurement and the
-/// verdict of `classify` for `transition` (`sweep refine --verdicts`).
-pub fn verdicts_table(db: &Db, sweep: &str, transition: Transition) -> Result<String, DbError> {
+/// verdict of `classify` for `r`'s transition (`sweep refine --verdicts`); then the ensemble fit
+/// of every decided job along `r`'s parameter (R, F_r, K or chi) inside its bracket, all jobs
+/// pooled, with the class of the upper side (convecting, or two rolls) as the upper class.
+pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, DbError> {
+    let transition = r.transition;
     use std::fmt::Write as _;
     let e = sql(db);
     let mut st = db
@@ -330,16 +355,58 @@ pub fn verdicts_table(db: &Db, sweep: &str, transition: Transition) -> Result<St
         "{:>6} {:>9} {:>8} {:>7} {:>6} {:>5}  {:<32} verdict\n",
         "job", "R", "F_r", "K", "chi", "seed", "measured"
     );
-    for (id, [r, fr, k, chi], seed, ev) in rows {
-        let verdict = match classify(transition, &ev) {
+    let column = ["R", "F_r", "K", "chi"]
+        .iter()
+        .position(|p| *p == r.section.parameter);
+    let upper = match transition {
+        Transition::Onset => Class::Convecting,
+        Transition::TwoRolls => Class::TwoRolls,
+    };
+    let scale = Scale {
+        lo: r.section.bracket[0],
+        hi: r.section.bracket[1],
+        log: r.section.log,
+    };
+    let (mut trials, mut undecided) = (Vec::new(), 0);
+    for (id, point, seed, ev) in rows {
+        let [big_r, fr, k, chi] = point;
+        let v = classify(transition, &ev);
+        let verdict = match &v {
             super::Verdict::Class(c) => c.name().to_string(),
             super::Verdict::Undecided(why) => format!("undecided: {why}"),
         };
         let _ = writeln!(
             out,
-            "{id:>6} {r:>9.4} {fr:>8.4} {k:>7.4} {chi:>6.3} {seed:>5}  {:<32} {verdict}",
+            "{id:>6} {big_r:>9.4} {fr:>8.4} {k:>7.4} {chi:>6.3} {seed:>5}  {:<32} {verdict}",
             ev.describe()
         );
+        let Some(x) = column.map(|c| point[c]) else {
+            continue;
+        };
+        if !(scale.lo..=scale.hi).contains(&x) {
+            continue;
+        }
+        match v {
+            super::Verdict::Class(c) => trials.push(Trial {
+                x,
+                upper: c == upper,
+            }),
+            super::Verdict::Undecided(_) => undecided += 1,
+        }
     }
+    let _ = match (column, ensemble::fit(&trials, &scale)) {
+        (None, _) => writeln!(
+            out,
+            "ensemble: no fit along `{}` (the table holds R, F_r, K and chi)",
+            r.section.parameter
+        ),
+        (Some(_), Err(_)) => writeln!(
+            out,
+            "ensemble: no fit ({} decided jobs in the bracket, both classes needed; {undecided} \
+             undecided)",
+            trials.len()
+        ),
+        (Some(_), Ok(f)) => writeln!(out, "{}", f.describe(&r.section.parameter, undecided)),
+    };
     Ok(out)
 }

@@ -433,8 +433,14 @@ fn three_votes_locate_the_median_seed_threshold() {
     let db = dir.path().join("v.db");
     let rep = run_refine(&db, &r, &toy, 2);
     let a = &rep.boundaries[0].assessment;
-    assert_eq!(a.status, Status::Located, "{a:?}");
     assert!(a.lo < 13.7 && 13.7 <= a.hi, "{a:?}");
+    // The bracket of majorities is narrower than the spread of the seeds' own thresholds: not a
+    // location. The ensemble's band holds the three seeds' thresholds, its interval the median.
+    assert_eq!(a.status, Status::WithinBand, "{a:?}");
+    let f = a.fit.as_ref().unwrap();
+    assert!(f.band_lo < 10.15 && 18.5 < f.band_hi, "{f:?}");
+    assert!(f.ci_lo < 13.7 && 13.7 < f.ci_hi, "{f:?}");
+    assert_eq!(f.runs, rep.boundaries[0].jobs);
     // Every point ran its three seeds.
     assert_eq!(
         count(&db, "SELECT count(*) FROM (SELECT value FROM boundary_probes GROUP BY value HAVING count(DISTINCT seed) != 3)"),
@@ -788,6 +794,86 @@ fn a_version_1_database_is_migrated_to_hold_boundaries() {
         .query_row("PRAGMA user_version", [], |r| r.get(0))
         .unwrap();
     assert_eq!(v, sweep::db::schema::VERSION);
+}
+
+/// The step that adds the ensemble's columns rebuilds `boundaries` (its status CHECK changes)
+/// with `boundary_probes`: rows, ids and the probes' reference to their boundary survive it.
+#[test]
+fn the_ensemble_migration_keeps_boundaries_and_their_probes() {
+    use sweep::db::schema::{migrate_with, MIGRATIONS};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("old.db");
+    let rebuild = MIGRATIONS
+        .iter()
+        .position(|m| m.contains("CREATE TABLE boundaries_new"))
+        .unwrap();
+    {
+        let mut conn = rusqlite::Connection::open(&path).unwrap();
+        migrate_with(&mut conn, &path, include_str!("../data/schema-v1.sql"), &[]).unwrap();
+        migrate_with(&mut conn, &path, "unused", &MIGRATIONS[..rebuild]).unwrap();
+        // Two jobs with placeholder values in every required column (only their ids matter).
+        conn.execute_batch(
+            "INSERT INTO jobs (id, job_key, seed, n, n1, n2, lx, lz, lateral, gravity, base_kind, amplitude, omega, phase, base_restitution, sigma1, mass1, r11, law, temperature0, t_end, epoch, R, F_r, K, chi, n_layers, restitution_eff, R_eff, config_json, created_at)
+               VALUES (11, 'a', 1, 1, 1, 1, 1, 1, 'x', 1, 'x', 1, 1, 1, 1, 1, 1, 1, 'x', 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 'x', 1), (12, 'b', 1, 1, 1, 1, 1, 1, 'x', 1, 'x', 1, 1, 1, 1, 1, 1, 1, 'x', 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 'x', 1);
+             INSERT INTO refinements (id, name, path, content_hash, text, planned_at)
+               VALUES (3, 'old', 'old.toml', 'h', 't', 0);
+             INSERT INTO boundaries (id, refinement_id, parameter, transition, edge, fixed_json,
+                                     lo, hi, status, jobs, updated_at)
+               VALUES (5, 3, 'R', 'onset', 'onset', '{}', 6.1, 7.4, 'located', 2, 0);
+             INSERT INTO boundary_probes VALUES (5, 11, 6.1, 1, 0, 0), (5, 12, 7.4, 1, 0, 0);",
+        )
+        .unwrap();
+    }
+    let db = Db::open(&path).unwrap();
+    let c = db.conn();
+    let row: (f64, f64, String, Option<f64>, i64) = c
+        .query_row(
+            "SELECT lo, hi, status, estimate, runs FROM boundaries WHERE id = 5",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )
+        .unwrap();
+    assert_eq!(row, (6.1, 7.4, "located".to_string(), None, 0));
+    let probes: i64 = c
+        .query_row(
+            "SELECT count(*) FROM boundary_points WHERE boundary_id = 5",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(probes, 2);
+    // The probes reference `boundaries` (not the table it was rebuilt as), and every one resolves.
+    let parents: Vec<String> = c
+        .prepare("SELECT \"table\" FROM pragma_foreign_key_list('boundary_probes')")
+        .unwrap()
+        .query_map([], |r| r.get(0))
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap();
+    assert!(parents.contains(&"boundaries".to_string()), "{parents:?}");
+    assert!(!parents.iter().any(|p| p.ends_with("_new")), "{parents:?}");
+    let dangling: i64 = c
+        .query_row(
+            "SELECT count(*) FROM pragma_foreign_key_check('boundary_probes') WHERE parent = 'boundaries'",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(dangling, 0);
+    // The new status is allowed, and the view has the ensemble's keys.
+    c.execute(
+        "UPDATE boundaries SET status = 'within-band', estimate = 7.0 WHERE id = 5",
+        [],
+    )
+    .unwrap();
+    let estimate: f64 = c
+        .query_row(
+            "SELECT estimate FROM boundary_intervals WHERE boundary_id = 5",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(estimate, 7.0);
 }
 
 #[test]

@@ -173,7 +173,8 @@ fn layer_of(scene: &SceneFile, path: &Path, base: BaseModel, lid: Lid) -> anyhow
         .clone()
         .into_run()
         .with_context(|| format!("in `{}`", path.display()))?;
-    Layer::of(&run.scene, base, lid).with_context(|| format!("in `{}`", path.display()))
+    Layer::of(&run.scene, base, crate::theory::TransportModel::Dilute, lid)
+        .with_context(|| format!("in `{}`", path.display()))
 }
 
 /// The horizontally averaged fields of species 1 in a `sweep simulate --report-out` report.

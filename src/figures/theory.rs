@@ -21,7 +21,9 @@ use crate::observe::{Fields, RowAverage};
 use crate::plot::colormap::category_color;
 use crate::plot::{LegendPosition, LinePlot, LineStyle, Marker, Point, Series};
 use crate::theory::compare::floor_temperature;
-use crate::theory::{threshold, BaseModel, Layer, Lid, Options, Resolution, Threshold};
+use crate::theory::{
+    threshold, BaseModel, Layer, Lid, Options, Resolution, Threshold, TransportModel,
+};
 
 /// Values of F_r per decade at which a threshold curve is computed.
 const PER_DECADE: f64 = 4.0;
@@ -34,7 +36,7 @@ fn scene_of(config_json: &str) -> Result<Scene, String> {
 
 /// The layer of a scene for the given base model, under the lid.
 fn layer_of(scene: &Scene, base: BaseModel) -> Result<Layer, String> {
-    Layer::of(scene, base, Lid::Elastic).map_err(|e| e.to_string())
+    Layer::of(scene, base, TransportModel::Dilute, Lid::Elastic).map_err(|e| e.to_string())
 }
 
 /// Log-spaced F_r from `lo` to `hi`, both included, [`PER_DECADE`] per decade (at least two).
@@ -296,6 +298,9 @@ mod tests {
         Threshold {
             froude,
             knudsen: 0.07,
+            base_model: "thermal",
+            transport: "dilute",
+            t_floor: 312.5,
             r_c,
             mode: r_c.map(|_| 1),
             rolls: r_c.map(|_| 1),

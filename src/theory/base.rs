@@ -10,6 +10,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::grid::{Grid, Method, Resolution};
+use super::transport::Transport;
 use super::TheoryError;
 
 /// The base state on its grid (scaled units).
@@ -26,6 +27,8 @@ pub struct BaseState {
     pub dissipation: f64,
     /// Newton iterations used (summed over the continuation steps).
     pub iterations: usize,
+    /// The transport closure the state was solved with.
+    pub transport: Transport,
 }
 
 impl BaseState {
@@ -44,13 +47,31 @@ impl BaseState {
         (&self.grid.d1 * t).iter().copied().collect()
     }
 
-    /// Upward heat flux through the base, divided by K: -theta^(1/2) theta' at z = 0.
+    /// Upward heat flux through the base, divided by K: -theta^(1/2) theta' at z = 0 (dilute),
+    /// -(a theta' + b nu') with the closure's coefficients (`super::transport`).
     pub fn base_heat_flux(&self) -> f64 {
+        if self.transport != Transport::Dilute {
+            let l = self.transport.local(self.density[0], self.temperature[0]);
+            let n = DVector::from_column_slice(&self.density);
+            let dn = (&self.grid.d1 * n)[0];
+            return -(l.a * self.temperature_gradient()[0] + l.b * dn);
+        }
         -self.temperature[0].sqrt() * self.temperature_gradient()[0]
     }
 
-    /// Energy dissipated by collisions in the whole layer, divided by K: R int nu^2 theta^(3/2).
+    /// Energy dissipated by collisions in the whole layer, divided by K: R int nu^2 theta^(3/2)
+    /// (times chi with the Enskog closure).
     pub fn dissipation_rate(&self) -> f64 {
+        if self.transport != Transport::Dilute {
+            let f: Vec<f64> = (0..self.grid.len())
+                .map(|i| {
+                    self.transport
+                        .local(self.density[i], self.temperature[i])
+                        .loss
+                })
+                .collect();
+            return self.dissipation * self.grid.integrate(&f);
+        }
         let f: Vec<f64> = self
             .density
             .iter()
@@ -94,8 +115,18 @@ pub fn solve_trimmed(
     height: f64,
     res: Resolution,
 ) -> Result<BaseState, TheoryError> {
-    let (method, n, thin) = (res.method, res.n, res.cut);
-    let mut b = solve(froude, dissipation, height, method, n)?;
+    let (method, n) = (res.method, res.n);
+    trimmed(height, res, |h| solve(froude, dissipation, h, method, n))
+}
+
+/// The trimming of [`solve_trimmed`] around any base-state solver `solve(height)`.
+pub fn trimmed(
+    height: f64,
+    res: Resolution,
+    solve: impl Fn(f64) -> Result<BaseState, TheoryError>,
+) -> Result<BaseState, TheoryError> {
+    let thin = res.cut;
+    let mut b = solve(height)?;
     for _ in 0..3 {
         let max = b.density.iter().copied().fold(0.0, f64::max);
         let Some(i) = (0..b.grid.len()).position(|i| {
@@ -107,7 +138,7 @@ pub fn solve_trimmed(
         if cut > 0.95 * b.height {
             break;
         }
-        b = solve(froude, dissipation, cut, method, n)?;
+        b = solve(cut)?;
     }
     Ok(b)
 }
@@ -185,6 +216,7 @@ pub fn solve(
         froude,
         dissipation,
         iterations,
+        transport: Transport::Dilute,
     })
 }
 

@@ -72,6 +72,9 @@ mod tests {
             t0: 50.0,
             n_mean: 0.2,
             mass: 1.0,
+            base_model: crate::theory::BaseModel::Thermal,
+            transport: crate::theory::Transport::Dilute,
+            plate: None,
         };
         let base = layer
             .base_state(Resolution::new(Method::Chebyshev, 32))

@@ -13,14 +13,22 @@
 //! K multiplies heat conduction and collisional loss, K / 4 viscosity (docs/THEORY.md).
 
 pub mod base;
+pub mod closure_base;
+pub mod closure_stability;
 pub mod compare;
+pub mod enskog;
+pub mod flux;
 pub mod grid;
+pub mod plate;
 pub mod stability;
 pub mod threshold;
+pub mod transport;
 
 pub use base::BaseState;
 pub use grid::{Grid, Method, Resolution, DEFAULT_CUT};
+pub use plate::Plate;
 pub use threshold::{Options, Threshold};
+pub use transport::Transport;
 
 use serde::{Deserialize, Serialize};
 
@@ -54,17 +62,46 @@ pub enum TheoryError {
     UnstableElastic { froude: f64, knudsen: f64, k: f64 },
     #[error("the stability eigenproblem failed: {0}")]
     Eigen(&'static str),
+    #[error("the vibrating base's energy balance has no solution at F_r = {froude}, R = {dissipation} (reached T_b / (m (A omega)^2 / 2) = {tau}; an elastic gas on an elastic plate heats without bound)")]
+    NoFloorBalance {
+        froude: f64,
+        dissipation: f64,
+        tau: f64,
+    },
+    #[error("the flux base needs a vibrating base (`base.kind = \"vibrating\"`); this scene's floor is thermal")]
+    FluxNeedsPlate,
 }
 
-/// The energy source at z = 0, as the theory sees it: a wall at fixed temperature T_0.
+/// The energy source at z = 0, as the theory sees it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BaseModel {
-    /// T_0 from the scene: m (A omega)^2 / 2 for a vibrating base (the paper's mapping behind
-    /// F_r = 2 g L_z / (A omega)^2), the wall's temperature for a thermal one.
+    /// A wall at fixed T_0 from the scene: m (A omega)^2 / 2 for a vibrating base (the paper's
+    /// mapping behind F_r = 2 g L_z / (A omega)^2), the wall's temperature for a thermal one.
     Thermal,
-    /// T_0 given, e.g. the temperature measured near the floor in a simulation.
+    /// A wall at a given T_0, e.g. the temperature measured near the floor in a simulation.
     Measured(f64),
+    /// The vibrating plate's energy flux (`plate`), the floor temperature solved with the layer
+    /// (`flux`).
+    Flux,
+}
+
+impl BaseModel {
+    pub fn name(&self) -> &'static str {
+        match self {
+            BaseModel::Thermal => "thermal",
+            BaseModel::Measured(_) => "measured",
+            BaseModel::Flux => "flux",
+        }
+    }
+}
+
+/// Which transport the theory uses (the closure itself, [`Transport`], carries the scene's
+/// area fraction and restitution).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TransportModel {
+    Dilute,
+    Enskog,
 }
 
 /// The top of the layer.
@@ -102,6 +139,12 @@ pub struct Layer {
     pub n_mean: f64,
     /// m.
     pub mass: f64,
+    /// The base's model; with `Flux`, `t0` and `froude` refer to T_ref = m (A omega)^2 / 2
+    /// until [`Layer::resolved`] puts in the solved floor temperature.
+    pub base_model: BaseModel,
+    pub transport: Transport,
+    /// The scene's vibrating plate (disk-plate restitution), if it has one.
+    pub plate: Option<Plate>,
 }
 
 /// Barometric decay e^-16 at which a layer without lid is cut.
@@ -110,7 +153,12 @@ const CUT: f64 = 16.0;
 impl Layer {
     /// The layer of a validated scene (one species with disks). Its F_r, K, R come from
     /// `params::Dimensionless` (one place for the paper's numbers); T_0 from `base`.
-    pub fn of(scene: &Scene, base: BaseModel, lid: Lid) -> Result<Layer, TheoryError> {
+    pub fn of(
+        scene: &Scene,
+        base: BaseModel,
+        transport: TransportModel,
+        lid: Lid,
+    ) -> Result<Layer, TheoryError> {
         // A second species without disks (a mixture sweep's chi = 0) is no second species.
         if scene.counts.iter().skip(1).any(|&c| c > 0) {
             return Err(TheoryError::TwoSpecies(scene.species.len()));
@@ -122,9 +170,21 @@ impl Layer {
             return Err(TheoryError::NoGravity(scene.gravity));
         }
         let mass = scene.species[0].mass;
+        let plate = match &scene.vertical {
+            Vertical::Walled {
+                floor: Floor::Vibrating { restitution, .. },
+            } => Some(Plate::new(*restitution)),
+            _ => None,
+        };
         let t0 = match (&scene.vertical, base) {
             (Vertical::Periodic, _) => return Err(TheoryError::PeriodicVertical),
             (_, BaseModel::Measured(t)) => t,
+            (
+                Vertical::Walled {
+                    floor: Floor::Thermal { .. },
+                },
+                BaseModel::Flux,
+            ) => return Err(TheoryError::FluxNeedsPlate),
             (
                 Vertical::Walled {
                     floor:
@@ -132,7 +192,7 @@ impl Layer {
                             amplitude, omega, ..
                         },
                 },
-                BaseModel::Thermal,
+                BaseModel::Thermal | BaseModel::Flux,
             ) => {
                 if !(*amplitude > 0.0 && *omega > 0.0) {
                     return Err(TheoryError::NoEnergyInput {
@@ -157,6 +217,15 @@ impl Layer {
             });
         }
         let numbers = crate::params::Dimensionless::of(scene);
+        let n_mean = scene.n() as f64 / (scene.lx * scene.lz);
+        let sigma = scene.species[0].diameter;
+        let transport = match transport {
+            TransportModel::Dilute => Transport::Dilute,
+            TransportModel::Enskog => Transport::Enskog {
+                area_fraction: std::f64::consts::PI * n_mean * sigma * sigma / 4.0,
+                restitution: scene.r(0, 0),
+            },
+        };
         let layer = Layer {
             froude: mass * scene.gravity * scene.lz / t0,
             knudsen: numbers.knudsen,
@@ -166,8 +235,11 @@ impl Layer {
             lid,
             lz: scene.lz,
             t0,
-            n_mean: scene.n() as f64 / (scene.lx * scene.lz),
+            n_mean,
             mass,
+            base_model: base,
+            transport,
+            plate,
         };
         layer.check()?;
         Ok(layer)
@@ -230,9 +302,83 @@ impl Layer {
         }
     }
 
-    /// The base state at this layer's R.
+    /// Whether this layer is the original model (a wall at T_0, dilute transport), computed by
+    /// `base` and `stability` exactly as before the other models existed.
+    pub fn is_khain_meerson(&self) -> bool {
+        self.base_model != BaseModel::Flux && self.transport == Transport::Dilute
+    }
+
+    /// The base state at this layer's R (with the flux base: the self-consistent one, scaled
+    /// by its own floor temperature; [`Layer::resolved`] gives the layer that goes with it).
     pub fn base_state(&self, res: Resolution) -> Result<BaseState, TheoryError> {
-        base::solve_trimmed(self.froude, self.dissipation, self.height(), res)
+        self.state_at(self.dissipation, res)
+    }
+
+    /// The base state at dissipation `r`.
+    pub fn state_at(&self, r: f64, res: Resolution) -> Result<BaseState, TheoryError> {
+        match (self.base_model, self.transport) {
+            (BaseModel::Flux, _) => Ok(self.floor_at(r, res)?.state),
+            (_, Transport::Dilute) => base::solve_trimmed(self.froude, r, self.height(), res),
+            (_, tr) => base::trimmed(self.height(), res, |h| {
+                closure_base::solve(tr, self.froude, r, h, res.method, res.n)
+            }),
+        }
+    }
+
+    /// The energy balance of the flux base at dissipation `r`.
+    pub fn flux_problem(&self, r: f64) -> Result<flux::FluxProblem, TheoryError> {
+        Ok(flux::FluxProblem {
+            froude_ref: self.froude,
+            knudsen: self.knudsen,
+            dissipation: r,
+            transport: self.transport,
+            plate: self.plate.ok_or(TheoryError::FluxNeedsPlate)?,
+            lidded: self.lid == Lid::Elastic,
+        })
+    }
+
+    /// The solved floor of the flux base at dissipation `r`.
+    pub fn floor_at(&self, r: f64, res: Resolution) -> Result<flux::Floor, TheoryError> {
+        self.flux_problem(r)?.solve(res)
+    }
+
+    /// The layer with the floor temperature the model uses at its own R (the flux base's
+    /// solved T_b; the others' T_0), and its base state.
+    pub fn resolved(&self, res: Resolution) -> Result<(Layer, BaseState), TheoryError> {
+        if self.base_model != BaseModel::Flux {
+            return Ok((self.clone(), self.base_state(res)?));
+        }
+        let fl = self.floor_at(self.dissipation, res)?;
+        let layer = Layer {
+            t0: self.t0 * fl.tau,
+            froude: self.froude / fl.tau,
+            ..self.clone()
+        };
+        Ok((layer, fl.state))
+    }
+
+    /// The leading growth rate of lateral wavenumber `k` at dissipation `r`, and the floor
+    /// temperature it was computed with.
+    pub fn growth(
+        &self,
+        r: f64,
+        k: f64,
+        res: Resolution,
+    ) -> Result<(nalgebra::Complex<f64>, f64), TheoryError> {
+        use closure_stability::{growth_rates, BaseCondition};
+        let (state, bc, t_floor) = match self.base_model {
+            BaseModel::Flux => {
+                let fl = self.floor_at(r, res)?;
+                let plate = self.plate.ok_or(TheoryError::FluxNeedsPlate)?;
+                let bc = BaseCondition::Flux {
+                    gain: plate.gain / fl.tau,
+                    plate,
+                };
+                (fl.state, bc, self.t0 * fl.tau)
+            }
+            _ => (self.state_at(r, res)?, BaseCondition::Temperature, self.t0),
+        };
+        Ok((growth_rates(&state, self.knudsen, k, bc)?[0], t_floor))
     }
 }
 

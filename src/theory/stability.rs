@@ -26,10 +26,20 @@ pub fn growth_rates(
     knudsen: f64,
     k: f64,
 ) -> Result<Vec<Complex<f64>>, TheoryError> {
-    let m = base.grid.len();
+    let (a, b_diag) = operator(base, knudsen, k);
+    eigenvalues(&a, &b_diag, base.grid.len())
+}
+
+/// The eigenvalues of lambda B x = A x (B diagonal, zero on the wall rows of U, w, T1 at both
+/// walls), sorted by decreasing real part: the wall rows are solved for the wall values and
+/// substituted, then the real Schur decomposition of the reduced operator.
+pub(crate) fn eigenvalues(
+    a: &DMatrix<f64>,
+    b_diag: &[f64],
+    m: usize,
+) -> Result<Vec<Complex<f64>>, TheoryError> {
     let top = m - 1;
     let n = 4 * m;
-    let (a, b_diag) = operator(base, knudsen, k);
     // Boundary rows are constraints: solve them for the boundary values and substitute.
     let bnd = [m, m + top, 2 * m, 2 * m + top, 3 * m, 3 * m + top];
     let interior: Vec<usize> = (0..n).filter(|i| !bnd.contains(i)).collect();
@@ -159,6 +169,22 @@ pub fn neutral_dissipation(
     r_max: f64,
 ) -> Result<Option<f64>, TheoryError> {
     let growth = |r: f64| leading(froude, knudsen, r, height, k, res).map(|l| l.re);
+    neutral_by(growth, guess, r_max, || TheoryError::UnstableElastic {
+        froude,
+        knudsen,
+        k,
+    })
+}
+
+/// The root in R of `growth` (a leading growth rate's real part): bracketed from `guess`
+/// (doubling up to `r_max`, halving down to 1e-6, where `unstable` is the error), then Illinois
+/// regula falsi to 1e-9 relative. None when growth stays negative up to `r_max`.
+pub fn neutral_by(
+    growth: impl Fn(f64) -> Result<f64, TheoryError>,
+    guess: f64,
+    r_max: f64,
+    unstable: impl Fn() -> TheoryError,
+) -> Result<Option<f64>, TheoryError> {
     // Bracket [lo, hi] with growth(lo) < 0 <= growth(hi).
     let mut hi = guess.clamp(1e-3, r_max);
     let mut g_hi = growth(hi)?;
@@ -186,7 +212,7 @@ pub fn neutral_dissipation(
             hi = lo;
             g_hi = g_lo;
             if lo < 1e-6 {
-                return Err(TheoryError::UnstableElastic { froude, knudsen, k });
+                return Err(unstable());
             }
         }
     }

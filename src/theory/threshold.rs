@@ -48,8 +48,17 @@ pub struct Neutral {
 /// The threshold of a layer.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Threshold {
+    /// The layer's F: m g L_z / T_0 for a wall at T_0, F_r (at T_ref = m (A omega)^2 / 2)
+    /// with the flux base.
     pub froude: f64,
     pub knudsen: f64,
+    /// `thermal`, `measured` or `flux`.
+    pub base_model: &'static str,
+    /// `dilute` or `enskog`.
+    pub transport: &'static str,
+    /// The base temperature the model used at R_c (the flux base's solved T_b; T_0 otherwise,
+    /// also without onset).
+    pub t_floor: f64,
     /// R_c: the smallest neutral R over the allowed modes (None: no onset up to `r_max`).
     pub r_c: Option<f64>,
     /// The critical lateral mode m (k = m pi / L_x with fixed walls, 2 m pi / L_x periodic).
@@ -81,17 +90,28 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     let mut modes = Vec::new();
     let mut best: Option<(usize, f64)> = None;
     let mut guess = 10.0;
+    let neutral = |k: f64, res: Resolution, guess: f64| {
+        if layer.is_khain_meerson() {
+            return stability::neutral_dissipation(
+                layer.froude,
+                layer.knudsen,
+                h,
+                k,
+                res,
+                guess,
+                opts.r_max,
+            );
+        }
+        let growth = |r: f64| layer.growth(r, k, res).map(|(l, _)| l.re);
+        stability::neutral_by(growth, guess, opts.r_max, || TheoryError::UnstableElastic {
+            froude: layer.froude,
+            knudsen: layer.knudsen,
+            k,
+        })
+    };
     for mode in 1..=opts.max_mode {
         let k = layer.wavenumber(mode);
-        let r = stability::neutral_dissipation(
-            layer.froude,
-            layer.knudsen,
-            h,
-            k,
-            res,
-            guess,
-            opts.r_max,
-        )?;
+        let r = neutral(k, res, guess)?;
         modes.push(Neutral { mode, k, r });
         if let Some(r) = r {
             guess = r;
@@ -105,10 +125,16 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
             _ => {}
         }
     }
+    let mut t_floor = layer.t0;
     let (mode, r_c, frequency) = match best {
         Some((m, r)) => {
-            let lead =
-                stability::leading(layer.froude, layer.knudsen, r, h, layer.wavenumber(m), res)?;
+            let lead = if layer.is_khain_meerson() {
+                stability::leading(layer.froude, layer.knudsen, r, h, layer.wavenumber(m), res)?
+            } else {
+                let (lead, t) = layer.growth(r, layer.wavenumber(m), res)?;
+                t_floor = t;
+                lead
+            };
             (Some(m), Some(r), Some(lead.im.abs()))
         }
         None => (None, None, None),
@@ -119,9 +145,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
             n: res.n + res.n / 2,
             ..res
         };
-        let k = layer.wavenumber(m);
-        let r2 =
-            stability::neutral_dissipation(layer.froude, layer.knudsen, h, k, fine, r, opts.r_max)?;
+        let r2 = neutral(layer.wavenumber(m), fine, r)?;
         n_check = Some(fine.n);
         r_c_check = r2;
         converged = Some(r2.is_some_and(|r2| (r2 - r).abs() <= CONVERGED * r));
@@ -129,6 +153,9 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     Ok(Threshold {
         froude: layer.froude,
         knudsen: layer.knudsen,
+        base_model: layer.base_model.name(),
+        transport: layer.transport.name(),
+        t_floor,
         r_c,
         mode,
         rolls: mode.map(|m| layer.rolls(m)),
@@ -161,6 +188,9 @@ mod tests {
             t0: 312.5,
             n_mean: 1800.0 / (113.0 * 113.0),
             mass: 1.0,
+            base_model: crate::theory::BaseModel::Thermal,
+            transport: crate::theory::Transport::Dilute,
+            plate: Some(crate::theory::Plate::new(1.0)),
         }
     }
 

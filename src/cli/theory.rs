@@ -10,7 +10,8 @@ use serde::Serialize;
 use crate::config::SceneFile;
 use crate::observe::RowAverage;
 use crate::theory::{
-    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold, DEFAULT_CUT,
+    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold,
+    TransportModel, DEFAULT_CUT,
 };
 
 /// Granular hydrodynamics beside the simulations (dilute Navier-Stokes, Khain & Meerson's
@@ -33,8 +34,22 @@ pub enum TheoryCommand {
 /// What the theory assumes about the scene.
 #[derive(Args, Debug, Clone)]
 pub struct ModelArgs {
-    /// Base temperature T_0 (e.g. measured near the floor); default: m (A omega)^2 / 2 for a
-    /// vibrating base, the wall's temperature for a thermal one.
+    /// The base: `thermal`, a wall at T_0 = m (A omega)^2 / 2 (a thermal floor: its
+    /// temperature); `flux`, the vibrating plate's energy flux with the floor temperature solved
+    /// with the layer; `measured`, a wall at the temperature of the lowest grid row of a report
+    /// (`--report`, or `theory base --compare`), or at `--floor-temperature`. `threshold` takes
+    /// a comma-separated list and prints every combination with `--transport`.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "thermal")]
+    pub base: Vec<BaseArg>,
+    /// The transport coefficients: `dilute` (Khain & Meerson's) or `enskog` (dense-gas
+    /// corrections at the local area fraction; docs/THEORY.md). A list, as `--base`.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "dilute")]
+    pub transport: Vec<TransportArg>,
+    /// With `--base measured`: the report (`sweep simulate --report-out`) whose lowest grid
+    /// row gives T_0.
+    #[arg(long, value_name = "REPORT.json")]
+    pub report: Option<PathBuf>,
+    /// Base temperature T_0 of a wall (implies `--base measured`; kept from before `--base`).
     #[arg(long, value_name = "T")]
     pub floor_temperature: Option<f64>,
     /// The top of the layer: the scene's elastic lid at L_z, or none.
@@ -50,6 +65,19 @@ pub struct ModelArgs {
     /// maximum (the near-vacuum above a cold, thin top spoils the eigenproblem; docs/THEORY.md).
     #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_CUT)]
     pub cut: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BaseArg {
+    Thermal,
+    Flux,
+    Measured,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TransportArg {
+    Dilute,
+    Enskog,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -86,7 +114,7 @@ pub struct BaseArgs {
     #[arg(long, value_name = "REPORT.json")]
     pub compare: Option<PathBuf>,
     /// With `--compare`: the base temperature T_0 from the report, the MD temperature of its
-    /// lowest grid row.
+    /// lowest grid row (the same as `--base measured`).
     #[arg(long, requires = "compare", conflicts_with = "floor_temperature")]
     pub measured_floor: bool,
     #[command(flatten)]
@@ -102,8 +130,8 @@ pub struct ThresholdArgs {
     /// (through N).
     #[arg(long, value_name = "KEY=V1,V2,...")]
     pub across: Option<String>,
-    /// Print a JSON array of objects (froude, knudsen, r_c, mode, rolls, frequency, method, n,
-    /// r_c_check, n_check, converged) instead of a table.
+    /// Print a JSON array of objects (froude, knudsen, base_model, transport, t_floor, r_c,
+    /// mode, rolls, frequency, method, n, r_c_check, n_check, converged) instead of a table.
     #[arg(long)]
     pub json: bool,
     /// Skip the resolution check (R_c of the critical mode again at 3/2 the intervals;
@@ -118,12 +146,53 @@ pub struct ThresholdArgs {
 }
 
 impl ModelArgs {
-    fn base(&self) -> anyhow::Result<BaseModel> {
-        match self.floor_temperature {
-            None => Ok(BaseModel::Thermal),
-            Some(t) if t > 0.0 && t.is_finite() => Ok(BaseModel::Measured(t)),
-            Some(t) => bail!("`--floor-temperature` = {t}: must be finite and > 0"),
+    /// Every (base, transport) combination asked for; `report` is the report that `measured`
+    /// reads (`--report`, or `theory base --compare`).
+    fn models(&self, report: Option<&Path>) -> anyhow::Result<Vec<(BaseModel, TransportModel)>> {
+        let mut bases = Vec::new();
+        let explicit = self.base.iter().any(|b| *b != BaseArg::Thermal) || self.base.len() > 1;
+        if let Some(t) = self.floor_temperature {
+            if !(t > 0.0 && t.is_finite()) {
+                bail!("`--floor-temperature` = {t}: must be finite and > 0");
+            }
+            if explicit && self.base != [BaseArg::Measured] {
+                bail!("`--floor-temperature` sets a measured base; it cannot go with `--base` other than `measured`");
+            }
+            bases.push(BaseModel::Measured(t));
+        } else {
+            for b in &self.base {
+                bases.push(match b {
+                    BaseArg::Thermal => BaseModel::Thermal,
+                    BaseArg::Flux => BaseModel::Flux,
+                    BaseArg::Measured => {
+                        let path = report.or(self.report.as_deref()).context(
+                            "`--base measured` needs a report: `--report REPORT.json` (or `--floor-temperature T`)",
+                        )?;
+                        let rows = report_rows(path)?;
+                        let t = compare::floor_temperature(&rows).with_context(|| {
+                            format!(
+                                "`--base measured`: the report `{}` has no temperature in any grid row",
+                                path.display()
+                            )
+                        })?;
+                        BaseModel::Measured(t)
+                    }
+                });
+            }
         }
+        let mut out = Vec::new();
+        for b in &bases {
+            for t in &self.transport {
+                let t = match t {
+                    TransportArg::Dilute => TransportModel::Dilute,
+                    TransportArg::Enskog => TransportModel::Enskog,
+                };
+                if !out.contains(&(*b, t)) {
+                    out.push((*b, t));
+                }
+            }
+        }
+        Ok(out)
     }
     fn lid(&self) -> Lid {
         match self.lid {
@@ -168,13 +237,17 @@ pub fn run(args: TheoryArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn layer_of(scene: &SceneFile, path: &Path, base: BaseModel, lid: Lid) -> anyhow::Result<Layer> {
+fn layer_of(
+    scene: &SceneFile,
+    path: &Path,
+    (base, transport): (BaseModel, TransportModel),
+    lid: Lid,
+) -> anyhow::Result<Layer> {
     let run = scene
         .clone()
         .into_run()
         .with_context(|| format!("in `{}`", path.display()))?;
-    Layer::of(&run.scene, base, crate::theory::TransportModel::Dilute, lid)
-        .with_context(|| format!("in `{}`", path.display()))
+    Layer::of(&run.scene, base, transport, lid).with_context(|| format!("in `{}`", path.display()))
 }
 
 /// The horizontally averaged fields of species 1 in a `sweep simulate --report-out` report.
@@ -205,29 +278,52 @@ fn report_rows(path: &Path) -> anyhow::Result<Vec<RowAverage>> {
 }
 
 /// `sweep theory base --format json`: the layer's numbers and its rows (profile or comparison).
+/// `t0` is the floor temperature the model used (the solved one with the flux base) and
+/// `froude` = m g L_z / t0; every row also names the model.
 #[derive(Serialize)]
 struct BaseJson<'a, Row> {
     froude: f64,
     knudsen: f64,
     dissipation: f64,
     t0: f64,
+    base_model: &'static str,
+    transport: &'static str,
     lid: Lid,
     method: &'static str,
     n: usize,
-    rows: &'a [Row],
+    rows: Vec<ModelRow<'a, Row>>,
+}
+
+/// A row with the model's names.
+#[derive(Serialize)]
+struct ModelRow<'a, Row> {
+    base_model: &'static str,
+    transport: &'static str,
+    #[serde(flatten)]
+    row: &'a Row,
 }
 
 impl<'a, Row: Serialize> BaseJson<'a, Row> {
     fn text(layer: &Layer, opts: &Options, rows: &'a [Row]) -> anyhow::Result<String> {
+        let (base_model, transport) = (layer.base_model.name(), layer.transport.name());
         let j = BaseJson {
             froude: layer.froude,
             knudsen: layer.knudsen,
             dissipation: layer.dissipation,
             t0: layer.t0,
+            base_model,
+            transport,
             lid: layer.lid,
             method: opts.resolution.method.name(),
             n: opts.resolution.n,
-            rows,
+            rows: rows
+                .iter()
+                .map(|row| ModelRow {
+                    base_model,
+                    transport,
+                    row,
+                })
+                .collect(),
         };
         Ok(serde_json::to_string_pretty(&j)? + "\n")
     }
@@ -236,25 +332,23 @@ impl<'a, Row: Serialize> BaseJson<'a, Row> {
 fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
     let scene = super::simulate::load_scene(&args.scene)?;
     let md = args.compare.as_deref().map(report_rows).transpose()?;
-    let model = match (&md, args.measured_floor) {
-        (Some(rows), true) => {
-            let t = compare::floor_temperature(rows).with_context(|| {
-                format!(
-                    "`--measured-floor`: the report `{}` has no temperature in any grid row",
-                    args.compare.as_deref().unwrap_or(Path::new("")).display()
-                )
-            })?;
-            BaseModel::Measured(t)
-        }
-        _ => args.model.base()?,
-    };
-    let layer = layer_of(&scene, &args.scene, model, args.model.lid())?;
+    let mut model_args = args.model.clone();
+    if args.measured_floor {
+        // `--measured-floor` is `--base measured` from the compared report.
+        model_args.base = vec![BaseArg::Measured];
+    }
+    let report = args.compare.as_deref().or(args.model.report.as_deref());
+    let models = model_args.models(report)?;
+    if models.len() != 1 {
+        bail!("`theory base` computes one model: give one `--base` and one `--transport`");
+    }
+    let layer = layer_of(&scene, &args.scene, models[0], args.model.lid())?;
     let opts = args.model.options(1e4)?;
     if !(2..=100_000).contains(&args.rows) {
         bail!("`--rows` = {}: allowed 2 to 100000", args.rows);
     }
-    let state = layer
-        .base_state(opts.resolution)
+    let (layer, state) = layer
+        .resolved(opts.resolution)
         .with_context(|| format!("in `{}`", args.scene.display()))?;
     if let Some(md) = md {
         return print_comparison(
@@ -414,18 +508,24 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
         check: !args.no_check,
         ..args.model.options(args.r_max)?
     };
+    let models = args.model.models(None)?;
     let mut results: Vec<Threshold> = Vec::new();
     for scene in &scenes {
-        let layer = layer_of(scene, &args.file, args.model.base()?, args.model.lid())?;
-        let t = threshold::threshold(&layer, opts)
-            .with_context(|| format!("in `{}`", args.file.display()))?;
-        results.push(t);
+        for &model in &models {
+            let layer = layer_of(scene, &args.file, model, args.model.lid())?;
+            let t = threshold::threshold(&layer, opts)
+                .with_context(|| format!("in `{}`", args.file.display()))?;
+            results.push(t);
+        }
     }
     let out = if args.json {
         #[derive(Serialize)]
         struct Row<'a> {
             froude: f64,
             knudsen: f64,
+            base_model: &'a str,
+            transport: &'a str,
+            t_floor: f64,
             r_c: Option<f64>,
             mode: Option<usize>,
             rolls: Option<usize>,
@@ -441,6 +541,9 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
             .map(|t| Row {
                 froude: t.froude,
                 knudsen: t.knudsen,
+                base_model: t.base_model,
+                transport: t.transport,
+                t_floor: t.t_floor,
                 r_c: t.r_c,
                 mode: t.mode,
                 rolls: t.rolls,
@@ -454,13 +557,18 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
             .collect();
         serde_json::to_string_pretty(&rows)? + "\n"
     } else {
-        let mut s = String::from("froude\tknudsen\tr_c\tmode\trolls\tmethod\tconverged\n");
+        let mut s = String::from(
+            "froude\tknudsen\tbase\ttransport\tt_floor\tr_c\tmode\trolls\tmethod\tconverged\n",
+        );
         for t in &results {
             let opt = |v: Option<String>| v.unwrap_or_else(|| "none".into());
             s.push_str(&format!(
-                "{:.4}\t{:.4}\t{}\t{}\t{}\t{}\t{}\n",
+                "{:.4}\t{:.4}\t{}\t{}\t{:.5}\t{}\t{}\t{}\t{}\t{}\n",
                 t.froude,
                 t.knudsen,
+                t.base_model,
+                t.transport,
+                t.t_floor,
                 opt(t.r_c.map(|r| format!("{r:.4}"))),
                 opt(t.mode.map(|m| m.to_string())),
                 opt(t.rolls.map(|m| m.to_string())),

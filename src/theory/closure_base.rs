@@ -17,7 +17,7 @@ use super::transport::Transport;
 use super::TheoryError;
 
 const TOLERANCE: f64 = 1e-10;
-const RESIDUAL: f64 = 1e-11;
+const RESIDUAL: f64 = 1e-9;
 const MAX_ITERATIONS: usize = 80;
 const MAX_HALVINGS: usize = 14;
 
@@ -183,8 +183,9 @@ fn newton(
                 return Err(norm);
             }
         }
-        // The difference Jacobian leaves steps at round-off (~1e-10) once the residual is
-        // there: a residual below RESIDUAL counts as converged too.
+        // Once the residual sits at its round-off floor (1e-12 to 1e-10: D1 has entries
+        // ~ N^2), the steps of the difference Jacobian stall near 1e-9: a residual below
+        // RESIDUAL counts as converged too.
         if alpha == 1.0 && (delta.amax() < TOLERANCE || norm < RESIDUAL) {
             return Ok((u, it));
         }

@@ -535,6 +535,7 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
             r_c_check: Option<f64>,
             n_check: Option<usize>,
             converged: Option<bool>,
+            r_limit: Option<f64>,
         }
         let rows: Vec<Row> = results
             .iter()
@@ -553,6 +554,7 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
                 r_c_check: t.r_c_check,
                 n_check: t.n_check,
                 converged: t.converged,
+                r_limit: t.r_limit,
             })
             .collect();
         serde_json::to_string_pretty(&rows)? + "\n"
@@ -579,7 +581,9 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
                         format!("no ({r:.4} at N = {})", t.n_check.unwrap_or(0)),
                     (Some(false), None) => "no (no onset at the finer grid)".to_string(),
                     (None, _) => "-".to_string(),
-                }
+                } + &t.r_limit.map_or(String::new(), |l| format!(
+                    " (base state out of reach from R = {l:.4})"
+                ))
             ));
         }
         s

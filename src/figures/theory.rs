@@ -1,13 +1,15 @@
 //! The hydrodynamic theory (`crate::theory`) beside the measured figures, for `sweep plot
 //! --theory`:
 //! - on the (F_r, R) phase diagram of a sweep, and on the boundaries a refinement found in R
-//!   against F_r: the threshold R_c(F_r) of the jobs' layer with the thermal base T_0 =
-//!   m (A omega)^2 / 2 (so the theory's F is the job's F_r), at 4 values of F_r per decade over
-//!   the plotted span; points whose R_c moves by more than 0.1 % at 3/2 the resolution are drawn
-//!   apart, as open markers, and never joined into the curve;
+//!   against F_r: the threshold R_c(F_r) of the jobs' layer for three models (the [`MODELS`]:
+//!   the thermal base T_0 = m (A omega)^2 / 2 with dilute transport, so the theory's F is the
+//!   job's F_r; the vibrating plate's flux base with dilute and with Enskog transport), at 4
+//!   values of F_r per decade over the plotted span; points whose R_c moves by more than 0.1 % at
+//!   3/2 the resolution are drawn apart, as open markers, and never joined into the curve;
 //! - for a job without rolls (`rolls = 0`, one species), the base state n(z), T(z) over the
-//!   window's row-averaged fields: with T_0 the MD temperature of the lowest row, and with the
-//!   thermal base (`theory-density`, `theory-temperature`).
+//!   window's row-averaged fields: with T_0 the MD temperature of the lowest row, with the
+//!   thermal base, and with the flux base (dilute and Enskog) (`theory-density`,
+//!   `theory-temperature`).
 //!
 //! R_c depends on the layer's F and K only, so a curve is computed once per K; its points are
 //! computed in parallel (rayon), each independent of the others.
@@ -28,15 +30,37 @@ use crate::theory::{
 /// Values of F_r per decade at which a threshold curve is computed.
 const PER_DECADE: f64 = 4.0;
 
+/// The models a threshold curve is drawn for: base, transport, how the label names it, line.
+pub const MODELS: [(BaseModel, TransportModel, &str, LineStyle); 3] = [
+    (
+        BaseModel::Thermal,
+        TransportModel::Dilute,
+        "thermal base",
+        LineStyle::Solid,
+    ),
+    (
+        BaseModel::Flux,
+        TransportModel::Dilute,
+        "flux base, dilute",
+        LineStyle::Dashed,
+    ),
+    (
+        BaseModel::Flux,
+        TransportModel::Enskog,
+        "flux base, Enskog",
+        LineStyle::Dotted,
+    ),
+];
+
 /// A job's validated scene, from its `config_json`.
 fn scene_of(config_json: &str) -> Result<Scene, String> {
     let file: SceneFile = serde_json::from_str(config_json).map_err(|e| e.to_string())?;
     Ok(file.into_run().map_err(|e| e.to_string())?.scene)
 }
 
-/// The layer of a scene for the given base model, under the lid.
-fn layer_of(scene: &Scene, base: BaseModel) -> Result<Layer, String> {
-    Layer::of(scene, base, TransportModel::Dilute, Lid::Elastic).map_err(|e| e.to_string())
+/// The layer of a scene for the given base model and transport, under the lid.
+fn layer_of(scene: &Scene, base: BaseModel, transport: TransportModel) -> Result<Layer, String> {
+    Layer::of(scene, base, transport, Lid::Elastic).map_err(|e| e.to_string())
 }
 
 /// Log-spaced F_r from `lo` to `hi`, both included, [`PER_DECADE`] per decade (at least two).
@@ -73,10 +97,14 @@ pub fn threshold_curve(layer: &Layer, froudes: &[f64]) -> Vec<Threshold> {
         .collect()
 }
 
-/// A threshold curve as plot series: the converged R_c joined by a line (a break wherever a
-/// point is missing or not converged), the others as open markers.
-pub fn curve_series(curve: &[Threshold], label: &str) -> Vec<Series> {
-    let color = crate::plot::Rgb(0, 0, 0);
+/// A threshold curve as plot series in `color` and `line`: the converged R_c joined by a line
+/// (a break wherever a point is missing or not converged), the others as open markers.
+pub fn model_series(
+    curve: &[Threshold],
+    label: &str,
+    color: crate::plot::Rgb,
+    line: LineStyle,
+) -> Vec<Series> {
     let mut out = Vec::new();
     let mut run: Vec<Point> = Vec::new();
     let mut named = false;
@@ -90,7 +118,7 @@ pub fn curve_series(curve: &[Threshold], label: &str) -> Vec<Series> {
             named = true;
             out.push(
                 Series::new(name, std::mem::take(run))
-                    .with_line(LineStyle::Solid)
+                    .with_line(line)
                     .with_marker(Marker::Plus)
                     .with_color(color),
             );
@@ -110,28 +138,63 @@ pub fn curve_series(curve: &[Threshold], label: &str) -> Vec<Series> {
     flush(&mut run, &mut out);
     if !unconverged.is_empty() {
         out.push(
-            Series::new("theory, not converged in resolution", unconverged)
-                .with_line(LineStyle::None)
-                .with_marker(Marker::OpenCircle)
-                .with_color(color),
+            Series::new(
+                if label.contains("flux") {
+                    format!("{label}, not converged in resolution")
+                } else {
+                    "theory, not converged in resolution".to_string()
+                },
+                unconverged,
+            )
+            .with_line(LineStyle::None)
+            .with_marker(Marker::OpenCircle)
+            .with_color(color),
         );
     }
     out
 }
 
-/// The threshold series over F_r in [lo, hi] for the layer of the first of `jobs` (id and
-/// `config_json`, all of one K) the theory covers; empty, with a warning, when it covers none.
+/// The threshold series over F_r in [lo, hi] of every one of [`MODELS`] for the layer of the
+/// first of `jobs` (id and `config_json`, all of one K) the theory covers; empty, with a
+/// warning, when it covers none. `label` names the thermal-base curve; the flux curves are
+/// named after it, their model in place of "thermal base" (or appended).
 pub fn threshold_overlay(jobs: &[(i64, &str)], lo: f64, hi: f64, label: &str) -> Vec<Series> {
     if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
         return Vec::new();
     }
     let mut why = String::from("no jobs");
     for &(id, config_json) in jobs {
-        match scene_of(config_json).and_then(|s| layer_of(&s, BaseModel::Thermal)) {
-            Ok(layer) => {
-                return curve_series(&threshold_curve(&layer, &froude_values(lo, hi)), label)
+        let scene = match scene_of(config_json) {
+            Ok(s) => s,
+            Err(e) => {
+                why = format!("job {id}: {e}");
+                continue;
             }
-            Err(e) => why = format!("job {id}: {e}"),
+        };
+        let mut out = Vec::new();
+        for (i, (base, transport, name, line)) in MODELS.iter().enumerate() {
+            match layer_of(&scene, *base, *transport) {
+                Ok(layer) => {
+                    let curve = threshold_curve(&layer, &froude_values(lo, hi));
+                    let text = if i == 0 {
+                        label.to_string()
+                    } else if label.contains(MODELS[0].2) {
+                        label.replace(MODELS[0].2, name)
+                    } else {
+                        format!("{label}, {name}")
+                    };
+                    let color = if i == 0 {
+                        crate::plot::Rgb(0, 0, 0)
+                    } else {
+                        category_color(6 + i)
+                    };
+                    out.extend(model_series(&curve, &text, color, *line));
+                }
+                Err(e) => why = format!("job {id}: {e}"),
+            }
+        }
+        if !out.is_empty() {
+            return out;
         }
     }
     tracing::warn!("theory: no threshold curve: {why}");
@@ -168,20 +231,34 @@ pub fn base_state_figures(
         ));
     }
     models.push((BaseModel::Thermal, String::new(), LineStyle::Dashed));
+    models.push((BaseModel::Flux, String::new(), LineStyle::Dotted));
+    models.push((BaseModel::Flux, "enskog".to_string(), LineStyle::DashDot));
     let profiles: Vec<(Layer, Vec<crate::theory::ProfileRow>, String, LineStyle)> = models
         .into_iter()
         .filter_map(|(model, name, line)| {
-            let layer = layer_of(&scene, model)
-                .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
-                .ok()?;
-            let base = layer
-                .base_state(Resolution::default())
-                .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
-                .ok()?;
-            let name = if name.is_empty() {
-                format!("theory, thermal base T₀ = m (A ω)²/2 = {}", num(layer.t0))
+            let transport = if name == "enskog" {
+                TransportModel::Enskog
             } else {
-                name
+                TransportModel::Dilute
+            };
+            let layer = layer_of(&scene, model, transport)
+                .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
+                .ok()?;
+            let (layer, base) = layer
+                .resolved(Resolution::default())
+                .map_err(|e| tracing::warn!("theory: no base state for job {}: {e}", job.id))
+                .ok()?;
+            let name = match (model, transport) {
+                (BaseModel::Thermal, _) => {
+                    format!("theory, thermal base T₀ = m (A ω)²/2 = {}", num(layer.t0))
+                }
+                (BaseModel::Flux, TransportModel::Dilute) => {
+                    format!("theory, flux base, dilute (T_b = {})", num(layer.t0))
+                }
+                (BaseModel::Flux, TransportModel::Enskog) => {
+                    format!("theory, flux base, Enskog (T_b = {})", num(layer.t0))
+                }
+                _ => name,
             };
             let profile = layer.profile(&base, 101);
             Some((layer, profile, name, line))
@@ -252,7 +329,7 @@ pub fn base_state_figures(
         }
         let s = stem(kind);
         let mut title = format!(
-            "Base state beside MD: {quantity}\n{point}\nMD: mean over each grid row; theory: dilute hydrodynamics (docs/THEORY.md)"
+            "Base state beside MD: {quantity}\n{point}\nMD: mean over each grid row; theory: granular hydrodynamics (docs/THEORY.md)"
         );
         for n in &notes {
             title.push('\n');
@@ -311,6 +388,7 @@ mod tests {
             n_check: Some(60),
             converged,
             modes: Vec::new(),
+            r_limit: None,
         }
     }
 
@@ -326,7 +404,12 @@ mod tests {
             t(10.0, None, None),
             t(30.0, Some(6.0), Some(true)),
         ];
-        let s = curve_series(&curve, "theory R_c");
+        let s = model_series(
+            &curve,
+            "theory R_c",
+            crate::plot::Rgb(0, 0, 0),
+            LineStyle::Solid,
+        );
         let xs: Vec<Vec<f64>> = s
             .iter()
             .map(|s| s.points.iter().map(|p| p.x).collect())

@@ -79,6 +79,11 @@ pub struct Threshold {
     pub converged: Option<bool>,
     /// The modes tried, in order.
     pub modes: Vec<Neutral>,
+    /// The smallest R at which the base state left the solver's reach (a layer too cold and
+    /// dense for the closure, e.g. phi -> 0.9 with Enskog) while a mode's neutral R was sought
+    /// above it: that mode counts as stable only up to there. None: the search reached `r_max`
+    /// (always so for the thermal-base dilute model, where such a failure is an error).
+    pub r_limit: Option<f64>,
 }
 
 /// R_c of `layer` (its own R is ignored): modes m = 1, 2, ... until the neutral R has risen
@@ -90,6 +95,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     let mut modes = Vec::new();
     let mut best: Option<(usize, f64)> = None;
     let mut guess = 10.0;
+    let limit = std::cell::Cell::new(None);
     let neutral = |k: f64, res: Resolution, guess: f64| {
         if layer.is_khain_meerson() {
             return stability::neutral_dissipation(
@@ -103,11 +109,22 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
             );
         }
         let growth = |r: f64| layer.growth(r, k, res).map(|(l, _)| l.re);
-        stability::neutral_by(growth, guess, opts.r_max, || TheoryError::UnstableElastic {
-            froude: layer.froude,
-            knudsen: layer.knudsen,
-            k,
-        })
+        let found =
+            stability::neutral_by(growth, guess, opts.r_max, || TheoryError::UnstableElastic {
+                froude: layer.froude,
+                knudsen: layer.knudsen,
+                k,
+            });
+        match found {
+            // Out of reach above the guess (where the mode was still stable): no onset found
+            // below the R reached.
+            Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation > guess => {
+                let l = limit.get().map_or(dissipation, |l: f64| l.min(dissipation));
+                limit.set(Some(l));
+                Ok(None)
+            }
+            other => other,
+        }
     };
     for mode in 1..=opts.max_mode {
         let k = layer.wavenumber(mode);
@@ -166,6 +183,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
         n_check,
         converged,
         modes,
+        r_limit: limit.get(),
     })
 }
 

@@ -306,3 +306,110 @@ fn base_compare_refuses_bad_reports_by_name() {
     let (ok, _, err) = theory(&["base", s, "--measured-floor"]);
     assert!(!ok && err.contains("--compare"), "{err}");
 }
+
+/// The thermal-base dilute model is unchanged bit for bit: R_c of the paper's fig. 2 scene is
+/// the number it printed before the other models existed (docs/THEORY.md: 2.1811).
+#[test]
+fn thermal_dilute_threshold_is_unchanged_bit_for_bit() {
+    let (ok, out, err) = theory(&["threshold", "sweeps/scenes/no-roll.toml", "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let row = &v[0];
+    assert_eq!(row["r_c"].as_f64().unwrap(), 2.181118156279798);
+    assert_eq!(row["r_c_check"].as_f64().unwrap(), 2.18111815628084);
+    assert_eq!(row["base_model"], "thermal");
+    assert_eq!(row["transport"], "dilute");
+    // m (A omega)^2 / 2 with A = 0.5, omega = 50.
+    assert_eq!(row["t_floor"].as_f64().unwrap(), 312.5);
+}
+
+/// Lists of models: one row per (scene, base, transport), each naming its model; the flux
+/// base's floor is far hotter than m (A omega)^2 / 2, and its R_c higher.
+#[test]
+fn threshold_prints_every_model_combination() {
+    let (ok, out, err) = theory(&[
+        "threshold",
+        "sweeps/scenes/no-roll.toml",
+        "--base",
+        "thermal,flux",
+        "--transport",
+        "dilute,enskog",
+        "--json",
+        "--no-check",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v.as_array().unwrap();
+    let models: Vec<(String, String)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["base_model"].as_str().unwrap().to_owned(),
+                r["transport"].as_str().unwrap().to_owned(),
+            )
+        })
+        .collect();
+    let want = [
+        ("thermal", "dilute"),
+        ("thermal", "enskog"),
+        ("flux", "dilute"),
+        ("flux", "enskog"),
+    ];
+    assert_eq!(
+        models,
+        want.map(|(a, b)| (a.to_owned(), b.to_owned())).to_vec()
+    );
+    let t = |i: usize| rows[i]["t_floor"].as_f64().unwrap();
+    let rc = |i: usize| rows[i]["r_c"].as_f64().unwrap();
+    assert!(t(2) > 5.0 * t(0) && t(3) > 5.0 * t(0), "{out}");
+    assert!(rc(2) > rc(0) && rc(3) > rc(1), "{out}");
+}
+
+/// `theory base --base flux`: t0 is the solved floor temperature, every row names the model;
+/// the model flags refuse what they cannot do, by name.
+#[test]
+fn base_names_its_model_and_refuses_bad_combinations() {
+    let s = "sweeps/scenes/no-roll.toml";
+    let (ok, out, err) = theory(&[
+        "base",
+        s,
+        "--base",
+        "flux",
+        "--transport",
+        "enskog",
+        "--format",
+        "json",
+        "--rows",
+        "3",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["base_model"], "flux");
+    assert_eq!(v["transport"], "enskog");
+    let t0 = v["t0"].as_f64().unwrap();
+    assert!(t0 > 312.5 * 10.0, "t0 = {t0}");
+    // The floor row's temperature is t0 (theta = 1 there).
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    assert!((rows[0]["temperature"].as_f64().unwrap() - t0).abs() < 1e-9 * t0);
+    for r in rows {
+        assert_eq!(
+            (r["base_model"].as_str(), r["transport"].as_str()),
+            (Some("flux"), Some("enskog"))
+        );
+    }
+    for (args, expected) in [
+        (
+            vec!["base", s, "--base", "measured"],
+            "`--base measured` needs a report",
+        ),
+        (
+            vec!["base", s, "--base", "flux", "--floor-temperature", "100"],
+            "`--floor-temperature` sets a measured base",
+        ),
+        (vec!["base", s, "--base", "thermal,flux"], "one model"),
+    ] {
+        let (ok, _, err) = theory(&args);
+        assert!(!ok && err.contains(expected), "{args:?}: {err}");
+    }
+}

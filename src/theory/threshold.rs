@@ -109,16 +109,29 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
             );
         }
         let growth = |r: f64| layer.growth(r, k, res).map(|(l, _)| l.re);
-        let found =
+        let search = |guess: f64| {
             stability::neutral_by(growth, guess, opts.r_max, || TheoryError::UnstableElastic {
                 froude: layer.froude,
                 knudsen: layer.knudsen,
                 k,
-            });
+            })
+        };
+        // A base state out of reach at the guess itself: start lower (twice, by 4).
+        let mut start = guess;
+        let mut found = search(start);
+        for lower in [guess / 4.0, guess / 16.0] {
+            match found {
+                Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation <= start => {
+                    start = lower;
+                    found = search(start);
+                }
+                _ => break,
+            }
+        }
         match found {
-            // Out of reach above the guess (where the mode was still stable): no onset found
+            // Out of reach above the start (where the mode was still stable): no onset found
             // below the R reached.
-            Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation > guess => {
+            Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation > start => {
                 let l = limit.get().map_or(dissipation, |l: f64| l.min(dissipation));
                 limit.set(Some(l));
                 Ok(None)

@@ -95,7 +95,11 @@ impl FluxProblem {
             }
             Ok((x - t.ln(), s))
         };
-        let mut x0 = 0.0;
+        // Start from the isothermal dilute layer at large F (nu = F e^(-F z): loss K R F / 2,
+        // contact density F): tau = C / (K R / 2 + W). Starting at T_ref instead would put a
+        // dense layer's floor past close packing at large F_r.
+        let mut x0 =
+            (self.plate.gain / (self.knudsen * self.dissipation / 2.0 + self.plate.loss)).ln();
         let (mut g0, s0) = g(x0)?;
         let mut x1 = x0 - g0;
         let (mut g1, mut s1) = g(x1)?;

@@ -1,9 +1,9 @@
 //! The hydrodynamic theory (`crate::theory`) beside the measured figures, for `sweep plot
 //! --theory`:
 //! - on the (F_r, R) phase diagram of a sweep, and on the boundaries a refinement found in R
-//!   against F_r: the threshold R_c(F_r) of the jobs' layer for three models (the [`MODELS`]:
-//!   the thermal base T_0 = m (A omega)^2 / 2 with dilute transport, so the theory's F is the
-//!   job's F_r; the vibrating plate's flux base with dilute and with Enskog transport), at 4
+//!   against F_r: the threshold R_c(F_r) of the jobs' layer for the first [`OVERLAID`] of the
+//!   [`MODELS`] (the thermal base T_0 = m (A omega)^2 / 2 with dilute transport, so the theory's
+//!   F is the job's F_r; the vibrating plate's flux base with dilute and with Enskog transport), at 4
 //!   values of F_r per decade over the plotted span; points whose R_c moves by more than 0.1 % at
 //!   3/2 the resolution are drawn apart, as open markers, and never joined into the curve;
 //! - for a job without rolls (`rolls = 0`, one species), the base state n(z), T(z) over the
@@ -30,7 +30,10 @@ use crate::theory::{
 /// Values of F_r per decade at which a threshold curve is computed.
 const PER_DECADE: f64 = 4.0;
 
-/// The models a threshold curve is drawn for: base, transport, how the label names it, line.
+/// How many of [`MODELS`] `threshold_overlay` draws.
+pub const OVERLAID: usize = 1;
+
+/// The models a threshold curve can be drawn for: base, transport, how the label names it, line.
 pub const MODELS: [(BaseModel, TransportModel, &str, LineStyle); 3] = [
     (
         BaseModel::Thermal,
@@ -172,7 +175,10 @@ pub fn threshold_overlay(jobs: &[(i64, &str)], lo: f64, hi: f64, label: &str) ->
             }
         };
         let mut out = Vec::new();
-        for (i, (base, transport, name, line)) in MODELS.iter().enumerate() {
+        // Only the first model by default: the flux curves need the floor solved at every R of
+        // every neutral search (three models took 7.5 min for the suite's small sweep against
+        // seconds); `sweep theory threshold --base ... --transport ...` prints them all.
+        for (i, (base, transport, name, line)) in MODELS.iter().enumerate().take(OVERLAID) {
             match layer_of(&scene, *base, *transport) {
                 Ok(layer) => {
                     let curve = threshold_curve(&layer, &froude_values(lo, hi));

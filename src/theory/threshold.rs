@@ -48,8 +48,17 @@ pub struct Neutral {
 /// The threshold of a layer.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Threshold {
+    /// The layer's F: m g L_z / T_0 for a wall at T_0, F_r (at T_ref = m (A omega)^2 / 2)
+    /// with the flux base.
     pub froude: f64,
     pub knudsen: f64,
+    /// `thermal`, `measured` or `flux`.
+    pub base_model: &'static str,
+    /// `dilute` or `enskog`.
+    pub transport: &'static str,
+    /// The base temperature the model used at R_c (the flux base's solved T_b; T_0 otherwise,
+    /// also without onset).
+    pub t_floor: f64,
     /// R_c: the smallest neutral R over the allowed modes (None: no onset up to `r_max`).
     pub r_c: Option<f64>,
     /// The critical lateral mode m (k = m pi / L_x with fixed walls, 2 m pi / L_x periodic).
@@ -70,6 +79,11 @@ pub struct Threshold {
     pub converged: Option<bool>,
     /// The modes tried, in order.
     pub modes: Vec<Neutral>,
+    /// The smallest R at which the base state left the solver's reach (a layer too cold and
+    /// dense for the closure, e.g. phi -> 0.9 with Enskog) while a mode's neutral R was sought
+    /// above it: that mode counts as stable only up to there. None: the search reached `r_max`
+    /// (always so for the thermal-base dilute model, where such a failure is an error).
+    pub r_limit: Option<f64>,
 }
 
 /// R_c of `layer` (its own R is ignored): modes m = 1, 2, ... until the neutral R has risen
@@ -81,17 +95,53 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     let mut modes = Vec::new();
     let mut best: Option<(usize, f64)> = None;
     let mut guess = 10.0;
+    let limit = std::cell::Cell::new(None);
+    let neutral = |k: f64, res: Resolution, guess: f64| {
+        if layer.is_khain_meerson() {
+            return stability::neutral_dissipation(
+                layer.froude,
+                layer.knudsen,
+                h,
+                k,
+                res,
+                guess,
+                opts.r_max,
+            );
+        }
+        let growth = |r: f64| layer.growth(r, k, res).map(|(l, _)| l.re);
+        let search = |guess: f64| {
+            stability::neutral_by(growth, guess, opts.r_max, || TheoryError::UnstableElastic {
+                froude: layer.froude,
+                knudsen: layer.knudsen,
+                k,
+            })
+        };
+        // A base state out of reach at the guess itself: start lower (twice, by 4).
+        let mut start = guess;
+        let mut found = search(start);
+        for lower in [guess / 4.0, guess / 16.0] {
+            match found {
+                Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation <= start => {
+                    start = lower;
+                    found = search(start);
+                }
+                _ => break,
+            }
+        }
+        match found {
+            // Out of reach above the start (where the mode was still stable): no onset found
+            // below the R reached.
+            Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation > start => {
+                let l = limit.get().map_or(dissipation, |l: f64| l.min(dissipation));
+                limit.set(Some(l));
+                Ok(None)
+            }
+            other => other,
+        }
+    };
     for mode in 1..=opts.max_mode {
         let k = layer.wavenumber(mode);
-        let r = stability::neutral_dissipation(
-            layer.froude,
-            layer.knudsen,
-            h,
-            k,
-            res,
-            guess,
-            opts.r_max,
-        )?;
+        let r = neutral(k, res, guess)?;
         modes.push(Neutral { mode, k, r });
         if let Some(r) = r {
             guess = r;
@@ -105,10 +155,16 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
             _ => {}
         }
     }
+    let mut t_floor = layer.t0;
     let (mode, r_c, frequency) = match best {
         Some((m, r)) => {
-            let lead =
-                stability::leading(layer.froude, layer.knudsen, r, h, layer.wavenumber(m), res)?;
+            let lead = if layer.is_khain_meerson() {
+                stability::leading(layer.froude, layer.knudsen, r, h, layer.wavenumber(m), res)?
+            } else {
+                let (lead, t) = layer.growth(r, layer.wavenumber(m), res)?;
+                t_floor = t;
+                lead
+            };
             (Some(m), Some(r), Some(lead.im.abs()))
         }
         None => (None, None, None),
@@ -119,9 +175,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
             n: res.n + res.n / 2,
             ..res
         };
-        let k = layer.wavenumber(m);
-        let r2 =
-            stability::neutral_dissipation(layer.froude, layer.knudsen, h, k, fine, r, opts.r_max)?;
+        let r2 = neutral(layer.wavenumber(m), fine, r)?;
         n_check = Some(fine.n);
         r_c_check = r2;
         converged = Some(r2.is_some_and(|r2| (r2 - r).abs() <= CONVERGED * r));
@@ -129,6 +183,9 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
     Ok(Threshold {
         froude: layer.froude,
         knudsen: layer.knudsen,
+        base_model: layer.base_model.name(),
+        transport: layer.transport.name(),
+        t_floor,
         r_c,
         mode,
         rolls: mode.map(|m| layer.rolls(m)),
@@ -139,6 +196,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
         n_check,
         converged,
         modes,
+        r_limit: limit.get(),
     })
 }
 
@@ -161,6 +219,9 @@ mod tests {
             t0: 312.5,
             n_mean: 1800.0 / (113.0 * 113.0),
             mass: 1.0,
+            base_model: crate::theory::BaseModel::Thermal,
+            transport: crate::theory::Transport::Dilute,
+            plate: Some(crate::theory::Plate::new(1.0)),
         }
     }
 

@@ -16,6 +16,7 @@ pub mod params;
 pub mod plan;
 pub mod plot;
 pub mod refine;
+pub mod reproduce;
 pub mod run;
 pub mod slurm;
 pub mod theory;

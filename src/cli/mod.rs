@@ -3,8 +3,9 @@
 //! Exit codes: 0 success (`run`, `resume`: every job asked for is done), 1 failure (the error is
 //! printed to stderr), 2 bad usage (clap), 3 some jobs failed or wait behind a failed chain step
 //! (`run`, `resume`, `worker`), 4 jobs asked for are left for another reason: running in another
-//! process, under a dead owner, or not started (`run`, `resume`), 130 interrupted by
-//! SIGINT/SIGTERM (`run`, `resume`, `worker`).
+//! process, under a dead owner, or not started (`run`, `resume`), 5 some claims could not be
+//! evaluated (`reproduce`), 130 interrupted by SIGINT/SIGTERM (`run`, `resume`, `worker`,
+//! `reproduce`).
 
 mod args;
 mod bars;
@@ -15,6 +16,7 @@ mod output;
 mod plan;
 mod plot;
 mod refine;
+mod reproduce;
 mod resume;
 mod run;
 pub mod simulate;
@@ -33,6 +35,9 @@ pub const EXIT_JOBS_FAILED: u8 = 3;
 /// Exit code when jobs asked for are left, none failed: running in another process or under a
 /// dead owner (`sweep resume` takes those), or not started (`--max-jobs`).
 pub const EXIT_JOBS_LEFT: u8 = 4;
+/// Exit code of `reproduce` when some claims could not be evaluated (their jobs failed or are
+/// left); a claim that disagrees with the paper is a result, not this.
+pub const EXIT_CLAIMS_UNEVALUATED: u8 = 5;
 /// Exit code after SIGINT/SIGTERM: running jobs were checkpointed and marked interrupted.
 pub const EXIT_INTERRUPTED: u8 = 130;
 
@@ -71,6 +76,7 @@ enum Command {
     Plot(plot::PlotArgs),
     Refine(refine::RefineArgs),
     Theory(theory::TheoryArgs),
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 fn init_logging(verbose: u8, quiet: bool) {
@@ -112,6 +118,7 @@ pub fn main() -> ExitCode {
         Command::Plot(a) => plot::run(a, quiet),
         Command::Refine(a) => refine::run(a, verbose, quiet),
         Command::Theory(a) => theory::run(a),
+        Command::Reproduce(a) => reproduce::run(a, verbose, quiet),
     };
     match result {
         Ok(code) => code,

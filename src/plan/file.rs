@@ -1,5 +1,6 @@
 //! The raw sweep file (serde, TOML): a base scene in the scene file's own tables, plus
-//! `[sweep]`, `[grid]` and `[chain]`. Nothing here is validated; `plan::plan_sweep` does that.
+//! `[sweep]`, `[grid]`, `[chain]` and the paper's `[[claim]]` tables (`reproduce::claims`).
+//! Nothing here is validated; `plan::plan_text` does that.
 
 use std::fmt;
 
@@ -11,6 +12,7 @@ use super::axes::{AxisId, GRID_KEYS, VARIANTS};
 
 use crate::config::{BaseSpec, BoxSpec, InitSpec, RestitutionSpec, RunSpec, SpeciesSpec};
 use crate::observe::ObservablesSpec;
+use crate::reproduce::claims::ClaimSpec;
 
 /// A sweep file as written. The scene tables (`box`, `gravity`, `base`, `species`,
 /// `restitution`, `init`, `run`, `observe`) are those of a scene file; with `scene = "path"`
@@ -43,6 +45,9 @@ pub struct SweepFile {
     pub grid: GridSpec,
     #[serde(default)]
     pub chain: Option<ChainSpec>,
+    /// The paper's findings this sweep tests (`sweep reproduce`), checked against the plan.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub claim: Vec<ClaimSpec>,
 }
 
 /// `[sweep]`: the sweep's name and its seeds.

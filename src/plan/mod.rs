@@ -68,6 +68,8 @@ pub enum PlanError {
         point: String,
         reason: String,
     },
+    #[error(transparent)]
+    Claim(#[from] crate::reproduce::claims::ClaimError),
 }
 
 /// The dimensionless numbers of a job as realised (after rounding N and N_2).
@@ -162,14 +164,16 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, PlanError> {
     };
     planner.plan(&base)?;
     let (jobs, chains) = (planner.jobs, planner.chains);
-    Ok(Plan {
+    let plan = Plan {
         name: spec.sweep.name.clone(),
         path: path.into(),
         content_hash,
         spec,
         jobs,
         chains,
-    })
+    };
+    crate::reproduce::claims::check(&plan)?;
+    Ok(plan)
 }
 
 /// sha256 as lowercase hex.

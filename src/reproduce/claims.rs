@@ -1,0 +1,526 @@
+//! The paper's claims as a sweep file's `[[claim]]` tables: what is measured (a typed
+//! `Measure`) and how it is compared (`Expect`), checked against the sweep's plan at plan time.
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::observe::{Class, Transition};
+use crate::plan::{AxisId, Plan, PlannedJob};
+use crate::refine::{self, Refinement};
+
+/// One claim as written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimSpec {
+    /// Unique among the paper's files, e.g. `fig2-one-roll`.
+    pub id: String,
+    /// The paper's figure (or section) the claim comes from.
+    pub figure: String,
+    /// The paper's finding, in our own words.
+    pub statement: String,
+    /// The paper's number or words, where it gives them.
+    #[serde(default)]
+    pub paper: Option<String>,
+    pub measure: Measure,
+    pub expect: Expect,
+    /// Where the comparison's bounds come from.
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+/// A point of the sweep: its grid coordinates (as written in `[grid]`), and where the sweep has
+/// them, its variant (index into `grid.variants`) and chain step (0-based). Every seed of the
+/// point is used.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointSel {
+    #[serde(default)]
+    pub at: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub variant: Option<usize>,
+    #[serde(default)]
+    pub step: Option<usize>,
+}
+
+/// A field of species 1 a correlation is taken of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FieldName {
+    Density,
+    Temperature,
+}
+
+/// Which leg of a chain that goes out and back (the turning point is where the chained
+/// parameter reverses).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Leg {
+    Out,
+    Back,
+}
+
+/// What a claim measures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Measure {
+    /// The roll count at a point: the majority over its seeds.
+    Rolls { point: PointSel },
+    /// The class (`observe::classify`) at a point for a transition: the majority over seeds.
+    Class {
+        point: PointSel,
+        transition: Transition,
+    },
+    /// Phi at a point: the mean over seeds, with its standard error.
+    Phi { point: PointSel },
+    /// The Pearson correlation over grid cells of two fields of species 1, mean over seeds.
+    Correlation {
+        point: PointSel,
+        fields: [FieldName; 2],
+    },
+    /// (mean height of species 1 - that of species 2) / L_z, from the number densities.
+    SpeciesHeight { point: PointSel },
+    /// The largest |Phi_j| / (phi_err sqrt(n)) over the sub-windows ending by `until`: how
+    /// significant a transient roll is (the lowest over seeds).
+    Transient { point: PointSel, until: f64 },
+    /// Along grid axis `along` (the other coordinates in `point`): the interval of its values
+    /// where the class is `class`, widened to the neighbouring values of another class.
+    Window {
+        point: PointSel,
+        along: String,
+        transition: Transition,
+        class: Class,
+    },
+    /// Along one leg of chain `chain` (index among the sweep's chains, 0 by default): where the
+    /// class first changes from `from` to `to`, as the bracket of `quantity` ("R", or the chained
+    /// parameter's name) between the two steps.
+    ChainEdge {
+        #[serde(default)]
+        chain: usize,
+        leg: Leg,
+        transition: Transition,
+        from: Class,
+        to: Class,
+        quantity: String,
+    },
+    /// For each value of grid axis `along`: the onset's bracket along axis `over` (the highest
+    /// still value below the lowest convecting one; majority over seeds).
+    OnsetTrend { along: String, over: String },
+    /// A boundary of a refine file (path relative to this file): its edge and `across` point.
+    Boundary {
+        refine: String,
+        edge: String,
+        #[serde(default)]
+        at: BTreeMap<String, f64>,
+    },
+    /// The boundaries of a refine file along its `across` axis `along`, for one edge.
+    BoundaryTrend {
+        refine: String,
+        edge: String,
+        along: String,
+    },
+}
+
+/// An expected count or class.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Expected {
+    Count(i64),
+    Class(Class),
+}
+
+/// The sign a value is expected to have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sign {
+    Negative,
+    Positive,
+}
+
+/// The shape a sequence of intervals is expected to have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Trend {
+    Increasing,
+    Decreasing,
+    NonMonotone,
+}
+
+/// How a claim compares what was measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Expect {
+    /// A count or class, by majority of at least `MIN_SEEDS` seeds.
+    Equals(Expected),
+    /// The sign of a value with an uncertainty (decided at 2 standard errors).
+    Sign(Sign),
+    /// A value above a threshold.
+    Above(f64),
+    /// A value (at 2 standard errors) or an interval inside [lo, hi].
+    Within([f64; 2]),
+    /// An interval that contains the paper's value.
+    Contains(f64),
+    /// A sequence of intervals ordered so.
+    Trend(Trend),
+}
+
+/// Why a claim is refused. Each message names the file, the claim and the key.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("`{path}`: claim `{id}`: `{key}`: {reason}")]
+pub struct ClaimError {
+    pub path: PathBuf,
+    pub id: String,
+    pub key: String,
+    pub reason: String,
+}
+
+/// The refine files a plan's claims name, relative to the current directory.
+pub fn refine_paths(plan: &Plan) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = Vec::new();
+    for c in &plan.spec.claim {
+        if let Measure::Boundary { refine, .. } | Measure::BoundaryTrend { refine, .. } = &c.measure
+        {
+            let p = relative_to(&plan.path, refine);
+            if !out.contains(&p) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+fn relative_to(file: &Path, rel: &str) -> PathBuf {
+    file.parent().unwrap_or(Path::new(".")).join(rel)
+}
+
+/// Checks every claim of a plan against it: the points, axes, chains and boundaries it names
+/// exist, and the comparison fits the measure.
+pub fn check(plan: &Plan) -> Result<(), ClaimError> {
+    let mut ids = HashSet::new();
+    for c in &plan.spec.claim {
+        let err = |key: &str, reason: String| ClaimError {
+            path: plan.path.clone(),
+            id: c.id.clone(),
+            key: key.into(),
+            reason,
+        };
+        if c.id.is_empty()
+            || !c
+                .id
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || ch == '-' || ch == '.')
+        {
+            return Err(err(
+                "id",
+                "allowed: letters, digits, `-` and `.`, at least one".into(),
+            ));
+        }
+        if !ids.insert(c.id.clone()) {
+            return Err(err("id", "appears twice in this file".into()));
+        }
+        check_expect(&c.measure, &c.expect).map_err(|r| err("expect", r))?;
+        check_measure(plan, &c.measure).map_err(|(k, r)| err(&k, r))?;
+    }
+    Ok(())
+}
+
+fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
+    let ok = match (m, e) {
+        (Measure::Rolls { .. }, Expect::Equals(Expected::Count(n))) => *n >= 0,
+        (Measure::Class { .. }, Expect::Equals(Expected::Class(_))) => true,
+        (
+            Measure::Phi { .. } | Measure::Correlation { .. } | Measure::SpeciesHeight { .. },
+            Expect::Sign(_) | Expect::Within(_),
+        ) => true,
+        (Measure::Transient { .. }, Expect::Above(_)) => true,
+        (
+            Measure::Window { .. } | Measure::ChainEdge { .. } | Measure::Boundary { .. },
+            Expect::Contains(_) | Expect::Within(_),
+        ) => true,
+        (Measure::OnsetTrend { .. } | Measure::BoundaryTrend { .. }, Expect::Trend(_)) => true,
+        _ => false,
+    };
+    if let Expect::Within([lo, hi]) = e {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(format!("within = [{lo}, {hi}]: allowed finite lo < hi"));
+        }
+    }
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} cannot compare a `{}` measure (rolls: equals a count; class: equals a class; \
+             phi, correlation, species-height: sign or within; transient: above; window, \
+             chain-edge, boundary: contains or within; onset-trend, boundary-trend: trend)",
+            expect_name(e),
+            measure_name(m)
+        ))
+    }
+}
+
+/// The measure's `kind`, as written.
+pub fn measure_name(m: &Measure) -> &'static str {
+    match m {
+        Measure::Rolls { .. } => "rolls",
+        Measure::Class { .. } => "class",
+        Measure::Phi { .. } => "phi",
+        Measure::Correlation { .. } => "correlation",
+        Measure::SpeciesHeight { .. } => "species-height",
+        Measure::Transient { .. } => "transient",
+        Measure::Window { .. } => "window",
+        Measure::ChainEdge { .. } => "chain-edge",
+        Measure::OnsetTrend { .. } => "onset-trend",
+        Measure::Boundary { .. } => "boundary",
+        Measure::BoundaryTrend { .. } => "boundary-trend",
+    }
+}
+
+fn expect_name(e: &Expect) -> String {
+    match e {
+        Expect::Equals(Expected::Count(n)) => format!("equals = {n}"),
+        Expect::Equals(Expected::Class(c)) => format!("equals = \"{}\"", c.name()),
+        Expect::Sign(_) => "sign".into(),
+        Expect::Above(_) => "above".into(),
+        Expect::Within(_) => "within".into(),
+        Expect::Contains(_) => "contains".into(),
+        Expect::Trend(_) => "trend".into(),
+    }
+}
+
+type KeyError = (String, String);
+
+fn check_measure(plan: &Plan, m: &Measure) -> Result<(), KeyError> {
+    match m {
+        Measure::Rolls { point }
+        | Measure::Class { point, .. }
+        | Measure::Phi { point }
+        | Measure::Correlation { point, .. }
+        | Measure::SpeciesHeight { point }
+        | Measure::Transient { point, .. } => {
+            point_jobs(plan, point, None)?;
+        }
+        Measure::Window { point, along, .. } => {
+            grid_axis(plan, along).map_err(|r| ("measure.along".to_string(), r))?;
+            if point.at.contains_key(along) {
+                return Err((
+                    format!("measure.point.at.{along}"),
+                    "the axis the window runs along is not fixed".into(),
+                ));
+            }
+            point_jobs(plan, point, Some(along))?;
+        }
+        Measure::ChainEdge {
+            chain,
+            from,
+            to,
+            quantity,
+            ..
+        } => {
+            if *chain >= plan.chains.len() {
+                return Err((
+                    "measure.chain".into(),
+                    format!(
+                        "{chain}: the sweep has {} chains (0-based)",
+                        plan.chains.len()
+                    ),
+                ));
+            }
+            if from == to {
+                return Err(("measure.to".into(), "the same class as `from`".into()));
+            }
+            let param = &plan.chains[*chain].parameter;
+            if quantity != "R" && quantity != param {
+                return Err((
+                    "measure.quantity".into(),
+                    format!("\"{quantity}\": allowed \"R\" or the chained \"{param}\""),
+                ));
+            }
+        }
+        Measure::OnsetTrend { along, over } => {
+            grid_axis(plan, along).map_err(|r| ("measure.along".to_string(), r))?;
+            grid_axis(plan, over).map_err(|r| ("measure.over".to_string(), r))?;
+            if along == over {
+                return Err(("measure.over".into(), "the same axis as `along`".into()));
+            }
+        }
+        Measure::Boundary { refine, edge, at } => {
+            let r = read_refine(plan, refine)?;
+            boundary_index(&r, edge, at).map_err(|reason| ("measure.at".to_string(), reason))?;
+        }
+        Measure::BoundaryTrend {
+            refine,
+            edge,
+            along,
+        } => {
+            let r = read_refine(plan, refine)?;
+            let n = r
+                .boundaries
+                .iter()
+                .filter(|b| b.edge.name() == edge && b.fixed.iter().any(|(k, _)| k == along))
+                .count();
+            if n < 3 {
+                return Err((
+                    "measure.along".into(),
+                    format!(
+                        "\"{along}\": `{}` has {n} boundaries of edge \"{edge}\" across it; a \
+                         trend needs 3 or more",
+                        r.path.display()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_refine(plan: &Plan, rel: &str) -> Result<Refinement, KeyError> {
+    refine::refine_file(&relative_to(&plan.path, rel))
+        .map_err(|e| ("measure.refine".to_string(), e.to_string()))
+}
+
+/// The index of the boundary of `r` with this edge and `across` point.
+pub fn boundary_index(
+    r: &Refinement,
+    edge: &str,
+    at: &BTreeMap<String, f64>,
+) -> Result<usize, String> {
+    let same = |fixed: &[(String, f64)]| {
+        fixed.len() == at.len()
+            && fixed
+                .iter()
+                .all(|(k, v)| at.get(k).is_some_and(|w| close(*v, *w)))
+    };
+    r.boundaries
+        .iter()
+        .position(|b| b.edge.name() == edge && same(&b.fixed))
+        .ok_or_else(|| {
+            let have: Vec<String> = r
+                .boundaries
+                .iter()
+                .map(|b| format!("{} at {}", b.edge.name(), b.fixed_json()))
+                .collect();
+            format!(
+                "{at:?} with edge \"{edge}\": `{}` has no such boundary; it has {}",
+                r.path.display(),
+                have.join(", ")
+            )
+        })
+}
+
+fn grid_axis(plan: &Plan, name: &str) -> Result<(), String> {
+    let id = AxisId::by_name(name).ok_or_else(|| format!("\"{name}\" is not a grid axis"))?;
+    if plan.spec.grid.axes.iter().any(|(k, _)| *k == id) {
+        Ok(())
+    } else {
+        Err(format!("\"{name}\" is not an axis of this sweep's [grid]"))
+    }
+}
+
+/// Two coordinates as the same grid value (written by hand against computed ones).
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300)
+}
+
+/// The coordinate `key = value` of a job, read back from its label (`plan` writes each grid
+/// coordinate there with `show_number`, which round-trips).
+pub fn coordinate(job: &PlannedJob, key: &str) -> Option<f64> {
+    job.label.split(", ").find_map(|part| {
+        let (k, v) = part.split_once(" = ")?;
+        (k == key).then(|| v.parse().ok()).flatten()
+    })
+}
+
+/// The indices of the plan's jobs at `point` (every seed; with `free`, every value of that
+/// axis); an error naming the key when there are none.
+pub fn point_jobs(
+    plan: &Plan,
+    point: &PointSel,
+    free: Option<&str>,
+) -> Result<Vec<usize>, KeyError> {
+    for key in point.at.keys() {
+        grid_axis(plan, key).map_err(|r| (format!("measure.point.at.{key}"), r))?;
+    }
+    let variants = plan.spec.grid.variants.as_ref().map_or(0, |v| v.len());
+    let variant_label = match point.variant {
+        Some(v) if v >= variants => {
+            return Err((
+                "measure.point.variant".into(),
+                format!("{v}: the sweep has {variants} variants (0-based)"),
+            ))
+        }
+        Some(v) => {
+            let table = plan.spec.grid.variants.as_ref().expect("variants")[v].clone();
+            Some(format!("variant = {}", toml::Value::Table(table)))
+        }
+        None if variants > 1 => {
+            return Err((
+                "measure.point.variant".into(),
+                format!("missing: the sweep has {variants} variants; name one (0-based)"),
+            ))
+        }
+        None => None,
+    };
+    let chained = !plan.chains.is_empty();
+    match (point.step, chained) {
+        (None, true) => {
+            return Err((
+                "measure.point.step".into(),
+                "missing: the sweep is a chain; name its step (0-based)".into(),
+            ))
+        }
+        (Some(_), false) => {
+            return Err((
+                "measure.point.step".into(),
+                "the sweep has no chain".into(),
+            ))
+        }
+        _ => {}
+    }
+    let axes: Vec<&str> = plan.spec.grid.axes.iter().map(|(k, _)| k.name()).collect();
+    let unnamed: Vec<&&str> = axes
+        .iter()
+        .filter(|a| !point.at.contains_key(**a) && Some(**a) != free)
+        .filter(|a| {
+            // An axis of one value needs no naming.
+            plan.spec
+                .grid
+                .axis(a)
+                .is_some_and(|x| x.points() > 1)
+        })
+        .collect();
+    if let Some(a) = unnamed.first() {
+        return Err((
+            "measure.point.at".into(),
+            format!("names no value of the grid axis \"{a}\""),
+        ));
+    }
+    let jobs: Vec<usize> = plan
+        .jobs
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| {
+            point
+                .at
+                .iter()
+                .all(|(k, v)| coordinate(j, k).is_some_and(|c| close(c, *v)))
+                && variant_label
+                    .as_ref()
+                    .map_or(true, |l| j.label.split(", ").any(|p| p == l))
+                && point.step.map_or(true, |s| j.chain.is_some_and(|(_, p)| p == s))
+        })
+        .map(|(i, _)| i)
+        .collect();
+    if jobs.is_empty() {
+        let at: Vec<String> = point.at.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        return Err((
+            "measure.point".into(),
+            format!(
+                "({}{}): the sweep has no such point",
+                at.join(", "),
+                point.step.map_or(String::new(), |s| format!(", step {s}"))
+            ),
+        ));
+    }
+    Ok(jobs)
+}

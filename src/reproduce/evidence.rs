@@ -1,0 +1,213 @@
+//! What the database holds for a claim: each planned job's state and measurement, and a
+//! boundary's row. The only module of `reproduce` that reads the database.
+
+use rusqlite::OptionalExtension;
+
+use crate::db::{Db, DbError, JobStatus};
+use crate::observe::{Fields, SubWindow};
+use crate::plan::PlannedJob;
+use crate::refine::{store, Refinement};
+
+/// One job of a claim, as the database has it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JobEvidence {
+    pub seed: u64,
+    /// None: not in the database (never planned there).
+    pub status: Option<JobStatus>,
+    pub phi: Option<f64>,
+    pub phi_err: Option<f64>,
+    pub rolls: Option<i64>,
+    pub subwindows: Vec<SubWindow>,
+    /// Loaded only for the measures that need them.
+    pub fields: Option<Fields>,
+    /// The realised R of the job (`plan::Numbers::big_r`).
+    pub big_r: f64,
+    pub lz: f64,
+    /// `key = value` of the job's grid point.
+    pub label: String,
+}
+
+impl JobEvidence {
+    pub fn done(&self) -> bool {
+        self.status == Some(JobStatus::Done)
+    }
+}
+
+/// The evidence of `job` (its fields too with `with_fields`).
+pub fn job(db: &Db, job: &PlannedJob, with_fields: bool) -> Result<JobEvidence, DbError> {
+    let row = db
+        .conn()
+        .query_row(
+            "SELECT j.status, r.phi, r.phi_err, r.rolls, m.phi_series_json,
+                    CASE WHEN ?2 THEN m.fields_json END
+             FROM jobs j LEFT JOIN results r ON r.job_id = j.id
+             LEFT JOIN measurements m ON m.job_id = j.id WHERE j.job_key = ?1",
+            rusqlite::params![job.key, with_fields],
+            |r| {
+                Ok((
+                    r.get::<_, JobStatus>(0)?,
+                    r.get::<_, Option<f64>>(1)?,
+                    r.get::<_, Option<f64>>(2)?,
+                    r.get::<_, Option<i64>>(3)?,
+                    r.get::<_, Option<String>>(4)?,
+                    r.get::<_, Option<String>>(5)?,
+                ))
+            },
+        )
+        .optional()
+        .map_err(|e| DbError::from_sqlite(db.path(), e))?;
+    let mut ev = JobEvidence {
+        seed: job.seed,
+        big_r: job.numbers.big_r,
+        lz: job.scene.box_.lz,
+        label: job.label.clone(),
+        ..JobEvidence::default()
+    };
+    if let Some((status, phi, phi_err, rolls, series, fields)) = row {
+        ev.status = Some(status);
+        ev.phi = phi;
+        ev.phi_err = phi_err;
+        ev.rolls = rolls;
+        ev.subwindows = series
+            .and_then(|s| serde_json::from_str(&s).ok())
+            .unwrap_or_default();
+        ev.fields = fields.and_then(|s| serde_json::from_str(&s).ok());
+    }
+    Ok(ev)
+}
+
+/// A boundary as the database has it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundaryEvidence {
+    /// `boundaries.status`: located, unbracketed, running or budget (None: not registered).
+    pub status: Option<String>,
+    pub interval: BoundaryInterval,
+    pub jobs: i64,
+    pub cpu_s: f64,
+    pub note: Option<String>,
+}
+
+/// What a boundary's row says of where the threshold is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BoundaryInterval {
+    /// The ensemble estimate with its 95 % interval, from `runs` runs.
+    Ensemble {
+        estimate: f64,
+        ci: [f64; 2],
+        runs: i64,
+    },
+    /// One realisation's bracket [lo, hi] only.
+    Bracket([f64; 2]),
+    /// Not known yet.
+    None,
+}
+
+/// The boundary `index` of refinement `r`.
+pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidence, DbError> {
+    let missing = BoundaryEvidence {
+        status: None,
+        interval: BoundaryInterval::None,
+        jobs: 0,
+        cpu_s: 0.0,
+        note: None,
+    };
+    let Some(ids) = store::registered(db, r)? else {
+        return Ok(missing);
+    };
+    let Some(&id) = ids.get(index) else {
+        return Ok(missing);
+    };
+    let e = |e| DbError::from_sqlite(db.path(), e);
+    let (status, jobs, cpu_s, note) = db
+        .conn()
+        .query_row(
+            "SELECT status, jobs, cpu_s, note FROM boundaries WHERE id = ?1",
+            [id],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
+        )
+        .map_err(e)?;
+    Ok(BoundaryEvidence {
+        status: Some(status),
+        interval: boundary_interval(db, id)?,
+        jobs,
+        cpu_s,
+        note,
+    })
+}
+
+/// The threshold of boundary row `id`: the ensemble estimate and its 95 % interval where the
+/// table has them (`estimate`, `ci_lo`, `ci_hi`, `runs`), else the bracket `[lo, hi]`.
+// NOTE: the one place that knows whether the table has the ensemble columns; once every
+// database has them the bracket branch goes.
+fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
+    let e = |e| DbError::from_sqlite(db.path(), e);
+    let mut st = db
+        .conn()
+        .prepare("SELECT name FROM pragma_table_info('boundaries')")
+        .map_err(e)?;
+    let columns: Vec<String> = st
+        .query_map([], |r| r.get(0))
+        .map_err(e)?
+        .collect::<Result<_, _>>()
+        .map_err(e)?;
+    let has = |c: &str| columns.iter().any(|x| x == c);
+    if ["estimate", "ci_lo", "ci_hi", "runs"].iter().all(|c| has(c)) {
+        let row: (Option<f64>, Option<f64>, Option<f64>, Option<i64>) = db
+            .conn()
+            .query_row(
+                "SELECT estimate, ci_lo, ci_hi, runs FROM boundaries WHERE id = ?1",
+                [id],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
+            )
+            .map_err(e)?;
+        if let (Some(estimate), Some(lo), Some(hi), Some(runs)) = row {
+            return Ok(BoundaryInterval::Ensemble {
+                estimate,
+                ci: [lo, hi],
+                runs,
+            });
+        }
+    }
+    let (lo, hi): (Option<f64>, Option<f64>) = db
+        .conn()
+        .query_row(
+            "SELECT lo, hi FROM boundaries WHERE id = ?1",
+            [id],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .map_err(e)?;
+    Ok(match (lo, hi) {
+        (Some(lo), Some(hi)) => BoundaryInterval::Bracket([lo, hi]),
+        _ => BoundaryInterval::None,
+    })
+}
+
+/// Wall and CPU time of a set of jobs: (first start to last finish, summed run walls).
+pub fn times(db: &Db, keys: &[&str]) -> Result<(f64, f64), DbError> {
+    let e = |e| DbError::from_sqlite(db.path(), e);
+    let mut st = db
+        .conn()
+        .prepare(
+            "SELECT j.started_at, j.finished_at, r.wall_s FROM jobs j
+             LEFT JOIN results r ON r.job_id = j.id WHERE j.job_key = ?1",
+        )
+        .map_err(e)?;
+    let (mut first, mut last, mut cpu) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
+    for k in keys {
+        let row: Option<(Option<f64>, Option<f64>, Option<f64>)> = st
+            .query_row([k], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+            .optional()
+            .map_err(e)?;
+        if let Some((s, f, w)) = row {
+            if let Some(s) = s {
+                first = first.min(s);
+            }
+            if let Some(f) = f {
+                last = last.max(f);
+            }
+            cpu += w.unwrap_or(0.0);
+        }
+    }
+    let wall = if last >= first { last - first } else { 0.0 };
+    Ok((wall, cpu))
+}

@@ -1,0 +1,766 @@
+//! A claim's verdict from its evidence, a pure function: `agrees`, `disagrees` or `undecided`,
+//! with the value measured and its uncertainty.
+//!
+//! The rules, stated once:
+//! - a count or a class is the majority (more than half) of the seeds' values; fewer than
+//!   `MIN_SEEDS` seeds give `undecided`, with the values measured;
+//! - a value with a standard error e is decided at 2 e (a sign: |v| >= 2 e; `within`: all of
+//!   [v - 2e, v + 2e] inside the bounds agrees, none of it disagrees);
+//! - an interval agrees with `within` when it lies inside the bounds, disagrees when it misses
+//!   them, and agrees with `contains` when it holds the paper's value;
+//! - a sequence of intervals is increasing when each lies above the one before (lo >= previous
+//!   hi), and non-monotone when some interval lies above (or below) one before it and one after.
+
+use serde::{Deserialize, Serialize};
+
+use super::claims::{Expect, Expected, FieldName, Sign, Trend};
+use super::evidence::{BoundaryInterval, JobEvidence};
+use crate::observe::{classify, Class, Evidence, Transition, Verdict as ClassVerdict};
+
+/// The fewest seeds a verdict on a count or a class rests on.
+pub const MIN_SEEDS: usize = 3;
+/// Standard errors at which a value is decided.
+pub const Z_DECIDE: f64 = 2.0;
+
+/// The verdict of a claim.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    Agrees,
+    Disagrees,
+    Undecided,
+}
+
+impl Verdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Agrees => "agrees",
+            Verdict::Disagrees => "disagrees",
+            Verdict::Undecided => "undecided",
+        }
+    }
+}
+
+/// What was measured and the verdict.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outcome {
+    pub verdict: Verdict,
+    /// The measurement in words, e.g. `rolls 1, 1, 2 (seeds 1, 2, 3)`.
+    pub measured: String,
+    pub value: Option<f64>,
+    /// Its standard error.
+    pub err: Option<f64>,
+    /// An interval measured (a window, a bracket, a 95 % interval).
+    pub interval: Option<[Option<f64>; 2]>,
+    /// Seeds (or runs) the verdict rests on.
+    pub seeds: usize,
+    /// Why undecided, or a caveat (fewer than 3 seeds, bracket only).
+    pub note: Option<String>,
+}
+
+impl Outcome {
+    fn new(verdict: Verdict, measured: String, seeds: usize) -> Outcome {
+        Outcome {
+            verdict,
+            measured,
+            value: None,
+            err: None,
+            interval: None,
+            seeds,
+            note: None,
+        }
+    }
+
+    fn noted(mut self, note: impl Into<String>) -> Outcome {
+        self.note = Some(note.into());
+        self
+    }
+}
+
+/// The majority value of `votes` (more than half of them), if any.
+fn majority<T: PartialEq + Copy>(votes: &[Option<T>]) -> Option<T> {
+    votes.iter().flatten().find_map(|v| {
+        let n = votes.iter().filter(|w| **w == Some(*v)).count();
+        (2 * n > votes.len()).then_some(*v)
+    })
+}
+
+/// The verdict on a majority value against the expected one.
+fn on_majority<T: PartialEq + Copy>(votes: &[Option<T>], expected: T, measured: String) -> Outcome {
+    let n = votes.len();
+    if n < MIN_SEEDS {
+        return Outcome::new(Verdict::Undecided, measured, n).noted(format!(
+            "{n} seed(s): a count or a class rests on at least {MIN_SEEDS}"
+        ));
+    }
+    match majority(votes) {
+        Some(v) if v == expected => Outcome::new(Verdict::Agrees, measured, n),
+        Some(_) => Outcome::new(Verdict::Disagrees, measured, n),
+        None => Outcome::new(Verdict::Undecided, measured, n).noted("no majority among the seeds"),
+    }
+}
+
+fn seeds_of(jobs: &[&JobEvidence]) -> String {
+    let s: Vec<String> = jobs.iter().map(|j| j.seed.to_string()).collect();
+    s.join(", ")
+}
+
+/// The roll count: equals `expected` by majority.
+pub fn rolls(jobs: &[&JobEvidence], expected: i64) -> Outcome {
+    let votes: Vec<Option<i64>> = jobs.iter().map(|j| j.rolls).collect();
+    let shown: Vec<String> = votes
+        .iter()
+        .map(|v| v.map_or("-".into(), |v| v.to_string()))
+        .collect();
+    let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
+    on_majority(&votes, expected, measured)
+}
+
+/// One job's class for `transition` (None: undecided).
+pub fn class_of(job: &JobEvidence, transition: Transition) -> Option<Class> {
+    let e = Evidence {
+        phi: job.phi,
+        phi_err: job.phi_err,
+        rolls: job.rolls,
+        subwindows: job.subwindows.iter().map(|w| w.phi).collect(),
+    };
+    match classify(transition, &e) {
+        ClassVerdict::Class(c) => Some(c),
+        ClassVerdict::Undecided(_) => None,
+    }
+}
+
+/// The class: equals `expected` by majority.
+pub fn class(jobs: &[&JobEvidence], transition: Transition, expected: Class) -> Outcome {
+    let votes: Vec<Option<Class>> = jobs.iter().map(|j| class_of(j, transition)).collect();
+    let shown: Vec<&str> = votes
+        .iter()
+        .map(|v| v.map_or("undecided", |c| c.name()))
+        .collect();
+    let measured = format!("{} (seeds {})", shown.join(", "), seeds_of(jobs));
+    on_majority(&votes, expected, measured)
+}
+
+/// The mean of per-seed values with their errors, and its standard error: the larger of the
+/// propagated error and the scatter between seeds (with two or more).
+pub fn mean_with_error(values: &[(f64, f64)]) -> Option<(f64, f64)> {
+    if values.is_empty() {
+        return None;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().map(|v| v.0).sum::<f64>() / n;
+    let propagated = values.iter().map(|v| v.1 * v.1).sum::<f64>().sqrt() / n;
+    let scatter = if values.len() >= 2 {
+        let var = values.iter().map(|v| (v.0 - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        (var / n).sqrt()
+    } else {
+        0.0
+    };
+    Some((mean, propagated.max(scatter)))
+}
+
+/// A value with its error against a sign or bounds.
+pub fn value(v: Option<(f64, f64)>, seeds: usize, expect: &Expect, what: &str) -> Outcome {
+    let Some((x, e)) = v else {
+        return Outcome::new(Verdict::Undecided, format!("no {what}"), seeds)
+            .noted("nothing to measure it from");
+    };
+    let verdict = match expect {
+        Expect::Sign(s) => {
+            let signed = match s {
+                Sign::Positive => x,
+                Sign::Negative => -x,
+            };
+            if signed >= Z_DECIDE * e && signed > 0.0 {
+                Verdict::Agrees
+            } else if -signed >= Z_DECIDE * e && signed < 0.0 {
+                Verdict::Disagrees
+            } else {
+                Verdict::Undecided
+            }
+        }
+        Expect::Within([lo, hi]) => {
+            let (a, b) = (x - Z_DECIDE * e, x + Z_DECIDE * e);
+            if a >= *lo && b <= *hi {
+                Verdict::Agrees
+            } else if b < *lo || a > *hi {
+                Verdict::Disagrees
+            } else {
+                Verdict::Undecided
+            }
+        }
+        _ => Verdict::Undecided,
+    };
+    let mut o = Outcome::new(verdict, format!("{what} = {x:+.4} +- {e:.4}"), seeds);
+    o.value = Some(x);
+    o.err = Some(e);
+    o
+}
+
+/// Phi over seeds.
+pub fn phi(jobs: &[&JobEvidence], expect: &Expect) -> Outcome {
+    let v: Vec<(f64, f64)> = jobs
+        .iter()
+        .filter_map(|j| Some((j.phi?, j.phi_err?)))
+        .collect();
+    value(mean_with_error(&v), v.len(), expect, "Phi")
+}
+
+/// The Pearson correlation of `a` and `b` over the cells where both are known, with the
+/// Fisher standard error 1 / sqrt(n - 3) (cells taken as independent, so a lower bound).
+pub fn pearson(a: &[Option<f64>], b: &[Option<f64>]) -> Option<(f64, f64)> {
+    let pairs: Vec<(f64, f64)> = a
+        .iter()
+        .zip(b)
+        .filter_map(|(x, y)| Some(((*x)?, (*y)?)))
+        .collect();
+    let n = pairs.len();
+    if n < 4 {
+        return None;
+    }
+    let (mx, my) = (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n as f64,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n as f64,
+    );
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (x, y) in &pairs {
+        sxy += (x - mx) * (y - my);
+        sxx += (x - mx).powi(2);
+        syy += (y - my).powi(2);
+    }
+    if sxx <= 0.0 || syy <= 0.0 {
+        return None;
+    }
+    let r = sxy / (sxx * syy).sqrt();
+    Some((r, 1.0 / ((n - 3) as f64).sqrt()))
+}
+
+fn field(job: &JobEvidence, f: FieldName) -> Option<Vec<Option<f64>>> {
+    let s = job.fields.as_ref()?.species.first()?;
+    Some(match f {
+        FieldName::Density => s.number_density.iter().map(|x| Some(*x)).collect(),
+        FieldName::Temperature => s.temperature.clone(),
+    })
+}
+
+/// The correlation of two fields of species 1, over seeds.
+pub fn correlation(jobs: &[&JobEvidence], fields: [FieldName; 2], expect: &Expect) -> Outcome {
+    let v: Vec<(f64, f64)> = jobs
+        .iter()
+        .filter_map(|j| pearson(&field(j, fields[0])?, &field(j, fields[1])?))
+        .collect();
+    value(mean_with_error(&v), v.len(), expect, "correlation")
+}
+
+/// (z_1 - z_2) / L_z: the mean heights of the two species from their number densities, with
+/// the error propagated from the per-cell density errors (cells taken as independent).
+pub fn species_height(job: &JobEvidence) -> Option<(f64, f64)> {
+    let f = job.fields.as_ref()?;
+    let g = &f.grid;
+    let height = |k: usize| -> Option<(f64, f64)> {
+        let s = f.species.get(k)?;
+        let z = |c: usize| g.z_lo + ((c / g.nx) as f64 + 0.5) * g.dz;
+        let total: f64 = s.number_density.iter().sum();
+        if total <= 0.0 {
+            return None;
+        }
+        let mean = s
+            .number_density
+            .iter()
+            .enumerate()
+            .map(|(c, n)| n * z(c))
+            .sum::<f64>()
+            / total;
+        let var = s
+            .number_density_err
+            .iter()
+            .enumerate()
+            .map(|(c, e)| ((z(c) - mean) / total * e.unwrap_or(0.0)).powi(2))
+            .sum::<f64>();
+        Some((mean, var))
+    };
+    let (z1, v1) = height(0)?;
+    let (z2, v2) = height(1)?;
+    Some(((z1 - z2) / job.lz, (v1 + v2).sqrt() / job.lz))
+}
+
+/// (z_1 - z_2) / L_z over seeds.
+pub fn height_difference(jobs: &[&JobEvidence], expect: &Expect) -> Outcome {
+    let v: Vec<(f64, f64)> = jobs.iter().filter_map(|j| species_height(j)).collect();
+    value(mean_with_error(&v), v.len(), expect, "(z1 - z2) / L_z")
+}
+
+/// The most significant sub-window by `until`: max |Phi_j| / (phi_err sqrt(n)), n sub-windows
+/// in all (the error of one sub-window, as `observe::classify` takes it).
+pub fn transient_z(job: &JobEvidence, until: f64) -> Option<f64> {
+    let err = job.phi_err?;
+    let n = job.subwindows.len();
+    if n == 0 || !(err > 0.0) {
+        return None;
+    }
+    let e = err * (n as f64).sqrt();
+    job.subwindows
+        .iter()
+        .filter(|w| w.t_end <= until)
+        .map(|w| w.phi.abs() / e)
+        .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
+}
+
+/// A transient's significance: the weakest seed against `threshold`.
+pub fn transient(jobs: &[&JobEvidence], until: f64, threshold: f64) -> Outcome {
+    let zs: Vec<f64> = jobs.iter().filter_map(|j| transient_z(j, until)).collect();
+    let Some(low) = zs.iter().copied().reduce(f64::min) else {
+        return Outcome::new(Verdict::Undecided, "no sub-windows".into(), 0);
+    };
+    let shown: Vec<String> = zs.iter().map(|z| format!("{z:.1}")).collect();
+    let verdict = if low >= threshold {
+        Verdict::Agrees
+    } else {
+        Verdict::Disagrees
+    };
+    let mut o = Outcome::new(
+        verdict,
+        format!("largest sub-window |Phi| / err by t = {until}: {}", shown.join(", ")),
+        zs.len(),
+    );
+    o.value = Some(low);
+    o
+}
+
+/// An interval with possibly open ends (None: beyond the values measured).
+pub type Interval = [Option<f64>; 2];
+
+fn show(i: &Interval) -> String {
+    let f = |x: Option<f64>, inf: &str| x.map_or(inf.to_string(), |x| format!("{x:.4}"));
+    format!("[{}, {}]", f(i[0], "-inf"), f(i[1], "inf"))
+}
+
+/// An interval against `within` or `contains`.
+pub fn interval(i: Interval, seeds: usize, expect: &Expect, what: &str) -> Outcome {
+    let lo = i[0].unwrap_or(f64::NEG_INFINITY);
+    let hi = i[1].unwrap_or(f64::INFINITY);
+    let verdict = match expect {
+        Expect::Within([a, b]) => {
+            if lo >= *a && hi <= *b {
+                Verdict::Agrees
+            } else if hi < *a || lo > *b {
+                Verdict::Disagrees
+            } else {
+                Verdict::Undecided
+            }
+        }
+        Expect::Contains(p) => {
+            if lo <= *p && *p <= hi {
+                Verdict::Agrees
+            } else {
+                Verdict::Disagrees
+            }
+        }
+        _ => Verdict::Undecided,
+    };
+    let mut o = Outcome::new(verdict, format!("{what} {}", show(&i)), seeds);
+    o.interval = Some(i);
+    o
+}
+
+/// Where along sorted `values` the class is `class` (majority per value): the interval from the
+/// first to the last such value, widened to the nearest values of another class (open where
+/// there is none). None when no value has the class.
+pub fn window(values: &[(f64, Option<Class>)], class: Class) -> Option<(Interval, Interval)> {
+    let inside: Vec<f64> = values
+        .iter()
+        .filter(|v| v.1 == Some(class))
+        .map(|v| v.0)
+        .collect();
+    let (first, last) = (*inside.first()?, *inside.last()?);
+    let other = |v: &&(f64, Option<Class>)| v.1.is_some() && v.1 != Some(class);
+    let below = values.iter().filter(other).map(|v| v.0).filter(|x| *x < first);
+    let above = values.iter().filter(other).map(|v| v.0).filter(|x| *x > last);
+    let outer = [below.reduce(f64::max), above.reduce(f64::min)];
+    Some(([Some(first), Some(last)], outer))
+}
+
+/// The window's verdict: `contains` agrees when the paper's value lies among the values of the
+/// class, disagrees when it lies beyond the neighbouring values of another class, and is
+/// undecided between the two; `within` compares the outer interval.
+pub fn window_outcome(
+    values: &[(f64, Option<Class>)],
+    class: Class,
+    expect: &Expect,
+    seeds: usize,
+) -> Outcome {
+    let shown: Vec<String> = values
+        .iter()
+        .map(|(x, c)| format!("{x}: {}", c.map_or("undecided", |c| c.name())))
+        .collect();
+    let measured = shown.join(", ");
+    let Some((inner, outer)) = window(values, class) else {
+        let undecided = values.iter().any(|v| v.1.is_none());
+        let v = if undecided {
+            Verdict::Undecided
+        } else {
+            Verdict::Disagrees
+        };
+        return Outcome::new(v, format!("no value is {}: {measured}", class.name()), seeds);
+    };
+    let mut o = match expect {
+        Expect::Contains(p) => {
+            let (a, b) = (inner[0].unwrap(), inner[1].unwrap());
+            let v = if a <= *p && *p <= b {
+                Verdict::Agrees
+            } else if outer[0].is_some_and(|x| *p <= x) || outer[1].is_some_and(|x| *p >= x) {
+                Verdict::Disagrees
+            } else {
+                Verdict::Undecided
+            };
+            Outcome::new(v, String::new(), seeds)
+        }
+        _ => interval(outer, seeds, expect, ""),
+    };
+    o.measured = format!(
+        "{} at {} (edges within {}): {measured}",
+        class.name(),
+        show(&inner),
+        show(&outer)
+    );
+    o.interval = Some(inner);
+    if seeds < MIN_SEEDS {
+        o.verdict = Verdict::Undecided;
+        o.note = Some(format!(
+            "{seeds} seed(s) per value: a class rests on at least {MIN_SEEDS}"
+        ));
+    }
+    o
+}
+
+/// Along a chain's leg of (quantity, class) steps: the first change from `from` to `to`, as the
+/// bracket between the last `from` step before it and the first `to` step.
+pub fn chain_edge(steps: &[(f64, Option<Class>)], from: Class, to: Class) -> Option<[f64; 2]> {
+    let mut last_from = None;
+    for &(q, c) in steps {
+        match c {
+            Some(c) if c == from => last_from = Some(q),
+            Some(c) if c == to => {
+                if let Some(f) = last_from {
+                    return Some(if f <= q { [f, q] } else { [q, f] });
+                }
+            }
+            _ => {}
+        }
+    }
+    None
+}
+
+/// The onset's bracket along sorted `values` (majority classes): from the highest still value
+/// below the lowest convecting one to that one; open ends where there is none.
+pub fn onset_bracket(values: &[(f64, Option<Class>)]) -> Option<Interval> {
+    let first = values
+        .iter()
+        .find(|v| v.1 == Some(Class::Convecting))
+        .map(|v| v.0);
+    let Some(c) = first else {
+        // Still everywhere decided: the onset lies above the last value.
+        let last = values.iter().rev().find(|v| v.1 == Some(Class::Still))?;
+        return Some([Some(last.0), None]);
+    };
+    let below = values
+        .iter()
+        .filter(|v| v.0 < c && v.1 == Some(Class::Still))
+        .map(|v| v.0)
+        .reduce(f64::max);
+    Some([below, Some(c)])
+}
+
+/// Whether interval `a` lies above `b` (`a`'s low end at or above `b`'s high end).
+fn above(a: &Interval, b: &Interval) -> bool {
+    matches!((a[0], b[1]), (Some(x), Some(y)) if x >= y)
+}
+
+/// A sequence of intervals (in the order of the axis) against a trend.
+pub fn trend(seq: &[Interval], expected: Trend) -> Verdict {
+    let n = seq.len();
+    let increasing = (1..n).all(|i| above(&seq[i], &seq[i - 1]));
+    let decreasing = (1..n).all(|i| above(&seq[i - 1], &seq[i]));
+    let some_rise = (0..n).any(|i| (i + 1..n).any(|j| above(&seq[j], &seq[i])));
+    let some_fall = (0..n).any(|i| (i + 1..n).any(|j| above(&seq[i], &seq[j])));
+    let peak_or_dip = (0..n).any(|j| {
+        let before = |f: &dyn Fn(&Interval) -> bool| (0..j).any(|i| f(&seq[i]));
+        let after = |f: &dyn Fn(&Interval) -> bool| (j + 1..n).any(|k| f(&seq[k]));
+        (before(&|x| above(&seq[j], x)) && after(&|x| above(&seq[j], x)))
+            || (before(&|x| above(x, &seq[j])) && after(&|x| above(x, &seq[j])))
+    });
+    match expected {
+        Trend::Increasing if increasing && n >= 2 => Verdict::Agrees,
+        Trend::Increasing if some_fall => Verdict::Disagrees,
+        Trend::Decreasing if decreasing && n >= 2 => Verdict::Agrees,
+        Trend::Decreasing if some_rise => Verdict::Disagrees,
+        Trend::NonMonotone if peak_or_dip => Verdict::Agrees,
+        Trend::NonMonotone if n >= 2 && (increasing || decreasing) => Verdict::Disagrees,
+        _ => Verdict::Undecided,
+    }
+}
+
+/// A trend's outcome, with the intervals shown.
+pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Outcome {
+    let shown: Vec<String> = seq.iter().map(|(x, i)| format!("{x}: {}", show(i))).collect();
+    let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
+    Outcome::new(
+        trend(&intervals, expected),
+        format!("{what}: {}", shown.join("; ")),
+        seq.len(),
+    )
+}
+
+/// A boundary's threshold against `within` or `contains`: on its 95 % interval; a bracket
+/// alone gives `undecided` ("bracket only").
+pub fn boundary(b: &BoundaryInterval, expect: &Expect) -> Outcome {
+    match b {
+        BoundaryInterval::Ensemble { estimate, ci, runs } => {
+            let mut o = interval(
+                [Some(ci[0]), Some(ci[1])],
+                *runs as usize,
+                expect,
+                "95 % interval",
+            );
+            o.value = Some(*estimate);
+            o.measured = format!("estimate {estimate:.4}, {}", o.measured);
+            o
+        }
+        BoundaryInterval::Bracket([lo, hi]) => {
+            let mut o = interval([Some(*lo), Some(*hi)], 1, expect, "bracket");
+            o.verdict = Verdict::Undecided;
+            o.noted("bracket only")
+        }
+        BoundaryInterval::None => {
+            Outcome::new(Verdict::Undecided, "no bracket".into(), 0).noted("not located")
+        }
+    }
+}
+
+/// Expected count, class: for messages.
+pub fn expected_name(e: &Expected) -> String {
+    match e {
+        Expected::Count(n) => n.to_string(),
+        Expected::Class(c) => c.name().to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observe::SubWindow;
+
+    fn job(seed: u64, phi: f64, err: f64, rolls: i64) -> JobEvidence {
+        JobEvidence {
+            seed,
+            phi: Some(phi),
+            phi_err: Some(err),
+            rolls: Some(rolls),
+            ..JobEvidence::default()
+        }
+    }
+
+    fn check_rolls(counts: &[i64], expected: i64, verdict: Verdict) {
+        let jobs: Vec<JobEvidence> = counts
+            .iter()
+            .enumerate()
+            .map(|(i, &n)| job(i as u64 + 1, 0.0, 1.0, n))
+            .collect();
+        let refs: Vec<&JobEvidence> = jobs.iter().collect();
+        assert_eq!(rolls(&refs, expected).verdict, verdict, "{counts:?} vs {expected}");
+    }
+
+    #[test]
+    fn a_count_is_the_majority_of_at_least_three_seeds() {
+        check_rolls(&[1, 1, 2], 1, Verdict::Agrees);
+        check_rolls(&[1, 2, 2], 1, Verdict::Disagrees);
+        check_rolls(&[0, 1, 2], 1, Verdict::Undecided);
+        check_rolls(&[1, 1, 2, 2], 1, Verdict::Undecided);
+        check_rolls(&[1, 1], 1, Verdict::Undecided);
+        check_rolls(&[5], 5, Verdict::Undecided);
+    }
+
+    /// Exact cases: a perfectly anti-correlated pair of fields has r = -1, a linear one +1.
+    #[test]
+    fn pearson_of_linear_fields_is_plus_or_minus_one() {
+        let a: Vec<Option<f64>> = (0..10).map(|i| Some(i as f64)).collect();
+        let b: Vec<Option<f64>> = (0..10).map(|i| Some(3.0 - 2.0 * i as f64)).collect();
+        let (r, e) = pearson(&a, &b).unwrap();
+        assert!((r + 1.0).abs() < 1e-12, "{r}");
+        assert!((e - 1.0 / 7f64.sqrt()).abs() < 1e-12);
+        let mut c = a.clone();
+        c[3] = None;
+        let (r, _) = pearson(&a, &c).unwrap();
+        assert!((r - 1.0).abs() < 1e-12);
+    }
+
+    /// Two species of uniform density in the lower and upper halves of a 1 x 4 grid of unit
+    /// cells: mean heights 1 and 3, so (z1 - z2) / L_z = -2 / 4, exactly.
+    #[test]
+    fn species_height_of_stacked_layers() {
+        let grid: crate::observe::Grid = serde_json::from_value(serde_json::json!({
+            "nx": 1, "nz": 4, "z_lo": 0.0, "dx": 1.0, "dz": 1.0
+        }))
+        .unwrap();
+        let species = |n: [f64; 4]| crate::observe::SpeciesFields {
+            disk_samples: vec![1; 4],
+            number_density: n.to_vec(),
+            packing_fraction: vec![0.0; 4],
+            velocity: vec![None; 4],
+            temperature: vec![None; 4],
+            number_density_err: vec![Some(0.0); 4],
+            velocity_err: vec![None; 4],
+            temperature_err: vec![None; 4],
+        };
+        let fields = Fields {
+            grid,
+            samples: 1,
+            min_samples: 1,
+            disk_samples: vec![1; 4],
+            mass_density: vec![1.0; 4],
+            velocity: vec![None; 4],
+            velocity_err: vec![None; 4],
+            species: vec![species([1.0, 1.0, 0.0, 0.0]), species([0.0, 0.0, 1.0, 1.0])],
+            temperature_ratio: None,
+            density_ratio: None,
+        };
+        let j = JobEvidence {
+            fields: Some(fields),
+            lz: 4.0,
+            ..JobEvidence::default()
+        };
+        assert_eq!(species_height(&j), Some((-0.5, 0.0)));
+    }
+
+    use crate::observe::Fields;
+
+    #[test]
+    fn a_value_is_decided_at_two_standard_errors() {
+        let neg = Expect::Sign(Sign::Negative);
+        assert_eq!(value(Some((-0.5, 0.2)), 3, &neg, "x").verdict, Verdict::Agrees);
+        assert_eq!(value(Some((-0.3, 0.2)), 3, &neg, "x").verdict, Verdict::Undecided);
+        assert_eq!(value(Some((0.5, 0.2)), 3, &neg, "x").verdict, Verdict::Disagrees);
+        let w = Expect::Within([-0.1, 0.1]);
+        assert_eq!(value(Some((0.0, 0.04)), 3, &w, "x").verdict, Verdict::Agrees);
+        assert_eq!(value(Some((0.05, 0.04)), 3, &w, "x").verdict, Verdict::Undecided);
+        assert_eq!(value(Some((0.3, 0.04)), 3, &w, "x").verdict, Verdict::Disagrees);
+    }
+
+    /// The mean's error is the larger of the propagated errors and the scatter: three equal
+    /// values with error 0.3 give 0.3 / sqrt(3); values 0, 1, 2 without errors give
+    /// sd / sqrt(3) = 1 / sqrt(3).
+    #[test]
+    fn the_mean_error_takes_the_larger_of_propagation_and_scatter() {
+        let (m, e) = mean_with_error(&[(1.0, 0.3), (1.0, 0.3), (1.0, 0.3)]).unwrap();
+        assert_eq!(m, 1.0);
+        assert!((e - 0.3 / 3f64.sqrt()).abs() < 1e-15);
+        let (m, e) = mean_with_error(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]).unwrap();
+        assert_eq!(m, 1.0);
+        assert!((e - 1.0 / 3f64.sqrt()).abs() < 1e-15);
+    }
+
+    use Class::{Convecting as C, Still as S};
+
+    #[test]
+    fn the_window_of_convection_along_an_axis() {
+        let v = [(1.0, Some(S)), (5.0, Some(C)), (21.0, Some(C)), (50.0, Some(S))];
+        assert_eq!(
+            window(&v, C),
+            Some(([Some(5.0), Some(21.0)], [Some(1.0), Some(50.0)]))
+        );
+        let at = |p: f64| window_outcome(&v, C, &Expect::Contains(p), 3).verdict;
+        assert_eq!(at(10.0), Verdict::Agrees);
+        assert_eq!(at(30.0), Verdict::Undecided);
+        assert_eq!(at(60.0), Verdict::Disagrees);
+        assert_eq!(at(1.0), Verdict::Disagrees);
+        let still = [(1.0, Some(S)), (5.0, Some(S))];
+        assert_eq!(
+            window_outcome(&still, C, &Expect::Contains(3.0), 3).verdict,
+            Verdict::Disagrees
+        );
+        // One seed per value: the class does not rest on enough seeds.
+        assert_eq!(
+            window_outcome(&v, C, &Expect::Contains(10.0), 1).verdict,
+            Verdict::Undecided
+        );
+    }
+
+    #[test]
+    fn a_chain_edge_is_bracketed_by_the_steps_either_side() {
+        use Class::{OneRoll as O, TwoRolls as T};
+        let down = [(40.0, Some(O)), (60.0, Some(O)), (70.0, None), (80.0, Some(T))];
+        assert_eq!(chain_edge(&down, O, T), Some([60.0, 80.0]));
+        let back = [(80.0, Some(T)), (60.0, Some(T)), (50.0, Some(O))];
+        assert_eq!(chain_edge(&back, T, O), Some([50.0, 60.0]));
+        assert_eq!(chain_edge(&back, O, T), None);
+    }
+
+    #[test]
+    fn the_onset_bracket_along_a_grid_axis() {
+        let v = [(1.0, Some(S)), (5.0, None), (10.0, Some(C)), (20.0, Some(C))];
+        assert_eq!(onset_bracket(&v), Some([Some(1.0), Some(10.0)]));
+        assert_eq!(
+            onset_bracket(&[(1.0, Some(C))]),
+            Some([None, Some(1.0)])
+        );
+        assert_eq!(
+            onset_bracket(&[(1.0, Some(S)), (2.0, Some(S))]),
+            Some([Some(2.0), None])
+        );
+        assert_eq!(onset_bracket(&[(1.0, None)]), None);
+    }
+
+    #[test]
+    fn trends_of_intervals() {
+        let i = |a: f64, b: f64| [Some(a), Some(b)];
+        let rising = [i(1.0, 2.0), i(2.0, 3.0), i(5.0, 6.0)];
+        let peak = [i(1.0, 2.0), i(5.0, 6.0), i(2.0, 3.0)];
+        let overlapping = [i(1.0, 4.0), i(2.0, 5.0), i(3.0, 6.0)];
+        assert_eq!(trend(&rising, Trend::Increasing), Verdict::Agrees);
+        assert_eq!(trend(&rising, Trend::NonMonotone), Verdict::Disagrees);
+        assert_eq!(trend(&rising, Trend::Decreasing), Verdict::Disagrees);
+        assert_eq!(trend(&peak, Trend::NonMonotone), Verdict::Agrees);
+        assert_eq!(trend(&peak, Trend::Increasing), Verdict::Disagrees);
+        assert_eq!(trend(&overlapping, Trend::Increasing), Verdict::Undecided);
+        assert_eq!(trend(&overlapping, Trend::NonMonotone), Verdict::Undecided);
+        // An open end: the onset above the grid lies above every closed interval below it.
+        let open = [i(1.0, 2.0), [Some(100.0), None], i(3.0, 4.0)];
+        assert_eq!(trend(&open, Trend::NonMonotone), Verdict::Agrees);
+    }
+
+    #[test]
+    fn a_bracket_alone_leaves_a_boundary_undecided() {
+        let b = BoundaryInterval::Bracket([10.0, 12.0]);
+        let o = boundary(&b, &Expect::Within([5.0, 20.0]));
+        assert_eq!(o.verdict, Verdict::Undecided);
+        assert_eq!(o.note.as_deref(), Some("bracket only"));
+        let e = BoundaryInterval::Ensemble {
+            estimate: 11.0,
+            ci: [10.0, 12.0],
+            runs: 6,
+        };
+        assert_eq!(boundary(&e, &Expect::Within([5.0, 20.0])).verdict, Verdict::Agrees);
+        assert_eq!(boundary(&e, &Expect::Within([13.0, 20.0])).verdict, Verdict::Disagrees);
+        assert_eq!(boundary(&e, &Expect::Contains(11.5)).verdict, Verdict::Agrees);
+    }
+
+    /// Sub-window errors are phi_err sqrt(n): 4 sub-windows, phi_err 0.5, so one sub-window's
+    /// error is 1 and |Phi_j| is its own significance.
+    #[test]
+    fn a_transient_is_measured_in_sub_window_errors() {
+        let w = |t: f64, phi: f64| SubWindow {
+            t_start: t - 5.0,
+            t_end: t,
+            samples: 10,
+            phi,
+        };
+        let j = JobEvidence {
+            phi_err: Some(0.5),
+            subwindows: vec![w(5.0, 6.0), w(10.0, -1.0), w(15.0, 9.0), w(20.0, 0.0)],
+            ..JobEvidence::default()
+        };
+        assert_eq!(transient_z(&j, 10.0), Some(6.0));
+        assert_eq!(transient_z(&j, 20.0), Some(9.0));
+        let _ = job(1, 0.0, 1.0, 0);
+    }
+}

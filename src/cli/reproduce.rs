@@ -25,8 +25,9 @@ use crate::reproduce::{self, claims, Refinements};
 /// files: agrees, disagrees or undecided, with the value measured and its uncertainty.
 ///
 /// Writes OUT/report.md, OUT/claims.json and OUT/figures/. Resumable: after a kill the same
-/// command continues where it stopped. With --quick: the files of SWEEPS/quick (a few
-/// minutes on two cores), whose expected verdicts are in SWEEPS/quick/expected.json.
+/// command continues where it stopped. With --quick: only the files of SWEEPS/quick (a few
+/// minutes on two cores), whose expected verdicts are in SWEEPS/quick/expected.json; without,
+/// those of SWEEPS and SWEEPS/quick.
 ///
 /// Exit codes: 0 every claim was evaluated (a disagreement is a result, not an error); 5 some
 /// claims could not be evaluated (their jobs failed or are left); 1 error; 130 interrupted
@@ -77,7 +78,11 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
             "reproduction"
         })
     });
-    let plans = plan_dir(&dir)?;
+    // The full reproduction runs the quick subset's files too: their claims rest on three seeds.
+    let mut plans = plan_dir(&dir)?;
+    if !args.quick {
+        plans.extend(plan_dir(&args.sweeps.join("quick"))?);
+    }
     let mut refines = Refinements::new();
     for p in &plans {
         for path in claims::refine_paths(p) {
@@ -233,13 +238,13 @@ fn sweep_times(db: &Db, plans: &[Plan]) -> anyhow::Result<Vec<Timing>> {
         .iter()
         .map(|p| {
             let keys: Vec<&str> = p.jobs.iter().map(|j| j.key.as_str()).collect();
-            let (wall_s, cpu_s) = reproduce::evidence::times(db, &keys)?;
+            let (wall_s, run_s) = reproduce::evidence::times(db, &keys)?;
             Ok(Timing {
                 name: p.name.clone(),
                 file: p.path.display().to_string(),
                 jobs: p.jobs.len(),
-                wall_s,
-                cpu_s,
+                wall_s: Some(wall_s),
+                run_s,
             })
         })
         .collect()
@@ -258,8 +263,8 @@ fn refine_times(db: &Db, refines: &Refinements) -> anyhow::Result<Vec<Timing>> {
             name: r.name.clone(),
             file: path.display().to_string(),
             jobs,
-            wall_s: f64::NAN,
-            cpu_s,
+            wall_s: None,
+            run_s: cpu_s,
         });
     }
     Ok(out)

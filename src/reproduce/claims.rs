@@ -138,6 +138,14 @@ pub enum Sign {
     Positive,
 }
 
+/// Whether a count is expected even or odd.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Parity {
+    Even,
+    Odd,
+}
+
 /// The shape a sequence of intervals is expected to have.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -153,6 +161,8 @@ pub enum Trend {
 pub enum Expect {
     /// A count or class, by majority of at least `MIN_SEEDS` seeds.
     Equals(Expected),
+    /// A count's parity, by majority of at least `MIN_SEEDS` seeds.
+    Parity(Parity),
     /// The sign of a value with an uncertainty (decided at 2 standard errors).
     Sign(Sign),
     /// A value above a threshold.
@@ -228,6 +238,7 @@ pub fn check(plan: &Plan) -> Result<(), ClaimError> {
 fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
     let ok = match (m, e) {
         (Measure::Rolls { .. }, Expect::Equals(Expected::Count(n))) => *n >= 0,
+        (Measure::Rolls { .. }, Expect::Parity(_)) => true,
         (Measure::Class { .. }, Expect::Equals(Expected::Class(_))) => true,
         (
             Measure::Phi { .. } | Measure::Correlation { .. } | Measure::SpeciesHeight { .. },
@@ -250,7 +261,7 @@ fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!(
-            "{} cannot compare a `{}` measure (rolls: equals a count; class: equals a class; \
+            "{} cannot compare a `{}` measure (rolls: equals a count, or parity; class: equals a class; \
              phi, correlation, species-height: sign or within; transient: above; window, \
              chain-edge, boundary: contains or within; onset-trend, boundary-trend: trend)",
             expect_name(e),
@@ -281,6 +292,7 @@ fn expect_name(e: &Expect) -> String {
         Expect::Equals(Expected::Count(n)) => format!("equals = {n}"),
         Expect::Equals(Expected::Class(c)) => format!("equals = \"{}\"", c.name()),
         Expect::Sign(_) => "sign".into(),
+        Expect::Parity(_) => "parity".into(),
         Expect::Above(_) => "above".into(),
         Expect::Within(_) => "within".into(),
         Expect::Contains(_) => "contains".into(),

@@ -146,11 +146,12 @@ fn measure(
             let jobs = load(db, plan, &point(p), fields)?;
             let d = done(&jobs);
             let refs: Vec<&JobEvidence> = d.iter().collect();
-            let n = match c.expect {
-                Expect::Equals(Expected::Count(n)) => n,
-                _ => -1,
+            let o = match c.expect {
+                Expect::Equals(Expected::Count(n)) => verdict::rolls(&refs, n),
+                Expect::Parity(p) => verdict::rolls_parity(&refs, p),
+                _ => unreachable_outcome(),
             };
-            finish(verdict::rolls(&refs, n), &jobs)
+            finish(o, &jobs)
         }
         Measure::Class {
             point: p,

@@ -14,10 +14,12 @@ pub struct Timing {
     pub name: String,
     pub file: String,
     pub jobs: usize,
-    /// From the first start to the last finish of its jobs (they share the pool with others).
-    pub wall_s: f64,
-    /// The summed run walls of its jobs (one core each).
-    pub cpu_s: f64,
+    /// From the first start to the last finish of its jobs (they share the pool with others;
+    /// None for a refinement, whose rounds interleave with nothing but are not timed apart).
+    pub wall_s: Option<f64>,
+    /// The summed wall times of its runs, each on one core: its CPU time on an idle machine,
+    /// more under load.
+    pub run_s: f64,
 }
 
 /// The machine the reproduction ran on.
@@ -127,18 +129,23 @@ impl Reproduction {
         let _ = writeln!(
             s,
             "Wall: first start to last finish of the sweep's jobs (sweeps share the pool, so these \
-             overlap). CPU: the summed run walls of its jobs, one core each; jobs run by an \
-             earlier invocation count too.\n"
+             overlap). Runs: the summed wall times of its runs, each on one core (its CPU time \
+             when the machine is idle, more under load); jobs run by an earlier invocation \
+             count too.\n"
         );
         let _ = writeln!(
             s,
-            "| sweep | file | jobs | wall (s) | CPU (s) |\n| --- | --- | --- | --- | --- |"
+            "| sweep | file | jobs | wall (s) | runs (s) |\n| --- | --- | --- | --- | --- |"
         );
         for t in self.sweeps.iter().chain(&self.refinements) {
             let _ = writeln!(
                 s,
-                "| `{}` | `{}` | {} | {:.0} | {:.0} |",
-                t.name, t.file, t.jobs, t.wall_s, t.cpu_s
+                "| `{}` | `{}` | {} | {} | {:.0} |",
+                t.name,
+                t.file,
+                t.jobs,
+                t.wall_s.map_or("-".into(), |w| format!("{w:.0}")),
+                t.run_s
             );
         }
         s

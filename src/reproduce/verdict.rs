@@ -13,7 +13,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::claims::{Expect, Expected, FieldName, Sign, Trend};
+use super::claims::{Expect, Expected, FieldName, Parity, Sign, Trend};
 use super::evidence::{BoundaryInterval, JobEvidence};
 use crate::observe::{classify, Class, Evidence, Transition, Verdict as ClassVerdict};
 
@@ -111,6 +111,28 @@ pub fn rolls(jobs: &[&JobEvidence], expected: i64) -> Outcome {
     let shown: Vec<String> = votes
         .iter()
         .map(|v| v.map_or("-".into(), |v| v.to_string()))
+        .collect();
+    let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
+    on_majority(&votes, expected, measured)
+}
+
+/// The roll count's parity: even or odd by majority.
+pub fn rolls_parity(jobs: &[&JobEvidence], expected: Parity) -> Outcome {
+    let votes: Vec<Option<Parity>> = jobs
+        .iter()
+        .map(|j| {
+            j.rolls.map(|n| {
+                if n % 2 == 0 {
+                    Parity::Even
+                } else {
+                    Parity::Odd
+                }
+            })
+        })
+        .collect();
+    let shown: Vec<String> = jobs
+        .iter()
+        .map(|j| j.rolls.map_or("-".into(), |v| v.to_string()))
         .collect();
     let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
     on_majority(&votes, expected, measured)
@@ -415,6 +437,20 @@ pub fn window_outcome(
             };
             Outcome::new(v, String::new(), seeds)
         }
+        Expect::Within([a, b]) => {
+            // The values of the class must lie inside the bounds, and so must their edges.
+            let lo = outer[0].unwrap_or(f64::NEG_INFINITY);
+            let hi = outer[1].unwrap_or(f64::INFINITY);
+            let (x, y) = (inner[0].unwrap(), inner[1].unwrap());
+            let v = if lo >= *a && hi <= *b {
+                Verdict::Agrees
+            } else if x < *a || y > *b {
+                Verdict::Disagrees
+            } else {
+                Verdict::Undecided
+            };
+            Outcome::new(v, String::new(), seeds)
+        }
         _ => interval(outer, seeds, expect, ""),
     };
     o.measured = format!(
@@ -578,6 +614,10 @@ mod tests {
         check_rolls(&[1, 1, 2, 2], 1, Verdict::Undecided);
         check_rolls(&[1, 1], 1, Verdict::Undecided);
         check_rolls(&[5], 5, Verdict::Undecided);
+        let jobs: Vec<JobEvidence> = [4, 6, 5].iter().map(|&n| job(1, 0.0, 1.0, n)).collect();
+        let refs: Vec<&JobEvidence> = jobs.iter().collect();
+        assert_eq!(rolls_parity(&refs, Parity::Even).verdict, Verdict::Agrees);
+        assert_eq!(rolls_parity(&refs, Parity::Odd).verdict, Verdict::Disagrees);
     }
 
     /// Exact cases: a perfectly anti-correlated pair of fields has r = -1, a linear one +1.
@@ -678,6 +718,10 @@ mod tests {
             window_outcome(&still, C, &Expect::Contains(3.0), 3).verdict,
             Verdict::Disagrees
         );
+        let w = |a: f64, b: f64| window_outcome(&v, C, &Expect::Within([a, b]), 3).verdict;
+        assert_eq!(w(0.5, 60.0), Verdict::Agrees);
+        assert_eq!(w(3.0, 60.0), Verdict::Undecided);
+        assert_eq!(w(6.0, 60.0), Verdict::Disagrees);
         // One seed per value: the class does not rest on enough seeds.
         assert_eq!(
             window_outcome(&v, C, &Expect::Contains(10.0), 1).verdict,

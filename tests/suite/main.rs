@@ -12,6 +12,7 @@ mod paper_scenes;
 mod plan;
 mod plot;
 mod refine;
+mod reproduce;
 mod slurm;
 mod theory;
 mod validate;

@@ -1,0 +1,108 @@
+//! `sweep reproduce --quick`: the physics regression test. Every quick claim's verdict must be
+//! the one recorded in sweeps/paper/quick/expected.json; a change of verdict names the claim
+//! and both verdicts. Also: a rerun on the same database runs nothing and gives the same
+//! verdicts, and the report records what it ran on.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use sweep::reproduce::report::Reproduction;
+
+use crate::sweep;
+
+fn paper() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper")
+}
+
+fn reproduce_quick(db: &Path, out: &Path) -> (Reproduction, i32) {
+    let o = sweep()
+        .args(["reproduce", "--quick", "--jobs", "2", "--no-figures", "--sweeps"])
+        .arg(paper())
+        .arg("--db")
+        .arg(db)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let text = std::fs::read_to_string(out.join("claims.json"))
+        .unwrap_or_else(|e| panic!("no claims.json ({e}); stderr:\n{stderr}"));
+    let rep: Reproduction = serde_json::from_str(&text).unwrap();
+    (rep, o.status.code().unwrap_or(-1))
+}
+
+/// Each quick claim's verdict is the recorded one (the same seeds give the same bits, so a
+/// change is a change of the physics or of its measurement, never luck), and every recorded
+/// claim is evaluated.
+#[test]
+fn quick_verdicts_are_the_recorded_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let (db, out) = (dir.path().join("q.db"), dir.path().join("out"));
+    let (rep, code) = reproduce_quick(&db, &out);
+    let expected: BTreeMap<String, String> = serde_json::from_str(
+        &std::fs::read_to_string(paper().join("quick/expected.json")).unwrap(),
+    )
+    .unwrap();
+    let got: BTreeMap<String, String> = rep
+        .claims
+        .iter()
+        .map(|c| (c.id.clone(), c.outcome.verdict.name().to_string()))
+        .collect();
+    let mut changed = Vec::new();
+    for (id, want) in &expected {
+        match got.get(id) {
+            Some(v) if v == want => {}
+            Some(v) => changed.push(format!("claim `{id}`: recorded `{want}`, now `{v}`")),
+            None => changed.push(format!("claim `{id}`: recorded `{want}`, no longer declared")),
+        }
+    }
+    for id in got.keys().filter(|id| !expected.contains_key(*id)) {
+        changed.push(format!("claim `{id}`: no recorded verdict in quick/expected.json"));
+    }
+    assert!(changed.is_empty(), "quick verdicts changed:\n{}", changed.join("\n"));
+    assert_eq!(code, 0, "every claim evaluated gives exit code 0");
+    assert!(rep.complete());
+    assert_eq!(rep.mode, "quick");
+    assert_eq!(rep.sweeps.len(), 3);
+    assert!(rep.sweeps.iter().all(|s| s.jobs > 0 && s.run_s > 0.0));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for c in &rep.claims {
+        assert!(md.contains(&format!("`{}`", c.id)), "report.md lists {}", c.id);
+    }
+    // Run again on the same database: nothing is left to run, the verdicts are the same.
+    let (again, code) = reproduce_quick(&db, &out);
+    assert_eq!(code, 0);
+    let outcomes = |r: &Reproduction| -> Vec<_> {
+        r.claims.iter().map(|c| (c.id.clone(), c.outcome.clone())).collect()
+    };
+    assert_eq!(outcomes(&again), outcomes(&rep));
+}
+
+/// Every quick file plans, and declares at least one claim.
+#[test]
+fn quick_files_plan_with_claims() {
+    let mut n = 0;
+    for e in std::fs::read_dir(paper().join("quick")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let plan = sweep::plan::plan_file(&p).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!plan.spec.claim.is_empty(), "{}", p.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 3);
+}
+
+/// A claim naming a point the sweep does not have is refused when planning, naming the file
+/// and the claim (the fixtures of tests/data/bad cover the messages; this runs the command).
+#[test]
+fn a_claim_on_a_missing_point_is_refused_at_plan_time() {
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bad/claim_unknown_point.toml");
+    let o = sweep().args(["plan", "--dry-run"]).arg(&bad).output().unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("claim_unknown_point.toml") && err.contains("claim `no-roll`"),
+        "{err}"
+    );
+}

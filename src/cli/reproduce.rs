@@ -80,8 +80,9 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
     });
     // The full reproduction runs the quick subset's files too: their claims rest on three seeds.
     let mut plans = plan_dir(&dir)?;
-    if !args.quick {
-        plans.extend(plan_dir(&args.sweeps.join("quick"))?);
+    let quick_dir = args.sweeps.join("quick");
+    if !args.quick && quick_dir.is_dir() {
+        plans.extend(plan_dir(&quick_dir)?);
     }
     let mut refines = Refinements::new();
     for p in &plans {

@@ -106,3 +106,85 @@ fn a_claim_on_a_missing_point_is_refused_at_plan_time() {
         "{err}"
     );
 }
+
+const SCENE: &str = r#"
+gravity = 1.0
+[box]
+lx = 40.0
+lz = 40.0
+[base]
+amplitude = 0.5
+omega = 30.0
+[[species]]
+count = 400
+[restitution]
+r11 = 0.9
+[init]
+temperature = 20.0
+[run]
+t_end = 100.0
+epoch = 0.5
+[observe]
+window = [30.0, 100.0]
+grid = [8, 8]
+circulation = true
+rolls = true
+"#;
+
+/// A boundary claim reads the refinement's row: without the ensemble columns only the bracket
+/// is known, so the verdict is `undecided` with the note "bracket only" and the bracket as the
+/// interval measured; the claim still counts as evaluated, and the exit code is 0.
+#[test]
+fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
+    let dir = tempfile::tempdir().unwrap();
+    let (paper, refine) = (dir.path().join("paper"), dir.path().join("refine"));
+    std::fs::create_dir_all(&paper).unwrap();
+    std::fs::create_dir_all(&refine).unwrap();
+    std::fs::write(
+        refine.join("onset.toml"),
+        format!(
+            "{SCENE}\n[refine]\nname = \"small-onset\"\nparameter = \"R\"\nbracket = [0.5, 20.0]\n\
+             log = true\ntransition = \"onset\"\ntolerance = 1.0\nmax_jobs = 12\nt_max = 200.0\n"
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        paper.join("small.toml"),
+        format!(
+            "{SCENE}\n[sweep]\nname = \"small\"\nseeds = [1, 2, 3]\n[grid]\nR = [0.5]\n\
+             [[claim]]\nid = \"small-still\"\nfigure = \"-\"\nstatement = \"still at R = 0.5\"\n\
+             measure = {{ kind = \"class\", point = {{ at = {{ R = 0.5 }} }}, transition = \"onset\" }}\n\
+             expect = {{ equals = \"still\" }}\n\
+             [[claim]]\nid = \"small-onset\"\nfigure = \"-\"\nstatement = \"R_c in [0.5, 20]\"\n\
+             measure = {{ kind = \"boundary\", refine = \"../refine/onset.toml\", edge = \"onset\" }}\n\
+             expect = {{ within = [0.5, 20.0] }}\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = sweep()
+        .args(["reproduce", "--jobs", "2", "--no-figures", "--sweeps"])
+        .arg(&paper)
+        .arg("--db")
+        .arg(dir.path().join("r.db"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let rep: Reproduction =
+        serde_json::from_str(&std::fs::read_to_string(out.join("claims.json")).unwrap()).unwrap();
+    let onset = rep.claims.iter().find(|c| c.id == "small-onset").unwrap();
+    assert!(onset.evaluated);
+    assert_eq!(onset.outcome.verdict.name(), "undecided");
+    assert_eq!(onset.outcome.note.as_deref(), Some("bracket only"));
+    let [lo, hi] = onset.outcome.interval.unwrap();
+    let (lo, hi) = (lo.unwrap(), hi.unwrap());
+    assert!(0.5 <= lo && lo < hi && hi <= 20.0, "[{lo}, {hi}]");
+    assert_eq!(rep.refinements.len(), 1);
+    assert!(rep.refinements[0].jobs >= 2);
+    let still = rep.claims.iter().find(|c| c.id == "small-still").unwrap();
+    assert!(still.evaluated);
+    assert_eq!(still.outcome.seeds, 3);
+}

@@ -129,8 +129,7 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
             break;
         }
         bar.say(format!("refine `{}` ({})", r.name, path.display()));
-        let rep =
-            crate::refine::drive(&db_path, r, &EngineRunner, &opts, &cancel, &bar, false)?;
+        let rep = crate::refine::drive(&db_path, r, &EngineRunner, &opts, &cancel, &bar, false)?;
         failed |= rep.stats.failed > 0;
     }
     bar.finish();
@@ -174,7 +173,10 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
         refinements: refine_times(&db, &refines)?,
         claims: results,
     };
-    write(&out.join("claims.json"), &serde_json::to_string_pretty(&rep)?)?;
+    write(
+        &out.join("claims.json"),
+        &serde_json::to_string_pretty(&rep)?,
+    )?;
     write(&out.join("report.md"), &rep.markdown())?;
     if !quiet {
         for c in &rep.claims {
@@ -201,7 +203,10 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
             out.join("report.md").display()
         );
         if failed {
-            eprintln!("some jobs failed: see `sweep status --db {}`", db_path.display());
+            eprintln!(
+                "some jobs failed: see `sweep status --db {}`",
+                db_path.display()
+            );
         }
     }
     Ok(if interrupted {

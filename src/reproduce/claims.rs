@@ -482,10 +482,7 @@ pub fn point_jobs(
             ))
         }
         (Some(_), false) => {
-            return Err((
-                "measure.point.step".into(),
-                "the sweep has no chain".into(),
-            ))
+            return Err(("measure.point.step".into(), "the sweep has no chain".into()))
         }
         _ => {}
     }
@@ -495,10 +492,7 @@ pub fn point_jobs(
         .filter(|a| !point.at.contains_key(**a) && Some(**a) != free)
         .filter(|a| {
             // An axis of one value needs no naming.
-            plan.spec
-                .grid
-                .axis(a)
-                .is_some_and(|x| x.points() > 1)
+            plan.spec.grid.axis(a).is_some_and(|x| x.points() > 1)
         })
         .collect();
     if let Some(a) = unnamed.first() {
@@ -519,7 +513,9 @@ pub fn point_jobs(
                 && variant_label
                     .as_ref()
                     .map_or(true, |l| j.label.split(", ").any(|p| p == l))
-                && point.step.map_or(true, |s| j.chain.is_some_and(|(_, p)| p == s))
+                && point
+                    .step
+                    .map_or(true, |s| j.chain.is_some_and(|(_, p)| p == s))
         })
         .map(|(i, _)| i)
         .collect();

@@ -151,7 +151,10 @@ fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
         .collect::<Result<_, _>>()
         .map_err(e)?;
     let has = |c: &str| columns.iter().any(|x| x == c);
-    if ["estimate", "ci_lo", "ci_hi", "runs"].iter().all(|c| has(c)) {
+    if ["estimate", "ci_lo", "ci_hi", "runs"]
+        .iter()
+        .all(|c| has(c))
+    {
         let row: (Option<f64>, Option<f64>, Option<f64>, Option<i64>) = db
             .conn()
             .query_row(
@@ -170,11 +173,9 @@ fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
     }
     let (lo, hi): (Option<f64>, Option<f64>) = db
         .conn()
-        .query_row(
-            "SELECT lo, hi FROM boundaries WHERE id = ?1",
-            [id],
-            |r| Ok((r.get(0)?, r.get(1)?)),
-        )
+        .query_row("SELECT lo, hi FROM boundaries WHERE id = ?1", [id], |r| {
+            Ok((r.get(0)?, r.get(1)?))
+        })
         .map_err(e)?;
     Ok(match (lo, hi) {
         (Some(lo), Some(hi)) => BoundaryInterval::Bracket([lo, hi]),

@@ -172,7 +172,10 @@ fn measure(
             let refs: Vec<&JobEvidence> = d.iter().collect();
             finish(verdict::phi(&refs, &c.expect), &jobs)
         }
-        Measure::Correlation { point: p, fields: f } => {
+        Measure::Correlation {
+            point: p,
+            fields: f,
+        } => {
             let jobs = load(db, plan, &point(p), fields)?;
             let d = done(&jobs);
             let refs: Vec<&JobEvidence> = d.iter().collect();
@@ -295,13 +298,8 @@ fn measure(
                     .filter(|&i| coordinate(&plan.jobs[i], along) == Some(a))
                     .collect();
                 let sub: Vec<JobEvidence> = idx.iter().map(|&i| jobs[i].clone()).collect();
-                let (values, s) = classes_along(
-                    &sub,
-                    plan,
-                    &idx,
-                    over,
-                    crate::observe::Transition::Onset,
-                );
+                let (values, s) =
+                    classes_along(&sub, plan, &idx, over, crate::observe::Transition::Onset);
                 seeds = seeds.min(s);
                 seq.push((a, verdict::onset_bracket(&values).unwrap_or([None, None])));
             }

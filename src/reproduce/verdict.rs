@@ -342,7 +342,10 @@ pub fn transient(jobs: &[&JobEvidence], until: f64, threshold: f64) -> Outcome {
     };
     let mut o = Outcome::new(
         verdict,
-        format!("largest sub-window |Phi| / err by t = {until}: {}", shown.join(", ")),
+        format!(
+            "largest sub-window |Phi| / err by t = {until}: {}",
+            shown.join(", ")
+        ),
         zs.len(),
     );
     o.value = Some(low);
@@ -396,8 +399,16 @@ pub fn window(values: &[(f64, Option<Class>)], class: Class) -> Option<(Interval
         .collect();
     let (first, last) = (*inside.first()?, *inside.last()?);
     let other = |v: &&(f64, Option<Class>)| v.1.is_some() && v.1 != Some(class);
-    let below = values.iter().filter(other).map(|v| v.0).filter(|x| *x < first);
-    let above = values.iter().filter(other).map(|v| v.0).filter(|x| *x > last);
+    let below = values
+        .iter()
+        .filter(other)
+        .map(|v| v.0)
+        .filter(|x| *x < first);
+    let above = values
+        .iter()
+        .filter(other)
+        .map(|v| v.0)
+        .filter(|x| *x > last);
     let outer = [below.reduce(f64::max), above.reduce(f64::min)];
     Some(([Some(first), Some(last)], outer))
 }
@@ -423,7 +434,11 @@ pub fn window_outcome(
         } else {
             Verdict::Disagrees
         };
-        return Outcome::new(v, format!("no value is {}: {measured}", class.name()), seeds);
+        return Outcome::new(
+            v,
+            format!("no value is {}: {measured}", class.name()),
+            seeds,
+        );
     };
     let mut o = match expect {
         Expect::Contains(p) => {
@@ -538,7 +553,10 @@ pub fn trend(seq: &[Interval], expected: Trend) -> Verdict {
 
 /// A trend's outcome, with the intervals shown.
 pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Outcome {
-    let shown: Vec<String> = seq.iter().map(|(x, i)| format!("{x}: {}", show(i))).collect();
+    let shown: Vec<String> = seq
+        .iter()
+        .map(|(x, i)| format!("{x}: {}", show(i)))
+        .collect();
     let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
     Outcome::new(
         trend(&intervals, expected),
@@ -603,7 +621,11 @@ mod tests {
             .map(|(i, &n)| job(i as u64 + 1, 0.0, 1.0, n))
             .collect();
         let refs: Vec<&JobEvidence> = jobs.iter().collect();
-        assert_eq!(rolls(&refs, expected).verdict, verdict, "{counts:?} vs {expected}");
+        assert_eq!(
+            rolls(&refs, expected).verdict,
+            verdict,
+            "{counts:?} vs {expected}"
+        );
     }
 
     #[test]
@@ -677,13 +699,31 @@ mod tests {
     #[test]
     fn a_value_is_decided_at_two_standard_errors() {
         let neg = Expect::Sign(Sign::Negative);
-        assert_eq!(value(Some((-0.5, 0.2)), 3, &neg, "x").verdict, Verdict::Agrees);
-        assert_eq!(value(Some((-0.3, 0.2)), 3, &neg, "x").verdict, Verdict::Undecided);
-        assert_eq!(value(Some((0.5, 0.2)), 3, &neg, "x").verdict, Verdict::Disagrees);
+        assert_eq!(
+            value(Some((-0.5, 0.2)), 3, &neg, "x").verdict,
+            Verdict::Agrees
+        );
+        assert_eq!(
+            value(Some((-0.3, 0.2)), 3, &neg, "x").verdict,
+            Verdict::Undecided
+        );
+        assert_eq!(
+            value(Some((0.5, 0.2)), 3, &neg, "x").verdict,
+            Verdict::Disagrees
+        );
         let w = Expect::Within([-0.1, 0.1]);
-        assert_eq!(value(Some((0.0, 0.04)), 3, &w, "x").verdict, Verdict::Agrees);
-        assert_eq!(value(Some((0.05, 0.04)), 3, &w, "x").verdict, Verdict::Undecided);
-        assert_eq!(value(Some((0.3, 0.04)), 3, &w, "x").verdict, Verdict::Disagrees);
+        assert_eq!(
+            value(Some((0.0, 0.04)), 3, &w, "x").verdict,
+            Verdict::Agrees
+        );
+        assert_eq!(
+            value(Some((0.05, 0.04)), 3, &w, "x").verdict,
+            Verdict::Undecided
+        );
+        assert_eq!(
+            value(Some((0.3, 0.04)), 3, &w, "x").verdict,
+            Verdict::Disagrees
+        );
     }
 
     /// The mean's error is the larger of the propagated errors and the scatter: three equal
@@ -703,7 +743,12 @@ mod tests {
 
     #[test]
     fn the_window_of_convection_along_an_axis() {
-        let v = [(1.0, Some(S)), (5.0, Some(C)), (21.0, Some(C)), (50.0, Some(S))];
+        let v = [
+            (1.0, Some(S)),
+            (5.0, Some(C)),
+            (21.0, Some(C)),
+            (50.0, Some(S)),
+        ];
         assert_eq!(
             window(&v, C),
             Some(([Some(5.0), Some(21.0)], [Some(1.0), Some(50.0)]))
@@ -732,7 +777,12 @@ mod tests {
     #[test]
     fn a_chain_edge_is_bracketed_by_the_steps_either_side() {
         use Class::{OneRoll as O, TwoRolls as T};
-        let down = [(40.0, Some(O)), (60.0, Some(O)), (70.0, None), (80.0, Some(T))];
+        let down = [
+            (40.0, Some(O)),
+            (60.0, Some(O)),
+            (70.0, None),
+            (80.0, Some(T)),
+        ];
         assert_eq!(chain_edge(&down, O, T), Some([60.0, 80.0]));
         let back = [(80.0, Some(T)), (60.0, Some(T)), (50.0, Some(O))];
         assert_eq!(chain_edge(&back, T, O), Some([50.0, 60.0]));
@@ -741,12 +791,14 @@ mod tests {
 
     #[test]
     fn the_onset_bracket_along_a_grid_axis() {
-        let v = [(1.0, Some(S)), (5.0, None), (10.0, Some(C)), (20.0, Some(C))];
+        let v = [
+            (1.0, Some(S)),
+            (5.0, None),
+            (10.0, Some(C)),
+            (20.0, Some(C)),
+        ];
         assert_eq!(onset_bracket(&v), Some([Some(1.0), Some(10.0)]));
-        assert_eq!(
-            onset_bracket(&[(1.0, Some(C))]),
-            Some([None, Some(1.0)])
-        );
+        assert_eq!(onset_bracket(&[(1.0, Some(C))]), Some([None, Some(1.0)]));
         assert_eq!(
             onset_bracket(&[(1.0, Some(S)), (2.0, Some(S))]),
             Some([Some(2.0), None])
@@ -783,9 +835,18 @@ mod tests {
             ci: [10.0, 12.0],
             runs: 6,
         };
-        assert_eq!(boundary(&e, &Expect::Within([5.0, 20.0])).verdict, Verdict::Agrees);
-        assert_eq!(boundary(&e, &Expect::Within([13.0, 20.0])).verdict, Verdict::Disagrees);
-        assert_eq!(boundary(&e, &Expect::Contains(11.5)).verdict, Verdict::Agrees);
+        assert_eq!(
+            boundary(&e, &Expect::Within([5.0, 20.0])).verdict,
+            Verdict::Agrees
+        );
+        assert_eq!(
+            boundary(&e, &Expect::Within([13.0, 20.0])).verdict,
+            Verdict::Disagrees
+        );
+        assert_eq!(
+            boundary(&e, &Expect::Contains(11.5)).verdict,
+            Verdict::Agrees
+        );
     }
 
     /// Sub-window errors are phi_err sqrt(n): 4 sub-windows, phi_err 0.5, so one sub-window's

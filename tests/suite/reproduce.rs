@@ -16,7 +16,14 @@ fn paper() -> std::path::PathBuf {
 
 fn reproduce_quick(db: &Path, out: &Path) -> (Reproduction, i32) {
     let o = sweep()
-        .args(["reproduce", "--quick", "--jobs", "2", "--no-figures", "--sweeps"])
+        .args([
+            "reproduce",
+            "--quick",
+            "--jobs",
+            "2",
+            "--no-figures",
+            "--sweeps",
+        ])
         .arg(paper())
         .arg("--db")
         .arg(db)
@@ -53,13 +60,21 @@ fn quick_verdicts_are_the_recorded_ones() {
         match got.get(id) {
             Some(v) if v == want => {}
             Some(v) => changed.push(format!("claim `{id}`: recorded `{want}`, now `{v}`")),
-            None => changed.push(format!("claim `{id}`: recorded `{want}`, no longer declared")),
+            None => changed.push(format!(
+                "claim `{id}`: recorded `{want}`, no longer declared"
+            )),
         }
     }
     for id in got.keys().filter(|id| !expected.contains_key(*id)) {
-        changed.push(format!("claim `{id}`: no recorded verdict in quick/expected.json"));
+        changed.push(format!(
+            "claim `{id}`: no recorded verdict in quick/expected.json"
+        ));
     }
-    assert!(changed.is_empty(), "quick verdicts changed:\n{}", changed.join("\n"));
+    assert!(
+        changed.is_empty(),
+        "quick verdicts changed:\n{}",
+        changed.join("\n")
+    );
     assert_eq!(code, 0, "every claim evaluated gives exit code 0");
     assert!(rep.complete());
     assert_eq!(rep.mode, "quick");
@@ -67,13 +82,20 @@ fn quick_verdicts_are_the_recorded_ones() {
     assert!(rep.sweeps.iter().all(|s| s.jobs > 0 && s.run_s > 0.0));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for c in &rep.claims {
-        assert!(md.contains(&format!("`{}`", c.id)), "report.md lists {}", c.id);
+        assert!(
+            md.contains(&format!("`{}`", c.id)),
+            "report.md lists {}",
+            c.id
+        );
     }
     // Run again on the same database: nothing is left to run, the verdicts are the same.
     let (again, code) = reproduce_quick(&db, &out);
     assert_eq!(code, 0);
     let outcomes = |r: &Reproduction| -> Vec<_> {
-        r.claims.iter().map(|c| (c.id.clone(), c.outcome.clone())).collect()
+        r.claims
+            .iter()
+            .map(|c| (c.id.clone(), c.outcome.clone()))
+            .collect()
     };
     assert_eq!(outcomes(&again), outcomes(&rep));
 }
@@ -98,7 +120,11 @@ fn quick_files_plan_with_claims() {
 #[test]
 fn a_claim_on_a_missing_point_is_refused_at_plan_time() {
     let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bad/claim_unknown_point.toml");
-    let o = sweep().args(["plan", "--dry-run"]).arg(&bad).output().unwrap();
+    let o = sweep()
+        .args(["plan", "--dry-run"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(

@@ -87,9 +87,9 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
     let mut refines = Refinements::new();
     for p in &plans {
         for path in claims::refine_paths(p) {
-            if !refines.contains_key(&path) {
-                let r = crate::refine::refine_file(&path)?;
-                refines.insert(path, r);
+            if let std::collections::btree_map::Entry::Vacant(e) = refines.entry(path) {
+                let r = crate::refine::refine_file(e.key())?;
+                e.insert(r);
             }
         }
     }

@@ -317,7 +317,8 @@ pub fn height_difference(jobs: &[&JobEvidence], expect: &Expect) -> Outcome {
 pub fn transient_z(job: &JobEvidence, until: f64) -> Option<f64> {
     let err = job.phi_err?;
     let n = job.subwindows.len();
-    if n == 0 || !(err > 0.0) {
+    // A NaN error is no error: `is_finite` and `> 0` both refuse it.
+    if n == 0 || !err.is_finite() || err <= 0.0 {
         return None;
     }
     let e = err * (n as f64).sqrt();

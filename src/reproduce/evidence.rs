@@ -98,7 +98,7 @@ pub enum BoundaryInterval {
     },
     /// One realisation's bracket [lo, hi] only.
     Bracket([f64; 2]),
-    /// Not known yet.
+    /// Not known: not located yet, or both ends of the bracket fell in one class.
     None,
 }
 
@@ -118,7 +118,7 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
         return Ok(missing);
     };
     let e = |e| DbError::from_sqlite(db.path(), e);
-    let (status, jobs, cpu_s, note) = db
+    let (status, jobs, cpu_s, note): (String, i64, f64, Option<String>) = db
         .conn()
         .query_row(
             "SELECT status, jobs, cpu_s, note FROM boundaries WHERE id = ?1",
@@ -126,9 +126,15 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
         )
         .map_err(e)?;
+    // An unbracketed boundary's [lo, hi] holds no threshold: both ends fell in one class.
+    let interval = if status == "unbracketed" {
+        BoundaryInterval::None
+    } else {
+        boundary_interval(db, id)?
+    };
     Ok(BoundaryEvidence {
         status: Some(status),
-        interval: boundary_interval(db, id)?,
+        interval,
         jobs,
         cpu_s,
         note,

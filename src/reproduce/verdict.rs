@@ -587,7 +587,8 @@ pub fn boundary(b: &BoundaryInterval, expect: &Expect) -> Outcome {
             o.noted("bracket only")
         }
         BoundaryInterval::None => {
-            Outcome::new(Verdict::Undecided, "no bracket".into(), 0).noted("not located")
+            Outcome::new(Verdict::Undecided, "no bracket".into(), 0)
+                .noted("not located, or both ends in one class")
         }
     }
 }

@@ -14,6 +14,7 @@ mod plan;
 mod plot;
 mod readme;
 mod refine;
+mod reproduce;
 mod slurm;
 mod theory;
 mod validate;

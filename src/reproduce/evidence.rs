@@ -142,40 +142,25 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
 }
 
 /// The threshold of boundary row `id`: the ensemble estimate and its 95 % interval where the
-/// table has them (`estimate`, `ci_lo`, `ci_hi`, `runs`), else the bracket `[lo, hi]`.
-// NOTE: the one place that knows whether the table has the ensemble columns; once every
-// database has them the bracket branch goes.
+/// refinement fitted one with a closed interval (`estimate`, `ci_lo`, `ci_hi`, `runs`,
+/// `ci_open`), else the one-realisation bracket `[lo, hi]` (on which no verdict rests).
 fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
     let e = |e| DbError::from_sqlite(db.path(), e);
-    let mut st = db
+    let row: (Option<f64>, Option<f64>, Option<f64>, Option<i64>, Option<bool>) = db
         .conn()
-        .prepare("SELECT name FROM pragma_table_info('boundaries')")
+        .query_row(
+            "SELECT estimate, ci_lo, ci_hi, runs, ci_open FROM boundaries WHERE id = ?1",
+            [id],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )
         .map_err(e)?;
-    let columns: Vec<String> = st
-        .query_map([], |r| r.get(0))
-        .map_err(e)?
-        .collect::<Result<_, _>>()
-        .map_err(e)?;
-    let has = |c: &str| columns.iter().any(|x| x == c);
-    if ["estimate", "ci_lo", "ci_hi", "runs"]
-        .iter()
-        .all(|c| has(c))
-    {
-        let row: (Option<f64>, Option<f64>, Option<f64>, Option<i64>) = db
-            .conn()
-            .query_row(
-                "SELECT estimate, ci_lo, ci_hi, runs FROM boundaries WHERE id = ?1",
-                [id],
-                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
-            )
-            .map_err(e)?;
-        if let (Some(estimate), Some(lo), Some(hi), Some(runs)) = row {
-            return Ok(BoundaryInterval::Ensemble {
-                estimate,
-                ci: [lo, hi],
-                runs,
-            });
-        }
+    // An interval open on a side is only a bound: no ensemble verdict rests on it.
+    if let (Some(estimate), Some(lo), Some(hi), Some(runs), Some(false)) = row {
+        return Ok(BoundaryInterval::Ensemble {
+            estimate,
+            ci: [lo, hi],
+            runs,
+        });
     }
     let (lo, hi): (Option<f64>, Option<f64>) = db
         .conn()

@@ -157,9 +157,9 @@ circulation = true
 rolls = true
 "#;
 
-/// A boundary claim reads the refinement's row: without the ensemble columns only the bracket
-/// is known, so the verdict is `undecided` with the note "bracket only" and the bracket as the
-/// interval measured; the claim still counts as evaluated, and the exit code is 0.
+/// A boundary claim reads the refinement's row: the ensemble estimate's 95 % interval where the
+/// fit closed one, else only the bracket, and then the verdict is `undecided` with the note
+/// "bracket only"; the claim counts as evaluated either way, and the exit code is 0.
 #[test]
 fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
     let dir = tempfile::tempdir().unwrap();
@@ -203,11 +203,28 @@ fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
         serde_json::from_str(&std::fs::read_to_string(out.join("claims.json")).unwrap()).unwrap();
     let onset = rep.claims.iter().find(|c| c.id == "small-onset").unwrap();
     assert!(onset.evaluated);
-    assert_eq!(onset.outcome.verdict.name(), "undecided");
-    assert_eq!(onset.outcome.note.as_deref(), Some("bracket only"));
+    let (ci, closed): (Option<[f64; 2]>, bool) = rusqlite::Connection::open(dir.path().join("r.db"))
+        .unwrap()
+        .query_row(
+            "SELECT ci_lo, ci_hi, ci_open, estimate IS NOT NULL FROM boundaries",
+            [],
+            |r| {
+                let (lo, hi): (Option<f64>, Option<f64>) = (r.get(0)?, r.get(1)?);
+                let open: Option<bool> = r.get(2)?;
+                Ok((lo.zip(hi).map(|(a, b)| [a, b]), r.get::<_, bool>(3)? && open == Some(false)))
+            },
+        )
+        .unwrap();
     let [lo, hi] = onset.outcome.interval.unwrap();
     let (lo, hi) = (lo.unwrap(), hi.unwrap());
-    assert!(0.5 <= lo && lo < hi && hi <= 20.0, "[{lo}, {hi}]");
+    if closed {
+        assert_eq!(Some([lo, hi]), ci, "the claim measures the ensemble's interval");
+        assert_ne!(onset.outcome.note.as_deref(), Some("bracket only"));
+    } else {
+        assert_eq!(onset.outcome.verdict.name(), "undecided");
+        assert_eq!(onset.outcome.note.as_deref(), Some("bracket only"));
+        assert!(0.5 <= lo && lo < hi && hi <= 20.0, "[{lo}, {hi}]");
+    }
     assert_eq!(rep.refinements.len(), 1);
     assert!(rep.refinements[0].jobs >= 2);
     let still = rep.claims.iter().find(|c| c.id == "small-still").unwrap();

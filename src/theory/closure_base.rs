@@ -102,7 +102,7 @@ fn residual(grid: &Grid, tr: Transport, f: f64, r: f64, u: &DVector<f64>) -> Opt
     let top = m - 1;
     let theta = u.rows(0, m).into_owned();
     let nu = DVector::from_iterator(m, (0..m).map(|i| u[m + i].exp()));
-    if (0..m).any(|i| !(theta[i] > 0.0) || !tr.admits(nu[i])) {
+    if (0..m).any(|i| theta[i].is_nan() || theta[i] <= 0.0 || !tr.admits(nu[i])) {
         return None;
     }
     let loc: Vec<_> = (0..m).map(|i| tr.local(nu[i], theta[i])).collect();

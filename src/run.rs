@@ -423,7 +423,10 @@ fn summarise(
         phi_err_blocking: phi_estimate.map(|e| e.err_blocking),
         phi_err_plateau: phi_estimate.map(|e| e.plateau),
         phi_err_blocks: phi_estimate.map(|e| e.blocks),
-        phi_tau: phi_estimate.and_then(|e| e.tau_samples).zip(dt_sample).map(|(t, dt)| t * dt),
+        phi_tau: phi_estimate
+            .and_then(|e| e.tau_samples)
+            .zip(dt_sample)
+            .map(|(t, dt)| t * dt),
         phi_abs: m.and_then(|m| m.phi_abs),
         rolls: m.and_then(|m| m.rolls),
         convergence: m.and_then(|m| m.convergence.clone()).unwrap_or_default(),

@@ -354,17 +354,7 @@ impl Monitor for Bars {
             }
             self.redraw(&tally);
         }
-        let line = match how {
-            Ended::Done { phi, rolls } => format!(
-                "done        {} Phi = {} rolls = {}",
-                job.label,
-                phi.map_or("-".into(), |p| format!("{p:+.4}")),
-                rolls.map_or("-".into(), |r| r.to_string())
-            ),
-            Ended::Failed(e) => format!("failed      {}: {e}", job.label),
-            Ended::Interrupted => format!("interrupted {}", job.label),
-            Ended::Lost => format!("taken over  {}", job.label),
-        };
+        let line = how.line(&job.label);
         if self.multi.is_hidden() {
             tracing::info!("{line}");
         } else {

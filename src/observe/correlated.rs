@@ -154,9 +154,9 @@ pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::gaussian_pair;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-    use crate::engine::gaussian_pair;
 
     fn normal(rng: &mut ChaCha8Rng) -> f64 {
         gaussian_pair(rng).0
@@ -185,7 +185,10 @@ mod tests {
                         .map(|k| (1.0 - k as f64 / n as f64) * rho.powi(k as i32))
                         .sum::<f64>();
             let closed = ar1_mean_variance(n as f64, rho) * n as f64;
-            assert!((closed - direct).abs() < 1e-9 * direct, "{n} {rho}: {closed} {direct}");
+            assert!(
+                (closed - direct).abs() < 1e-9 * direct,
+                "{n} {rho}: {closed} {direct}"
+            );
         }
         assert_eq!(ar1_mean_variance(10.0, 0.0), 0.1);
     }

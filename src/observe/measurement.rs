@@ -30,9 +30,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::block_average;
-use super::correlated::correlated_mean_error;
 use super::circulation::{CirclePaths, CirculationWeights};
 use super::classify::{classify, Evidence, Verdict};
+use super::correlated::correlated_mean_error;
 use super::fields::{mixture_velocity, Fields};
 use super::grid::Grid;
 use super::moments::{MomentBlocks, MOMENTS, SUM_VX, SUM_VZ};

@@ -29,11 +29,11 @@ mod spec;
 mod temperature;
 
 pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
-pub use correlated::{correlated_mean_error, CorrelatedError};
 pub use circulation::{circulation, CirclePaths, CirculationWeights};
 pub use classify::{
     classify, Class, Evidence, Transition, Verdict, MIN_SUBWINDOWS, Z_ROLL, Z_STILL, Z_SUB,
 };
+pub use correlated::{correlated_mean_error, CorrelatedError};
 pub use fields::{Fields, SpeciesFields};
 pub use grid::Grid;
 pub use measurement::{BoxGeometry, Measurement};

@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::BlockAverage;
-use super::correlated::CorrelatedError;
 use super::classify::Transition;
+use super::correlated::CorrelatedError;
 use super::fields::Fields;
 use super::rolls::RollProfile;
 use super::series::{Series, SeriesSummary};

@@ -69,6 +69,22 @@ pub enum Ended {
     Lost,
 }
 
+impl Ended {
+    /// The line a monitor prints for job `label` ending so.
+    pub fn line(&self, label: &str) -> String {
+        match self {
+            Ended::Done { phi, rolls } => format!(
+                "done        {label} Phi = {} rolls = {}",
+                phi.map_or("-".into(), |p| format!("{p:+.4}")),
+                rolls.map_or("-".into(), |r| r.to_string())
+            ),
+            Ended::Failed(e) => format!("failed      {label}: {e}"),
+            Ended::Interrupted => format!("interrupted {label}"),
+            Ended::Lost => format!("taken over  {label}"),
+        }
+    }
+}
+
 /// The pending jobs when a run starts: what its progress is measured against.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Workload {

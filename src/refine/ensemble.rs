@@ -157,7 +157,8 @@ pub enum NoFit {
     OneClass,
 }
 
-fn logistic(eta: f64) -> f64 {
+/// The logistic function 1 / (1 + e^-eta), without overflow for either sign of `eta`.
+pub(crate) fn logistic(eta: f64) -> f64 {
     if eta >= 0.0 {
         1.0 / (1.0 + (-eta).exp())
     } else {

@@ -12,7 +12,7 @@
 //! lowest candidate. The posterior only places probes; the reported estimate and interval are
 //! `ensemble`'s likelihood fit.
 
-use super::ensemble::{Scale, Trial};
+use super::ensemble::{logistic, Scale, Trial};
 
 /// Candidate values: the interior points of a grid of this many cells over the bracket (in u).
 const CANDIDATE_CELLS: usize = 32;
@@ -26,15 +26,6 @@ const LN_S_MAX: f64 = 8.388_677_769_180_59; // ln (ln 9 / 0.0005)
 /// Most probes chosen jointly (2^this joint outcomes); beyond it the picks repeat the rule on
 /// the last ones' outcomes only.
 const MAX_JOINT: usize = 8;
-
-fn logistic(eta: f64) -> f64 {
-    if eta >= 0.0 {
-        1.0 / (1.0 + (-eta).exp())
-    } else {
-        let e = eta.exp();
-        e / (1.0 + e)
-    }
-}
 
 /// The grid: (m, s) of every cell, m-major.
 fn grid() -> Vec<(f64, f64)> {

@@ -146,7 +146,13 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
 /// `ci_open`), else the one-realisation bracket `[lo, hi]` (on which no verdict rests).
 fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
     let e = |e| DbError::from_sqlite(db.path(), e);
-    let row: (Option<f64>, Option<f64>, Option<f64>, Option<i64>, Option<bool>) = db
+    let row: (
+        Option<f64>,
+        Option<f64>,
+        Option<f64>,
+        Option<i64>,
+        Option<String>,
+    ) = db
         .conn()
         .query_row(
             "SELECT estimate, ci_lo, ci_hi, runs, ci_open FROM boundaries WHERE id = ?1",
@@ -154,8 +160,9 @@ fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
         )
         .map_err(e)?;
-    // An interval open on a side is only a bound: no ensemble verdict rests on it.
-    if let (Some(estimate), Some(lo), Some(hi), Some(runs), Some(false)) = row {
+    // An interval open on a side (`ci_open` = lo, hi or both) is only a bound: no ensemble
+    // verdict rests on it.
+    if let (Some(estimate), Some(lo), Some(hi), Some(runs), None) = row {
         return Ok(BoundaryInterval::Ensemble {
             estimate,
             ci: [lo, hi],

@@ -586,10 +586,8 @@ pub fn boundary(b: &BoundaryInterval, expect: &Expect) -> Outcome {
             o.verdict = Verdict::Undecided;
             o.noted("bracket only")
         }
-        BoundaryInterval::None => {
-            Outcome::new(Verdict::Undecided, "no bracket".into(), 0)
-                .noted("not located, or both ends in one class")
-        }
+        BoundaryInterval::None => Outcome::new(Verdict::Undecided, "no bracket".into(), 0)
+            .noted("not located, or both ends in one class"),
     }
 }
 

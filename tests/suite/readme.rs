@@ -29,7 +29,11 @@ fn the_demonstration_prints_readmes_table() {
         .arg(dir.path().join("demo.db"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // The table is on stdout, the closing `jobs:` line on stderr (as README shows them, one
     // after the other).
     let stdout = String::from_utf8(out.stdout).unwrap();

@@ -203,22 +203,30 @@ fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
         serde_json::from_str(&std::fs::read_to_string(out.join("claims.json")).unwrap()).unwrap();
     let onset = rep.claims.iter().find(|c| c.id == "small-onset").unwrap();
     assert!(onset.evaluated);
-    let (ci, closed): (Option<[f64; 2]>, bool) = rusqlite::Connection::open(dir.path().join("r.db"))
-        .unwrap()
-        .query_row(
-            "SELECT ci_lo, ci_hi, ci_open, estimate IS NOT NULL FROM boundaries",
-            [],
-            |r| {
-                let (lo, hi): (Option<f64>, Option<f64>) = (r.get(0)?, r.get(1)?);
-                let open: Option<bool> = r.get(2)?;
-                Ok((lo.zip(hi).map(|(a, b)| [a, b]), r.get::<_, bool>(3)? && open == Some(false)))
-            },
-        )
-        .unwrap();
+    let (ci, closed): (Option<[f64; 2]>, bool) =
+        rusqlite::Connection::open(dir.path().join("r.db"))
+            .unwrap()
+            .query_row(
+                "SELECT ci_lo, ci_hi, ci_open, estimate IS NOT NULL FROM boundaries",
+                [],
+                |r| {
+                    let (lo, hi): (Option<f64>, Option<f64>) = (r.get(0)?, r.get(1)?);
+                    let open: Option<String> = r.get(2)?;
+                    Ok((
+                        lo.zip(hi).map(|(a, b)| [a, b]),
+                        r.get::<_, bool>(3)? && open.is_none(),
+                    ))
+                },
+            )
+            .unwrap();
     let [lo, hi] = onset.outcome.interval.unwrap();
     let (lo, hi) = (lo.unwrap(), hi.unwrap());
     if closed {
-        assert_eq!(Some([lo, hi]), ci, "the claim measures the ensemble's interval");
+        assert_eq!(
+            Some([lo, hi]),
+            ci,
+            "the claim measures the ensemble's interval"
+        );
         assert_ne!(onset.outcome.note.as_deref(), Some("bracket only"));
     } else {
         assert_eq!(onset.outcome.verdict.name(), "undecided");

@@ -1,13 +1,16 @@
-//! Which side of a transition one run is on, from its measurement alone: Phi against its block
-//! error, the roll count, and Phi's stability over the second half of the sub-windows; or
+//! Which side of a transition one run is on, from its measurement alone: Phi against its error
+//! (`Estimate::err`: blocking's at a plateau, else the larger of blocking's and the
+//! correlated-series model's, so that a short window is not passed as significant on a lower
+//! bound), the roll count, and Phi's stability over the second half of the sub-windows; or
 //! undecided, with the reason. Nothing here is ever forced into a class.
 //!
 //! The rule (thresholds below):
 //! - `onset` (no convection | one or more rolls):
 //!   - **convecting** when the roll counter finds two or more rolls (its own significance test,
 //!     `observe::rolls::ROLL_THRESHOLD` standard errors of Psi), or one roll with
-//!     |Phi| >= `Z_ROLL` errors whose sense of rotation holds over the second half of the
-//!     sub-windows (every sub-window there has the sign of Phi);
+//!     |Phi| >= `Z_ROLL` errors, the error not only a lower bound, whose sense of rotation
+//!     holds over the second half of the sub-windows (every sub-window there has the sign of
+//!     Phi);
 //!   - **still** when the roll counter finds no roll, |Phi| < `Z_STILL` errors, and no
 //!     sub-window of the second half has |Phi_j| >= `Z_SUB` sub-window errors (the error of a
 //!     sub-window holding 1/n of the samples is taken as `phi_err * sqrt(n)`);
@@ -89,6 +92,8 @@ pub enum Verdict {
 pub struct Evidence {
     pub phi: Option<f64>,
     pub phi_err: Option<f64>,
+    /// Whether `phi_err` is only a lower bound (`Estimate::lower_bound`).
+    pub phi_err_lower_bound: bool,
     pub rolls: Option<i64>,
     /// Phi of each sub-window, in time order.
     pub subwindows: Vec<f64>,
@@ -100,6 +105,7 @@ impl Evidence {
         Evidence {
             phi: r.phi,
             phi_err: r.phi_err,
+            phi_err_lower_bound: r.phi_estimate.as_ref().is_some_and(|e| e.lower_bound),
             rolls: r.rolls.map(|n| n as i64),
             subwindows: r.phi_series.iter().flatten().map(|w| w.phi).collect(),
         }
@@ -148,6 +154,12 @@ pub fn classify(transition: Transition, e: &Evidence) -> Verdict {
         if z < Z_ROLL {
             return undecided(format!("one roll but |Phi| = {z:.1} errors (< {Z_ROLL})"));
         }
+        if e.phi_err_lower_bound {
+            return undecided(format!(
+                "one roll at |Phi| = {z:.1} errors, but the error is only a lower bound (the \
+                 window is no longer than Phi's correlation time)"
+            ));
+        }
         if let Some(j) = second_half.iter().position(|p| p.signum() != phi.signum()) {
             return undecided(format!(
                 "one roll that reverses: sub-window {} of {n} has Phi = {:+.3} against Phi = {phi:+.3}",
@@ -188,6 +200,7 @@ mod tests {
         Evidence {
             phi: Some(phi),
             phi_err: Some(err),
+            phi_err_lower_bound: false,
             rolls: Some(rolls),
             subwindows: sub.to_vec(),
         }
@@ -228,6 +241,10 @@ mod tests {
         // A late transient roll in a still-looking window: 1.2 errors overall, but the last
         // sub-window is at 0.9 / (0.1 sqrt(6)) = 3.7 sub-window errors.
         check(O, ev(0.12, 0.1, 0, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.9]), None);
+        // A clear roll whose error is only a lower bound is not passed on it.
+        let mut bound = ev(-5.34, 0.16, 1, &STEADY);
+        bound.phi_err_lower_bound = true;
+        check(O, bound, None);
         // Too few sub-windows, missing numbers.
         check(O, ev(-5.0, 0.1, 1, &[-5.0; 3]), None);
         check(O, Evidence::default(), None);

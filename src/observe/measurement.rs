@@ -372,9 +372,11 @@ impl Measurement {
             return Evidence::default();
         }
         let estimate = self.phi_estimate();
+        let err = estimate.as_ref().and_then(|e| e.1.as_ref());
         Evidence {
             phi: estimate.as_ref().map(|e| e.0),
-            phi_err: estimate.and_then(|e| e.1).map(|e| e.err),
+            phi_err: err.map(|e| e.err),
+            phi_err_lower_bound: err.is_some_and(|e| e.lower_bound),
             rolls: self.roll_profile().map(|p| p.rolls as i64),
             subwindows: self
                 .phi_series()

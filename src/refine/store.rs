@@ -137,7 +137,8 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
         .conn()
         .prepare(
             "SELECT p.job_id, p.value, p.seed, p.segment, p.is_end, j.status, j.error,
-                    r.phi, r.phi_err, r.rolls, m.phi_series_json, r.wall_s
+                    r.phi, r.phi_err, r.rolls, m.phi_series_json, r.wall_s,
+                    r.phi_err_lower_bound
              FROM boundary_probes p JOIN jobs j ON j.id = p.job_id
              LEFT JOIN results r ON r.job_id = j.id LEFT JOIN measurements m ON m.job_id = j.id
              WHERE p.boundary_id = ?1 ORDER BY p.job_id",
@@ -158,6 +159,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                 r.get::<_, Option<i64>>(9)?,
                 r.get::<_, Option<String>>(10)?,
                 r.get::<_, Option<f64>>(11)?,
+                r.get::<_, Option<bool>>(12)?.unwrap_or(false),
             ))
         })
         .map_err(&e)?
@@ -179,6 +181,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                 rolls,
                 series,
                 wall,
+                phi_err_lower_bound,
             )| {
                 let subwindows = series
                     .and_then(|s| serde_json::from_str::<Vec<SubWindow>>(&s).ok())
@@ -187,6 +190,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                 let evidence = Evidence {
                     phi,
                     phi_err,
+                    phi_err_lower_bound,
                     rolls,
                     subwindows,
                 };
@@ -319,7 +323,7 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
         .conn()
         .prepare(
             "SELECT DISTINCT j.id, j.R, j.F_r, j.K, j.chi, j.seed, r.phi, r.phi_err, r.rolls,
-                    m.phi_series_json
+                    m.phi_series_json, r.phi_err_lower_bound
              FROM sweeps s JOIN sweep_jobs sj ON sj.sweep_id = s.id JOIN jobs j ON j.id = sj.job_id
              JOIN results r ON r.job_id = j.id LEFT JOIN measurements m ON m.job_id = j.id
              WHERE s.name = ?1 AND j.status = ?2 ORDER BY j.K, j.chi, j.F_r, j.R, j.seed, j.id",
@@ -339,6 +343,7 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
                 Evidence {
                     phi: r.get(6)?,
                     phi_err: r.get(7)?,
+                    phi_err_lower_bound: r.get::<_, Option<bool>>(10)?.unwrap_or(false),
                     rolls: r.get(8)?,
                     subwindows: r
                         .get::<_, Option<String>>(9)?

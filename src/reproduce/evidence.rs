@@ -16,6 +16,8 @@ pub struct JobEvidence {
     pub status: Option<JobStatus>,
     pub phi: Option<f64>,
     pub phi_err: Option<f64>,
+    /// Whether `phi_err` is only a lower bound.
+    pub phi_err_lower_bound: bool,
     pub rolls: Option<i64>,
     pub subwindows: Vec<SubWindow>,
     /// Loaded only for the measures that need them.
@@ -39,7 +41,7 @@ pub fn job(db: &Db, job: &PlannedJob, with_fields: bool) -> Result<JobEvidence, 
         .conn()
         .query_row(
             "SELECT j.status, r.phi, r.phi_err, r.rolls, m.phi_series_json,
-                    CASE WHEN ?2 THEN m.fields_json END
+                    CASE WHEN ?2 THEN m.fields_json END, r.phi_err_lower_bound
              FROM jobs j LEFT JOIN results r ON r.job_id = j.id
              LEFT JOIN measurements m ON m.job_id = j.id WHERE j.job_key = ?1",
             rusqlite::params![job.key, with_fields],
@@ -51,6 +53,7 @@ pub fn job(db: &Db, job: &PlannedJob, with_fields: bool) -> Result<JobEvidence, 
                     r.get::<_, Option<i64>>(3)?,
                     r.get::<_, Option<String>>(4)?,
                     r.get::<_, Option<String>>(5)?,
+                    r.get::<_, Option<bool>>(6)?.unwrap_or(false),
                 ))
             },
         )
@@ -63,10 +66,11 @@ pub fn job(db: &Db, job: &PlannedJob, with_fields: bool) -> Result<JobEvidence, 
         label: job.label.clone(),
         ..JobEvidence::default()
     };
-    if let Some((status, phi, phi_err, rolls, series, fields)) = row {
+    if let Some((status, phi, phi_err, rolls, series, fields, lower_bound)) = row {
         ev.status = Some(status);
         ev.phi = phi;
         ev.phi_err = phi_err;
+        ev.phi_err_lower_bound = lower_bound;
         ev.rolls = rolls;
         ev.subwindows = series
             .and_then(|s| serde_json::from_str(&s).ok())

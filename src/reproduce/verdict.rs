@@ -143,6 +143,7 @@ pub fn class_of(job: &JobEvidence, transition: Transition) -> Option<Class> {
     let e = Evidence {
         phi: job.phi,
         phi_err: job.phi_err,
+        phi_err_lower_bound: job.phi_err_lower_bound,
         rolls: job.rolls,
         subwindows: job.subwindows.iter().map(|w| w.phi).collect(),
     };

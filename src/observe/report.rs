@@ -66,9 +66,10 @@ impl Estimate {
     /// [`Estimate::from_blocks`] with the correlated-series model of the same per-block values
     /// beside it: where blocking reached its plateau, its error; otherwise the larger of the
     /// two, a lower bound only when the model's is.
-    // NOTE: at a plateau blocking measures the integrated correlation directly; the model,
-    // which has no negative correlations, overestimated it there by 1.5 times on the one-roll
-    // scene (docs/VALIDATION.md, section 10).
+    // NOTE: at a plateau blocking measures the integrated correlation directly, while the model
+    // has no negative correlations and can overestimate it: in the one-roll scene's windows of
+    // 50 and 200 time units it did by 1.5-2.5 times, where blocking alone was within 0.99-1.20
+    // of the truth (docs/VALIDATION.md, section 10).
     pub fn from_blocks_and_model(
         value: f64,
         blocks: &BlockAverage,
@@ -83,11 +84,6 @@ impl Estimate {
             e.lower_bound = m.lower_bound;
         }
         e
-    }
-
-    /// `err`, with `>=` before it where it is a lower bound, for tables.
-    pub fn describe_err(&self, decimals: usize) -> String {
-        format_err(self.err, self.lower_bound, decimals)
     }
 }
 

@@ -14,7 +14,7 @@
 //! in the window). Dividing by the window mass rather than the block's own keeps sparsely
 //! filled cells from blowing up a block's value. The per-block series `Phi_j` gives the
 //! standard error twice: block-averaged ([`block_average`], a lower bound without a plateau)
-//! and by the correlated-series model ([`correlated_mean_error`]), whose error holds in
+//! and by the correlated-series model (`observe::correlated`), whose error holds in
 //! windows of a few correlation times; Phi's error is the larger. The sub-window series `Phi(t)`
 //! uses the same `Phi_j` over longer runs of blocks, so its sample-weighted mean is Phi.
 //! `|Phi|` is the mean over sub-windows of `|Phi_i|`, with the standard error of those few
@@ -32,7 +32,6 @@ use serde::{Deserialize, Serialize};
 use super::blocking::block_average;
 use super::circulation::{CirclePaths, CirculationWeights};
 use super::classify::{classify, Evidence, Verdict};
-use super::correlated::correlated_mean_error;
 use super::fields::{mixture_velocity, Fields};
 use super::grid::Grid;
 use super::moments::{MomentBlocks, MOMENTS, SUM_VX, SUM_VZ};
@@ -272,15 +271,8 @@ impl Measurement {
             .map(|b| self.block_phi(&state, b, moments.block_len()))
             .collect();
         let coverage = moments.full_samples() as f64 / moments.samples() as f64;
-        let model = correlated_mean_error(&series);
         let estimate = block_average(&series).map(|ba| {
-            Estimate::from_blocks_and_model(
-                state.phi,
-                &ba,
-                model.as_ref(),
-                moments.block_len(),
-                coverage,
-            )
+            Estimate::from_blocks_and_model(state.phi, &ba, &series, moments.block_len(), coverage)
         });
         Some((state.phi, estimate))
     }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::blocking::BlockAverage;
 use super::classify::Transition;
-use super::correlated::CorrelatedError;
+use super::correlated::correlated_mean_error;
 use super::fields::Fields;
 use super::rolls::RollProfile;
 use super::series::{Series, SeriesSummary};
@@ -63,9 +63,10 @@ impl Estimate {
         }
     }
 
-    /// [`Estimate::from_blocks`] with the correlated-series model of the same per-block values
-    /// beside it: where blocking reached its plateau, its error; otherwise the larger of the
-    /// two, a lower bound only when the model's is.
+    /// [`Estimate::from_blocks`] of the per-block values `series`, with the correlated-series
+    /// model of the same values beside it: where blocking reached its plateau, its error (the
+    /// model is not fitted); otherwise the larger of the two, a lower bound only when the
+    /// model's is.
     // NOTE: at a plateau blocking measures the integrated correlation directly, while the model
     // has no negative correlations and can overestimate it: in the one-roll scene's windows of
     // 50 and 200 time units it did by 1.5-2.5 times, where blocking alone was within 0.99-1.20
@@ -73,12 +74,15 @@ impl Estimate {
     pub fn from_blocks_and_model(
         value: f64,
         blocks: &BlockAverage,
-        model: Option<&CorrelatedError>,
+        series: &[f64],
         block_len: u64,
         coverage: f64,
     ) -> Estimate {
         let mut e = Estimate::from_blocks(value, blocks, block_len, coverage);
-        if let Some(m) = model.filter(|_| !blocks.plateau) {
+        if blocks.plateau {
+            return e;
+        }
+        if let Some(m) = correlated_mean_error(series) {
             e.err = e.err.max(m.std_err * coverage.sqrt());
             e.tau_samples = Some(m.tau * block_len as f64);
             e.lower_bound = m.lower_bound;

@@ -26,3 +26,29 @@ pub fn sweep() -> std::process::Command {
     c.env_remove("RUST_LOG");
     c
 }
+
+/// A small vibrated gas (N = 400 in a 40 x 40 box, F_r = 0.36) with runs of 100 time units:
+/// real physics in a few seconds, for tests that need a scene whose onset lies in R = [0.5, 20].
+pub const SMALL_VIBRATED_SCENE: &str = r#"
+gravity = 1.0
+[box]
+lx = 40.0
+lz = 40.0
+[base]
+amplitude = 0.5
+omega = 30.0
+[[species]]
+count = 400
+[restitution]
+r11 = 0.9
+[init]
+temperature = 20.0
+[run]
+t_end = 100.0
+epoch = 0.5
+[observe]
+window = [30.0, 100.0]
+grid = [8, 8]
+circulation = true
+rolls = true
+"#;

@@ -17,7 +17,7 @@ use sweep::orchestrate::{
 };
 use sweep::refine::{self, drive, Refinement, Status};
 
-use crate::sweep;
+use crate::{sweep, SMALL_VIBRATED_SCENE};
 
 /// A gas that convects (one roll, Phi = -5 +- 0.1) for R >= `r_c` and is still (Phi ~ 0)
 /// below; a fresh run within `band` of R_c (in ln R) is undecided (one roll at 3 errors) at
@@ -945,29 +945,8 @@ fn a_real_onset_refinement_with_short_runs() {
     let file = dir.path().join("real.toml");
     std::fs::write(
         &file,
-        r#"
-gravity = 1.0
-[box]
-lx = 40.0
-lz = 40.0
-[base]
-amplitude = 0.5
-omega = 30.0
-[[species]]
-count = 400
-[restitution]
-r11 = 0.9
-[init]
-temperature = 20.0
-[run]
-t_end = 100.0
-epoch = 0.5
-[observe]
-window = [30.0, 100.0]
-grid = [8, 8]
-circulation = true
-rolls = true
-[refine]
+        format!(
+            r#"{SMALL_VIBRATED_SCENE}[refine]
 name = "real-onset"
 parameter = "R"
 bracket = [0.5, 20.0]
@@ -976,7 +955,8 @@ transition = "onset"
 tolerance = 1.0
 max_jobs = 12
 t_max = 200.0
-"#,
+"#
+        ),
     )
     .unwrap();
     let r = refine::refine_file(&file).unwrap();

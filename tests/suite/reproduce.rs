@@ -8,7 +8,7 @@ use std::path::Path;
 
 use sweep::reproduce::report::Reproduction;
 
-use crate::sweep;
+use crate::{sweep, SMALL_VIBRATED_SCENE};
 
 fn paper() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper")
@@ -133,30 +133,6 @@ fn a_claim_on_a_missing_point_is_refused_at_plan_time() {
     );
 }
 
-const SCENE: &str = r#"
-gravity = 1.0
-[box]
-lx = 40.0
-lz = 40.0
-[base]
-amplitude = 0.5
-omega = 30.0
-[[species]]
-count = 400
-[restitution]
-r11 = 0.9
-[init]
-temperature = 20.0
-[run]
-t_end = 100.0
-epoch = 0.5
-[observe]
-window = [30.0, 100.0]
-grid = [8, 8]
-circulation = true
-rolls = true
-"#;
-
 /// A boundary claim reads the refinement's row: the ensemble estimate's 95 % interval where the
 /// fit closed one, else only the bracket, and then the verdict is `undecided` with the note
 /// "bracket only"; the claim counts as evaluated either way, and the exit code is 0.
@@ -169,7 +145,7 @@ fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
     std::fs::write(
         refine.join("onset.toml"),
         format!(
-            "{SCENE}\n[refine]\nname = \"small-onset\"\nparameter = \"R\"\nbracket = [0.5, 20.0]\n\
+            "{SMALL_VIBRATED_SCENE}\n[refine]\nname = \"small-onset\"\nparameter = \"R\"\nbracket = [0.5, 20.0]\n\
              log = true\ntransition = \"onset\"\ntolerance = 1.0\nmax_jobs = 12\nt_max = 200.0\n"
         ),
     )
@@ -177,7 +153,7 @@ fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
     std::fs::write(
         paper.join("small.toml"),
         format!(
-            "{SCENE}\n[sweep]\nname = \"small\"\nseeds = [1, 2, 3]\n[grid]\nR = [0.5]\n\
+            "{SMALL_VIBRATED_SCENE}\n[sweep]\nname = \"small\"\nseeds = [1, 2, 3]\n[grid]\nR = [0.5]\n\
              [[claim]]\nid = \"small-still\"\nfigure = \"-\"\nstatement = \"still at R = 0.5\"\n\
              measure = {{ kind = \"class\", point = {{ at = {{ R = 0.5 }} }}, transition = \"onset\" }}\n\
              expect = {{ equals = \"still\" }}\n\

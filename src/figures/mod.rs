@@ -270,12 +270,12 @@ pub fn num(v: f64) -> String {
 
 /// The convergence table of `job` as two series against the time at which each row ends: Phi
 /// with its error, and the rows whose error is only a lower bound (open markers, no bar).
-fn convergence_series(job: &JobRow, t_first: f64) -> Result<Vec<Series>, FigureError> {
-    let Some(text) = &job.convergence_json else {
+fn convergence_series(db: &Db, job: &JobRow, t_first: f64) -> Result<Vec<Series>, FigureError> {
+    let Some(text) = rows::convergence(db, job.id)? else {
         return Ok(Vec::new());
     };
     let rows: Vec<ConvergenceRow> =
-        serde_json::from_str(text).map_err(|source| FigureError::Json {
+        serde_json::from_str(&text).map_err(|source| FigureError::Json {
             job: job.id,
             what: "convergence_json",
             source,
@@ -347,7 +347,7 @@ pub fn job_figures(
                 .map(|w| Point::new(0.5 * (w.t_start + w.t_end), w.phi))
                 .collect();
             let mut lines = vec![Series::new("sub-window", pts).with_marker(Marker::Circle)];
-            lines.extend(convergence_series(job, series[0].t_start)?);
+            lines.extend(convergence_series(db, job, series[0].t_start)?);
             let fig = LinePlot::new(lines)
                 .map_err(plot_err(&s))?
                 .with_reference_line(0.0, "Φ = 0")

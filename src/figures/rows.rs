@@ -41,8 +41,6 @@ pub struct JobRow {
     pub phi_err: Option<f64>,
     /// Whether `phi_err` is only a lower bound.
     pub phi_err_lower_bound: bool,
-    /// Phi over growing parts of the window (`observe::ConvergenceRow`s, JSON).
-    pub convergence_json: Option<String>,
     pub rolls: Option<i64>,
     pub wall_s: Option<f64>,
     /// The job's complete scene file, as JSON (the theory overlays rebuild its scene).
@@ -154,7 +152,7 @@ pub fn load_jobs(db: &Db, sweep: Option<&str>) -> Result<Vec<JobRow>, FigureErro
                       j.sigma2, j.r11, j.r22, j.t_end, j.window_t1, j.window_t2,
                       j.R, j.F_r, j.K, j.chi, j.restitution_eff, j.R_eff,
                       r.phi, r.phi_err, r.rolls, r.wall_s, j.config_json,
-                      r.phi_err_lower_bound, r.convergence_json
+                      r.phi_err_lower_bound
                FROM jobs j LEFT JOIN results r ON r.job_id = j.id
                            LEFT JOIN chains c ON c.id = j.chain_id
                WHERE ?1 IS NULL OR j.id IN (SELECT sj.job_id FROM sweep_jobs sj
@@ -198,7 +196,6 @@ pub fn load_jobs(db: &Db, sweep: Option<&str>) -> Result<Vec<JobRow>, FigureErro
                 wall_s: r.get(30)?,
                 config_json: r.get(31)?,
                 phi_err_lower_bound: r.get::<_, Option<bool>>(32)?.unwrap_or(false),
-                convergence_json: r.get(33)?,
             })
         })?
         .collect::<Result<Vec<_>, _>>()?;
@@ -216,4 +213,17 @@ pub fn measurement(db: &Db, job: i64) -> Result<(Option<String>, Option<String>)
         )
         .optional()?;
     Ok(row.unwrap_or((None, None)))
+}
+
+/// A job's `convergence_json` (None when it has no result or measured no Phi).
+pub fn convergence(db: &Db, job: i64) -> Result<Option<String>, FigureError> {
+    let row: Option<Option<String>> = db
+        .conn()
+        .query_row(
+            "SELECT convergence_json FROM results WHERE job_id = ?1",
+            [job],
+            |r| r.get(0),
+        )
+        .optional()?;
+    Ok(row.flatten())
 }

@@ -8,15 +8,22 @@
 //!
 //! Errors of Phi. Phi is a linear functional of the cell velocity field for a fixed mask
 //! ([`CirculationWeights`]), and the window velocity is `u_c = P_c / M_c` (summed momentum
-//! over summed mass). So `Phi = sum_j (s_j / K) Phi_j` exactly, with
-//! `Phi_j = Phi[P_jc / (s_j Mbar_c)]` the circulation of block `j`'s momentum field divided by
-//! the window-averaged mass per snapshot `Mbar_c = M_c / K` (`s_j` snapshots in block `j`, `K`
-//! in the window). Dividing by the window mass rather than the block's own keeps sparsely
-//! filled cells from blowing up a block's value. The per-block series `Phi_j` gives the
-//! standard error twice: block-averaged ([`block_average`], a lower bound without a plateau)
-//! and by the correlated-series model (`observe::correlated`), whose error holds in
-//! windows of a few correlation times; Phi's error is the larger. The sub-window series `Phi(t)`
-//! uses the same `Phi_j` over longer runs of blocks, so its sample-weighted mean is Phi.
+//! over summed mass): a ratio, whose fluctuations are those of the momentum *less* those that
+//! the mass in the cell carries with it. Its per-block series is the ratio's linearisation
+//! (the delta method): `Phi_j = Phi + sum_c w_c (P_jc - u_c M_jc) / (s_j Mbar_c)`, with `P_jc`,
+//! `M_jc` block `j`'s momentum and mass in cell `c`, `s_j` its snapshots and `Mbar_c = M_c / K`
+//! the window-averaged mass per snapshot (`K` snapshots in the window). Its sample-weighted mean
+//! is Phi exactly. Dividing by the window mass rather than the block's own keeps sparsely
+//! filled cells from blowing up a block's value.
+//! NOTE: without the mass term (`Phi_j` from the momentum alone) the error of Phi on the
+//! one-roll scene was 1.3-1.4 times the scatter of Phi between windows, at every window length
+//! (docs/VALIDATION.md, section 10): more mass in a cell carries more momentum, and the ratio
+//! cancels that.
+//! The per-block series `Phi_j` gives the standard error twice: block-averaged
+//! ([`block_average`], a lower bound without a plateau) and by the correlated-series model
+//! (`observe::correlated`), whose error holds in windows of a few correlation times; Phi's
+//! error is blocking's at a plateau, else the larger. The sub-window series `Phi(t)` uses the
+//! same `Phi_j` over longer runs of blocks, so its sample-weighted mean is Phi.
 //! `|Phi|` is the mean over sub-windows of `|Phi_i|`, with the standard error of those few
 //! values (rarely a plateau with the default 10 sub-windows; the report says so).
 //!
@@ -34,7 +41,7 @@ use super::circulation::{CirclePaths, CirculationWeights};
 use super::classify::{classify, Evidence, Verdict};
 use super::fields::{mixture_velocity, Fields};
 use super::grid::Grid;
-use super::moments::{MomentBlocks, MOMENTS, SUM_VX, SUM_VZ};
+use super::moments::{MomentBlocks, COUNT, MOMENTS, SUM_VX, SUM_VZ};
 use super::report::{ConvergenceRow, Estimate, MeasurementReport, SubWindow};
 use super::rolls::{count_rolls, height_integrated_stream_function, RollProfile, ROLL_THRESHOLD};
 use super::series::SeriesAccumulator;
@@ -86,9 +93,11 @@ impl WallClock {
 /// Phi over the window so far, with what its error and sub-windows need.
 struct PhiState {
     phi: f64,
-    /// Weights divided by `Mbar_c`, so that `Phi_j = w . P_j / s_j`.
+    /// Weights divided by `Mbar_c`, and the mass term `(w . u_c) / Mbar_c`, so that
+    /// `Phi_j = Phi + (w . P_j - wm M_j) / s_j`.
     wx: Vec<f64>,
     wz: Vec<f64>,
+    wm: Vec<f64>,
 }
 
 /// The measurement of one run (see the module doc).
@@ -212,14 +221,21 @@ impl Measurement {
 
     /// Summed momentum `(P_x, P_z)` of cell `c` from a block of moments.
     fn momentum(&self, block: &[f64], c: usize) -> (f64, f64) {
+        let (px, pz, _) = self.momentum_and_mass(block, c);
+        (px, pz)
+    }
+
+    /// Summed momentum `(P_x, P_z)` and mass of cell `c` from a block of moments.
+    fn momentum_and_mass(&self, block: &[f64], c: usize) -> (f64, f64, f64) {
         let ns = self.species.len();
-        let (mut px, mut pz) = (0.0, 0.0);
+        let (mut px, mut pz, mut mass) = (0.0, 0.0, 0.0);
         for (s, sp) in self.species.iter().enumerate() {
             let m = &block[(c * ns + s) * MOMENTS..][..MOMENTS];
             px += sp.mass * m[SUM_VX];
             pz += sp.mass * m[SUM_VZ];
+            mass += sp.mass * m[COUNT];
         }
-        (px, pz)
+        (px, pz, mass)
     }
 
     fn phi_state(&self, moments: &MomentBlocks) -> Option<PhiState> {
@@ -242,10 +258,14 @@ impl Measurement {
                 .map(|(w, m)| if *w != 0.0 { w * k / m } else { 0.0 })
                 .collect()
         };
+        let mass_term: Vec<f64> = (0..self.grid.cells())
+            .map(|c| weights.wx[c] * vx[c] + weights.wz[c] * vz[c])
+            .collect();
         Some(PhiState {
             phi,
             wx: scale(&weights.wx),
             wz: scale(&weights.wz),
+            wm: scale(&mass_term),
         })
     }
 
@@ -254,11 +274,11 @@ impl Measurement {
         let mut sum = 0.0;
         for c in 0..self.grid.cells() {
             if state.wx[c] != 0.0 || state.wz[c] != 0.0 {
-                let (px, pz) = self.momentum(block, c);
-                sum += state.wx[c] * px + state.wz[c] * pz;
+                let (px, pz, mass) = self.momentum_and_mass(block, c);
+                sum += state.wx[c] * px + state.wz[c] * pz - state.wm[c] * mass;
             }
         }
-        sum / samples as f64
+        state.phi + sum / samples as f64
     }
 
     /// Phi so far with its error estimate.

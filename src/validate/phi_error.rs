@@ -105,10 +105,11 @@ impl Observer for AllWindows<'_> {
     }
 }
 
-/// The case: windows of 10, 50 and 200 time units (40 each at full effort, 12 quick); a check
+/// The case: windows of 10, 50 and 200 time units, as many of each as one run holds (of 8000
+/// time units at full effort, 2400 quick: 40 windows of 200, 160 of 50, 800 of 10); a check
 /// per length on ln(rms printed error / scatter of Phi), whose goal is [ln 0.8, ln 1.25].
 pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
-    let count = match effort {
+    let longest = match effort {
         Effort::Quick => 12,
         Effort::Full => 40,
     };
@@ -132,22 +133,32 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
     engine.advance_to(t0, &mut NoObserver)?;
     let geometry = BoxGeometry::of_scene(scene);
     let lengths = [10.0, 50.0, 200.0];
+    // Every window has `length / dt_sample + 1` snapshots and the next starts one interval on,
+    // so `length + dt_sample` of run per window.
+    let t_run = longest as f64 * (200.0 + spec.dt_sample);
+    let counts = lengths.map(|l| (t_run / (l + spec.dt_sample)).floor() as usize);
     let mut all = AllWindows(
         lengths
             .iter()
-            .map(|&l| Windows::new(&spec, l, count, t0, &geometry, &scene.species))
+            .zip(counts)
+            .map(|(&l, count)| Windows::new(&spec, l, count, t0, &geometry, &scene.species))
             .collect::<anyhow::Result<_>>()?,
     );
-    let t_last = t0 + count as f64 * (200.0 + spec.dt_sample) + 1.0;
-    engine.advance_to(t_last, &mut all)?;
+    engine.advance_to(t0 + t_run + 1.0, &mut all)?;
     let mut checks = Vec::new();
-    for (w, length) in all.0.iter().zip(lengths) {
+    for ((w, length), count) in all.0.iter().zip(lengths).zip(counts) {
         let n = w.done.len();
         if n < count {
             anyhow::bail!("windows of {length}: {n} of {count} measured");
         }
         let phis: Vec<f64> = w.done.iter().map(|x| x.phi).collect();
-        let (_, sem) = mean_and_error(&phis);
+        let (grand, sem) = mean_and_error(&phis);
+        // Coverage: the windows whose Phi is within 2 printed errors of the mean of them all.
+        let covered = w
+            .done
+            .iter()
+            .filter(|x| (x.phi - grand).abs() <= 2.0 * x.err)
+            .count();
         let scatter = sem * (n as f64).sqrt();
         let rms = |f: fn(&Window) -> f64| {
             (w.done.iter().map(|x| f(x).powi(2)).sum::<f64>() / n as f64).sqrt()
@@ -172,13 +183,14 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
                 "{n} windows of {length}: rms printed error {printed:.4} against the scatter of \
                  Phi {scatter:.4} (ratio {:.2}, the scatter known to +-{:.0} %); blocking alone \
                  {blocking:.4} (ratio {:.2}); medians: printed {med:.4} (ratio {:.2}), blocking \
-                 {med_blocking:.4} (ratio {:.2}); {bounds} printed as lower bounds; goal ratio \
-                 in [0.8, 1.25]",
+                 {med_blocking:.4} (ratio {:.2}); {bounds} printed as lower bounds; {:.0} % within \
+                 2 printed errors of the mean of all windows; goal ratio in [0.8, 1.25]",
                 printed / scatter,
                 100.0 * rel,
                 blocking / scatter,
                 med / scatter,
-                med_blocking / scatter
+                med_blocking / scatter,
+                100.0 * covered as f64 / n as f64
             ),
         });
     }

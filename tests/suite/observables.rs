@@ -121,6 +121,46 @@ fn solid_body_rotation_has_phi_omega_times_mean_radius() {
     assert!(report.phi_err.unwrap() < 1e-12 * exact);
 }
 
+/// Phi's error is that of a ratio (momentum over mass): a steady velocity field carried by a
+/// number of disks that changes from snapshot to snapshot and cell to cell has the same cell
+/// velocities in every snapshot, so Phi does not fluctuate and its error is round-off. (From
+/// the momentum alone, whose fluctuations follow the disk count, it would not be.)
+#[test]
+fn a_steady_field_carried_by_a_fluctuating_mass_has_no_error_of_phi() {
+    let s = spec("window = [0, 25.5]\ndt_sample = 0.1\ncirculation = true\nmin_samples = 1");
+    let g = BoxGeometry {
+        lx: 30.0,
+        lz: 20.0,
+        z_lo: 0.0,
+        periodic: false,
+    };
+    let omega = 0.37;
+    let (xc, zc) = (15.0, 10.0);
+    let grid = Grid::new(s.grid[0], s.grid[1], g.lx, g.z_lo, g.lz);
+    let mut m = Measurement::new(&s, g.clone(), &one_species(), 0.0).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    while m.next_sample().is_finite() {
+        let mut d = Disks::default();
+        for (x, z) in centres(&grid) {
+            for _ in 0..rng.gen_range(1..=4) {
+                d.push(x, z, [-omega * (z - zc), omega * (x - xc)], 0);
+            }
+        }
+        feed(&mut m, &d, &[1.0], &Accounts::default(), 0);
+    }
+    let report = m.finish();
+    let exact =
+        omega * CirclePaths::new(30.0, 20.0, s.radii, s.paths, s.points_per_circle).mean_radius();
+    let phi = report.phi.unwrap();
+    assert!(
+        (phi - exact).abs() < 1e-12 * exact,
+        "phi = {phi}, exact = {exact}"
+    );
+    let e = report.phi_estimate.unwrap();
+    assert!(e.err < 1e-9 * exact, "{e:?}");
+    assert!(e.err_blocking < 1e-9 * exact, "{e:?}");
+}
+
 /// Velocity of the single roll psi = sin(pi x / L) sin(pi z / L), v = (d psi/dz, -d psi/dx).
 fn single_roll(l: f64) -> impl Fn(f64, f64) -> [f64; 2] {
     move |x, z| {

@@ -7,7 +7,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::engine::queue::{EventQueue, LazyHeap, TournamentTree};
-use crate::engine::{self, Lateral, NoObserver, Scene};
+use crate::engine::{self, EventTally, Lateral, NoObserver, Scene};
 
 /// One benchmark case.
 #[derive(Clone, Debug)]
@@ -15,6 +15,8 @@ pub struct Case {
     pub name: String,
     pub scene: Scene,
     pub temperature: f64,
+    /// Seed of the initial placement and velocities.
+    pub seed: u64,
     /// Simulated time run before timing starts.
     pub warmup: f64,
     /// Simulated time timed.
@@ -37,6 +39,9 @@ pub struct Row {
     pub events_per_s: f64,
     /// Wall seconds of every repeat (the figures above are from the median one).
     pub repeats_wall_s: Vec<f64>,
+    /// The timed interval's events by kind (deterministic: the same in every repeat). None
+    /// where the row was timed through `run()`, which does not expose them.
+    pub tally: Option<EventTally>,
 }
 
 /// Elastic disks in a fully periodic box, no gravity, timed over `timed_collisions_per_disk`
@@ -61,6 +66,7 @@ pub fn periodic_case(n: usize, phi: f64, timed_collisions_per_disk: f64) -> Case
         name: format!("periodic-elastic n={n} phi={phi}"),
         scene: Scene::periodic_box(n, phi, 1.0),
         temperature: 1.0,
+        seed: 1,
         warmup: epoch,
         timed,
         epoch,
@@ -82,9 +88,24 @@ pub fn driven_case(name: &str, n: usize, lx: f64, lz: f64, g: f64, r: f64, timed
             .vibrating(0.5, 50.0, 0.0)
             .build(),
         temperature: 50.0,
+        seed: 1,
         warmup: 5.0,
         timed,
         epoch: 1.0,
+    }
+}
+
+/// A scene file's run as a case: its scene, seed and initial temperature, timed from t = 0 to
+/// its `run.t_end` in its epochs (what `sweep simulate` runs, without the observables).
+pub fn scene_case(config: &crate::config::RunConfig) -> Case {
+    Case {
+        name: config.name.clone(),
+        scene: config.scene.clone(),
+        temperature: config.temperature,
+        seed: config.seed,
+        warmup: 0.0,
+        timed: config.t_end,
+        epoch: config.epoch,
     }
 }
 
@@ -168,8 +189,17 @@ fn env_override<T: std::str::FromStr>(name: &str) -> Option<T> {
     std::env::var(name).ok().and_then(|s| s.parse().ok())
 }
 
-fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f64)> {
-    let state = engine::initial_state(&case.scene, 1, case.temperature)?;
+/// What one timed run measured.
+#[derive(Clone, Copy)]
+struct Timed {
+    collisions: u64,
+    events: u64,
+    wall_s: f64,
+    tally: EventTally,
+}
+
+fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<Timed> {
+    let state = engine::initial_state(&case.scene, case.seed, case.temperature)?;
     // SWEEP_CELL_WIDTH (in diameters) overrides the automatic cell width, to measure its effect.
     let cell_width = env_override("SWEEP_CELL_WIDTH");
     // SWEEP_BRANCH_FREE_BELOW (a number of disks) overrides where the neighbour scan switches
@@ -189,11 +219,16 @@ fn run_once<Q: EventQueue + 'static>(case: &Case) -> anyhow::Result<(u64, u64, f
     };
     let mut e = engine::build_with_queue::<Q>(&case.scene, state, opts)?;
     e.advance_to(case.warmup, &mut NoObserver)?;
-    let (c0, ev0) = (e.accounts().collisions(), e.events());
+    let (c0, ev0, tally0) = (e.accounts().collisions(), e.events(), *e.tally());
     let t = Instant::now();
     e.advance_to(case.warmup + case.timed, &mut NoObserver)?;
-    let wall = t.elapsed().as_secs_f64();
-    Ok((e.accounts().collisions() - c0, e.events() - ev0, wall))
+    let wall_s = t.elapsed().as_secs_f64();
+    Ok(Timed {
+        collisions: e.accounts().collisions() - c0,
+        events: e.events() - ev0,
+        wall_s,
+        tally: e.tally().since(&tally0),
+    })
 }
 
 /// Runs `case` `repeats` times with queue `Q` and reports the median repeat.
@@ -205,9 +240,14 @@ pub fn measure<Q: EventQueue + 'static>(
     let mut runs = (0..repeats.max(1))
         .map(|_| run_once::<Q>(case))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    runs.sort_by(|a, b| a.2.total_cmp(&b.2));
-    let walls: Vec<f64> = runs.iter().map(|r| r.2).collect();
-    let (collisions, events, wall_s) = runs[runs.len() / 2];
+    runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+    let walls: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
+    let Timed {
+        collisions,
+        events,
+        wall_s,
+        tally,
+    } = runs[runs.len() / 2];
     Ok(Row {
         name: case.name.clone(),
         queue: queue.to_string(),
@@ -220,6 +260,7 @@ pub fn measure<Q: EventQueue + 'static>(
         collisions_per_s: collisions as f64 / wall_s,
         events_per_s: events as f64 / wall_s,
         repeats_wall_s: walls,
+        tally: Some(tally),
     })
 }
 
@@ -309,6 +350,7 @@ pub fn overhead_rows(repeats: usize, quick: bool) -> anyhow::Result<Vec<Row>> {
             collisions_per_s: collisions as f64 / wall_s,
             events_per_s: events as f64 / wall_s,
             repeats_wall_s: runs.iter().map(|r| r.2).collect(),
+            tally: None,
         });
     }
     Ok(rows)
@@ -331,6 +373,7 @@ mod tests {
             collisions_per_s,
             events_per_s: 2.0 * collisions_per_s,
             repeats_wall_s: vec![],
+            tally: None,
         }
     }
 

@@ -5,7 +5,8 @@ use std::process::ExitCode;
 use clap::Args;
 
 use crate::bench::{
-    measure_alternatives, measure_default, scaling_cases, scaling_table, standard_cases, Row,
+    measure_alternatives, measure_default, scaling_cases, scaling_table, scene_case,
+    standard_cases, Row,
 };
 
 #[derive(Args, Debug)]
@@ -36,6 +37,10 @@ pub struct BenchArgs {
     /// Only cases whose name contains this text.
     #[arg(long)]
     only: Option<String>,
+    /// Time this scene file's run (its seed, temperature, epochs and `run.t_end`, without
+    /// observables) instead of the standard cases, e.g. `sweeps/scenes/one-roll.toml`.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["overhead", "scaling", "large", "only"])]
+    scene: Option<std::path::PathBuf>,
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
@@ -54,7 +59,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             rows.push(r);
         }
     }
-    let cases = if args.overhead {
+    let cases = if let Some(path) = &args.scene {
+        let file = crate::cli::simulate::load_scene(path)?;
+        let mut config = file
+            .into_run()
+            .map_err(|e| anyhow::anyhow!("in scene file `{}`: {e}", path.display()))?;
+        if config.name.is_empty() {
+            config.name = path.display().to_string();
+        }
+        vec![scene_case(&config)]
+    } else if args.overhead {
         vec![]
     } else if args.scaling {
         scaling_cases(args.quick)
@@ -102,8 +116,60 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
     } else if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        print_breakdown(&rows);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The events of each row by kind, per collision of every kind (counts, not times: the same on
+/// any machine and at any load).
+fn print_breakdown(rows: &[Row]) {
+    let tallied: Vec<_> = rows
+        .iter()
+        .filter_map(|r| r.tally.map(|t| (r, t)))
+        .collect();
+    if tallied.is_empty() {
+        return;
+    }
+    println!();
+    println!("events per collision, by kind (deterministic counts of the timed interval):");
+    println!(
+        "{:<58} {:>15} {:>7} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6} {:>8} {:>10}",
+        "case",
+        "queue",
+        "events",
+        "pair",
+        "stale",
+        "floor",
+        "recheck",
+        "wall",
+        "lid",
+        "crossing",
+        "steps/srch"
+    );
+    for (r, t) in tallied {
+        let per = |n: u64| n as f64 / r.collisions.max(1) as f64;
+        let steps = if t.floor_searches > 0 {
+            format!("{:.2}", t.floor_steps as f64 / t.floor_searches as f64)
+        } else {
+            "-".into()
+        };
+        println!(
+            "{:<58} {:>15} {:>7.3} {:>6.3} {:>6.3} {:>6.3} {:>7.3} {:>6.3} {:>6.3} {:>8.3} {:>10}",
+            r.name,
+            r.queue,
+            per(t.events()),
+            per(t.pair),
+            per(t.stale),
+            per(t.floor),
+            per(t.recheck),
+            per(t.wall),
+            per(t.lid),
+            per(t.crossing),
+            steps
+        );
+    }
 }
 
 fn print_row(r: &Row) {

@@ -40,6 +40,53 @@ impl Accounts {
     }
 }
 
+/// What the event loop did, by kind, since the engine was built: diagnostics of its cost, not
+/// part of the state (a resumed engine starts them at zero) and never read by the physics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct EventTally {
+    /// Pair contacts carried out (including touching-and-separating ones).
+    pub pair: u64,
+    /// Pair events popped after the partner's velocity had changed: predicted again.
+    pub stale: u64,
+    /// Contacts with the floor.
+    pub floor: u64,
+    /// Floor searches cut short near a tangency and resumed (`Kind::Recheck`).
+    pub recheck: u64,
+    pub wall: u64,
+    pub lid: u64,
+    /// Cell crossings.
+    pub crossing: u64,
+    /// Disks predicted at epoch boundaries (one per disk per epoch; not events of the queue).
+    pub rebuild_predictions: u64,
+    /// Searches for a floor contact of a vibrating base (`VibratingBase::predict_disk_base`) ...
+    pub floor_searches: u64,
+    /// ... and the steps they took (safe-advance steps and jumps over the band's top).
+    pub floor_steps: u64,
+}
+
+impl EventTally {
+    /// Every event popped from the queue.
+    pub fn events(&self) -> u64 {
+        self.pair + self.stale + self.floor + self.recheck + self.wall + self.lid + self.crossing
+    }
+
+    /// The counts since `earlier`, a tally of the same engine taken before.
+    pub fn since(&self, earlier: &EventTally) -> EventTally {
+        EventTally {
+            pair: self.pair - earlier.pair,
+            stale: self.stale - earlier.stale,
+            floor: self.floor - earlier.floor,
+            recheck: self.recheck - earlier.recheck,
+            wall: self.wall - earlier.wall,
+            lid: self.lid - earlier.lid,
+            crossing: self.crossing - earlier.crossing,
+            rebuild_predictions: self.rebuild_predictions - earlier.rebuild_predictions,
+            floor_searches: self.floor_searches - earlier.floor_searches,
+            floor_steps: self.floor_steps - earlier.floor_steps,
+        }
+    }
+}
+
 /// The pressure of hard disks in two dimensions by the virial theorem,
 /// P A = K + W / (2 t): `kinetic` the kinetic energy K = N T (constant, for elastic disks), `virial`
 /// the sum W of sigma_ij |J| over the pair collisions of a span `duration` of time, `area` the

@@ -71,12 +71,26 @@ impl VibratingBase {
         t0: f64,
         horizon: f64,
     ) -> BaseContact {
+        self.search_disk_base(z0, vz0, a, g, t0, horizon).0
+    }
+
+    /// `predict_disk_base`, with the number of steps the search took (for the engine's tally).
+    pub fn search_disk_base(
+        &self,
+        z0: f64,
+        vz0: f64,
+        a: f64,
+        g: f64,
+        t0: f64,
+        horizon: f64,
+    ) -> (BaseContact, usize) {
         if !self.is_moving() {
             // A fixed floor at z = 0: the parabola meets the plane in closed form.
-            return match time_to_fall(z0 - a, vz0, g) {
+            let contact = match time_to_fall(z0 - a, vz0, g) {
                 Some(dt) if t0 + dt < horizon => BaseContact::At(t0 + dt),
                 _ => BaseContact::None,
             };
+            return (contact, 0);
         }
         let amp = self.amplitude.abs();
         let aw2 = amp * self.omega * self.omega;
@@ -87,9 +101,9 @@ impl VibratingBase {
         // one (the disk resting on a rising base).
         let resting = tol * self.omega;
         let mut t = t0;
-        for _ in 0..MAX_STEPS {
+        for step in 0..MAX_STEPS {
             if t >= horizon {
-                return BaseContact::None;
+                return (BaseContact::None, step);
             }
             let dt = t - t0;
             let z = z0 + vz0 * dt - 0.5 * g * dt * dt;
@@ -101,7 +115,7 @@ impl VibratingBase {
                         t += h;
                         continue;
                     }
-                    None => return BaseContact::None,
+                    None => return (BaseContact::None, step + 1),
                 }
             }
             let (s, c) = (self.omega * t + self.phase).sin_cos();
@@ -112,18 +126,19 @@ impl VibratingBase {
                 // while the base accelerates into the disk; touching and separating is none.
                 let fpp = -g + self.amplitude * self.omega * self.omega * s;
                 if (-resting..=resting).contains(&fp) && fpp < 0.0 {
-                    return BaseContact::At(t);
+                    return (BaseContact::At(t), step + 1);
                 }
                 if fp < -resting {
                     // Approaching: the gap is below the tolerance but not yet zero (at a grazing
                     // contact it closes slowly, and the tolerance is reached well before the
                     // root); refined to round-off.
                     let root = self.refine_contact(t, z0, vz0, a, g, t0, m);
-                    return if root < horizon {
+                    let contact = if root < horizon {
                         BaseContact::At(root)
                     } else {
                         BaseContact::None
                     };
+                    return (contact, step + 1);
                 }
             }
             let f = f.max(0.0);
@@ -139,11 +154,12 @@ impl VibratingBase {
             let h_min = 1e-12 / self.omega;
             t += if h.is_nan() { h_min } else { h.max(h_min) };
         }
-        if t >= horizon {
+        let contact = if t >= horizon {
             BaseContact::None
         } else {
             BaseContact::Recheck(t)
-        }
+        };
+        (contact, MAX_STEPS)
     }
 
     /// From a time `t` at which the disk approaches the base with a gap below the contact

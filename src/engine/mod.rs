@@ -19,7 +19,7 @@ mod select;
 mod state;
 mod system;
 
-pub use accounts::{impulse_rate, virial_pressure, Accounts};
+pub use accounts::{impulse_rate, virial_pressure, Accounts, EventTally};
 pub use error::{EngineError, SceneError, StateError};
 pub use init::{gaussian_pair, initial_state};
 pub use observer::{NoObserver, Observer, Snapshot};

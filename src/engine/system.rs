@@ -33,7 +33,7 @@ use std::f64::consts::TAU;
 
 use rand_chacha::ChaCha8Rng;
 
-use super::accounts::Accounts;
+use super::accounts::{Accounts, EventTally};
 use super::base::VibratingBase;
 use super::cells::CellGrid;
 use super::error::{EngineError, SceneError};
@@ -132,6 +132,8 @@ pub trait Dynamics: Send {
     /// The state at the current time (exact at an epoch boundary).
     fn state(&self) -> State;
     fn accounts(&self) -> &Accounts;
+    /// Events by kind and the floor searches' work since the engine was built.
+    fn tally(&self) -> &EventTally;
     fn energies(&self) -> Energies;
     /// Largest overlap seen so far (in units of length; 0 if none).
     fn max_overlap(&self) -> f64;
@@ -212,6 +214,8 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool 
     tc: f64,
     rng: ChaCha8Rng,
     accounts: Accounts,
+    /// Events by kind since the engine was built (diagnostics; not in the state).
+    tally: EventTally,
     /// Global time at the start of the current epoch.
     time: f64,
     /// Clock relative to the start of the epoch.
@@ -416,6 +420,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             tc: scene.tc.unwrap_or(0.0),
             rng: state.rng.restore(),
             accounts: state.accounts.clone(),
+            tally: EventTally::default(),
             time: state.time,
             now: 0.0,
             lookahead: n >= options.prefetch_from,
@@ -592,6 +597,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Dynamics
 
     fn accounts(&self) -> &Accounts {
         &self.accounts
+    }
+
+    fn tally(&self) -> &EventTally {
+        &self.tally
     }
 
     fn energies(&self) -> Energies {

@@ -71,6 +71,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
         self.disk_events.fill(0);
         self.epoch_events = 0;
         self.queue.clear();
+        self.tally.rebuild_predictions += self.disks.len() as u64;
         for i in 0..self.disks.len() {
             self.predict(i);
         }

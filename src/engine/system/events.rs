@@ -75,6 +75,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
     pub(super) fn process(&mut self, i: usize) -> Result<(), EngineError> {
         let s = self.books[i].sched();
         if s.t_cross <= s.t_int {
+            self.tally.crossing += 1;
             self.cross(i, s.cross_dir);
             return Ok(());
         }
@@ -83,8 +84,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
                 let j = s.partner as usize;
                 if self.books[j].count != s.partner_count {
                     self.accounts.stale_events += 1;
+                    self.tally.stale += 1;
                     self.predict(i);
                 } else {
+                    self.tally.pair += 1;
                     self.collide_pair(i, j)?;
                     self.predict(i);
                     self.predict(j);
@@ -94,7 +97,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
                     }
                 }
             }
-            Kind::Recheck => self.predict(i),
+            Kind::Recheck => {
+                self.tally.recheck += 1;
+                self.predict(i);
+            }
             Kind::None => {
                 unreachable!("a disk with no event is never at the head of the queue")
             }
@@ -294,12 +300,14 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             Kind::WallLeft | Kind::WallRight => {
                 self.disks[i].vx = -self.disks[i].vx;
                 self.accounts.wall_collisions += 1;
+                self.tally.wall += 1;
             }
             Kind::Lid => {
                 let vz = self.disks[i].vz;
                 self.disks[i].vz = -vz;
                 self.accounts.lid_impulse += 2.0 * m * vz.abs();
                 self.accounts.lid_collisions += 1;
+                self.tally.lid += 1;
             }
             Kind::Floor => {
                 let (vx, vz) = (self.disks[i].vx, self.disks[i].vz);
@@ -323,6 +331,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
                     0.5 * m * (vx_new * vx_new + vz_new * vz_new - vx * vx - vz * vz);
                 self.accounts.floor_impulse += m * (vz_new - vz);
                 self.accounts.floor_collisions += 1;
+                self.tally.floor += 1;
                 if !(vz_new.is_finite() && vx_new.is_finite()) {
                     return Err(EngineError::NonFinite {
                         site: "floor collision",

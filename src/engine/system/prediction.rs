@@ -194,7 +194,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
     /// The floor contact of disk `i`, searched up to `horizon`, if its cell is near the floor.
     #[inline]
     pub(super) fn predict_floor(
-        &self,
+        &mut self,
         i: usize,
         p: (f64, f64, f64, f64),
         horizon: f64,
@@ -208,7 +208,10 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
         let (_, z, _, vz) = p;
         match &self.floor {
             Some(FloorModel::Vibrating(b)) => {
-                match b.predict_disk_base(z, vz, a, self.g, self.now, horizon) {
+                let (contact, steps) = b.search_disk_base(z, vz, a, self.g, self.now, horizon);
+                self.tally.floor_searches += 1;
+                self.tally.floor_steps += steps as u64;
+                match contact {
                     BaseContact::At(t) => *best = (t, Kind::Floor),
                     BaseContact::Recheck(t) => *best = (t, Kind::Recheck),
                     BaseContact::None => {}

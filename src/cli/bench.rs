@@ -123,7 +123,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// The events of each row by kind, per collision of every kind (counts, not times: the same on
-/// any machine and at any load).
+/// any machine and at any load); `rebuilt` is the disks predicted afresh at epoch boundaries (not
+/// events of the queue), `steps/srch` the steps per search for a contact with a vibrating base.
 fn print_breakdown(rows: &[Row]) {
     let tallied: Vec<_> = rows
         .iter()
@@ -135,7 +136,7 @@ fn print_breakdown(rows: &[Row]) {
     println!();
     println!("events per collision, by kind (deterministic counts of the timed interval):");
     println!(
-        "{:<58} {:>15} {:>7} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6} {:>8} {:>10}",
+        "{:<58} {:>15} {:>7} {:>6} {:>6} {:>6} {:>7} {:>6} {:>6} {:>8} {:>8} {:>10}",
         "case",
         "queue",
         "events",
@@ -146,6 +147,7 @@ fn print_breakdown(rows: &[Row]) {
         "wall",
         "lid",
         "crossing",
+        "rebuilt",
         "steps/srch"
     );
     for (r, t) in tallied {
@@ -156,7 +158,7 @@ fn print_breakdown(rows: &[Row]) {
             "-".into()
         };
         println!(
-            "{:<58} {:>15} {:>7.3} {:>6.3} {:>6.3} {:>6.3} {:>7.3} {:>6.3} {:>6.3} {:>8.3} {:>10}",
+            "{:<58} {:>15} {:>7.3} {:>6.3} {:>6.3} {:>6.3} {:>7.3} {:>6.3} {:>6.3} {:>8.3} {:>8.3} {:>10}",
             r.name,
             r.queue,
             per(t.events()),
@@ -167,6 +169,7 @@ fn print_breakdown(rows: &[Row]) {
             per(t.wall),
             per(t.lid),
             per(t.crossing),
+            per(t.rebuild_predictions),
             steps
         );
     }

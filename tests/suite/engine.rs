@@ -780,3 +780,52 @@ fn disks_keep_their_state_index_across_the_internal_renumbering() {
         assert!((end.x[k] - last.1[k]).abs() < 100.0 * dt + 1e-9);
     }
 }
+
+#[test]
+fn the_event_tally_adds_up_to_the_events_and_agrees_with_the_accounts() {
+    // Every event popped is counted once by kind: the tally's total is the engine's event
+    // count, and its collisions, crossings and stale events are the accounts' (which travel with
+    // the state; the tally does not). A vibrating base, a thermal floor and periodic sides.
+    for sc in [
+        driven_mixture(),
+        driven_mixture_builder().thermal(5.0).build(),
+        driven_mixture_builder().periodic_x().build(),
+    ] {
+        let opts = EngineOptions {
+            epoch: 0.5,
+            ..EngineOptions::default()
+        };
+        let mut e = build(&sc, initial_state(&sc, 9, 20.0).unwrap(), opts).unwrap();
+        e.advance_to(5.0, &mut NoObserver).unwrap();
+        let (t, a) = (*e.tally(), e.accounts().clone());
+        assert_eq!(t.events(), e.events(), "{t:?}");
+        assert_eq!(
+            (t.pair, t.floor, t.wall, t.lid, t.crossing, t.stale),
+            (
+                a.pair_collisions,
+                a.floor_collisions,
+                a.wall_collisions,
+                a.lid_collisions,
+                a.cell_crossings,
+                a.stale_events
+            )
+        );
+        assert!(t.pair > 1000 && t.floor > 10 && t.crossing > 1000, "{t:?}");
+        // One prediction per disk at the start and at each of the 10 epoch boundaries.
+        assert_eq!(t.rebuild_predictions, 11 * sc.n() as u64);
+        // Only a vibrating base is searched step by step.
+        let vibrating = matches!(
+            sc.vertical,
+            Vertical::Walled {
+                floor: Floor::Vibrating { .. }
+            }
+        );
+        assert_eq!(t.floor_searches > 0, vibrating, "{t:?}");
+        assert_eq!(t.floor_steps > 0, vibrating, "{t:?}");
+        // A later tally less an earlier one counts what happened in between.
+        e.advance_to(6.0, &mut NoObserver).unwrap();
+        let d = e.tally().since(&t);
+        assert_eq!(d.events(), e.events() - t.events());
+        assert_eq!(d.rebuild_predictions, 2 * sc.n() as u64);
+    }
+}

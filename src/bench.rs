@@ -392,6 +392,33 @@ mod tests {
     }
 
     #[test]
+    fn a_scene_file_is_timed_from_its_start_with_its_events_by_kind() {
+        let text = "gravity = 1.0\n[box]\nlx = 30.0\nlz = 40.0\nlateral = \"fixed\"\n\
+                    [base]\nkind = \"vibrating\"\namplitude = 0.5\nomega = 50.0\n\
+                    [[species]]\ndiameter = 1.0\nmass = 1.0\ncount = 150\n\
+                    [restitution]\nr11 = 0.9\n[init]\nseed = 4\ntemperature = 20.0\n\
+                    [run]\nt_end = 3.0\nepoch = 0.5\n";
+        let config = crate::config::SceneFile::parse(text)
+            .unwrap()
+            .into_run()
+            .unwrap();
+        let case = scene_case(&config);
+        assert_eq!(
+            (case.seed, case.temperature, case.warmup, case.timed, case.epoch),
+            (4, 20.0, 0.0, 3.0, 0.5)
+        );
+        let r = measure_default(&case, 1).unwrap();
+        let t = r.tally.expect("an engine row has its tally");
+        // Every event is counted once by kind, and the collisions are the row's.
+        assert_eq!(t.events(), r.events);
+        assert_eq!(t.pair + t.floor + t.wall + t.lid, r.collisions);
+        assert!(t.floor > 0 && t.crossing > 0, "{t:?}");
+        // The boundaries at 0.5, 1, ..., 3 (the build's own predictions precede the timing).
+        assert_eq!(t.rebuild_predictions, 6 * 150);
+        assert!(serde_json::to_value(&r).unwrap()["tally"]["crossing"].is_u64());
+    }
+
+    #[test]
     fn a_measured_case_counts_its_collisions_and_keeps_the_json_keys() {
         let case = periodic_case(400, 0.3, 2.0);
         let r = measure_default(&case, 1).unwrap();

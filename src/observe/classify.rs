@@ -19,6 +19,16 @@
 //! - `two-rolls` (one roll | two or more): **two-rolls** when the roll counter finds two or
 //!   more rolls; **one-roll** under the onset's rule for one roll; otherwise undecided (no roll,
 //!   a weak or reversing roll).
+//!
+//! The strength criterion (`classify_strength`, opt-in by `refine.min_amplitude`, onset only)
+//! adds to the rule a minimum of the mean flow's amplitude `A = |Phi| / v_th`, the circulation
+//! over the thermal speed `v_th = sqrt(T / m)` (`Strength`). A significant flow must also be
+//! strong: **convecting** needs `A >= min_amplitude` besides the rule above (two or more rolls
+//! excepted: counter-rotating rolls cancel in Phi, and the roll counter's own test stands);
+//! a significant flow (|Phi| >= `Z_STILL` errors) of one roll or none with `A < min_amplitude`
+//! is **weak** and counted **still**, the lower class: whether the run convects or not, its
+//! flow is below the amplitude that defines convection, and a longer run only makes it more
+//! significant, never stronger. Everything else is as without the criterion.
 
 use serde::{Deserialize, Serialize};
 
@@ -121,6 +131,86 @@ impl Evidence {
             self.rolls.map_or("-".to_string(), |r| r.to_string())
         )
     }
+}
+
+/// The mean flow's dimensionless amplitude, `A = |Phi| / v_th` with its standard error
+/// `phi_err / v_th`, `v_th = sqrt(T / m)` the thermal speed of one velocity component (`T` the
+/// kinetic energy per disk in 2D, `m` the number-weighted mean mass). Phi is itself a velocity
+/// (the mean of `v . t` over circles whose radii scale with the box, eq. (1)), so the box's
+/// scale is already in it: a solid-body rotation of angular velocity Omega has
+/// `A = Omega mean(r) / v_th`, the rim speed in thermal speeds. The temperature's own error
+/// (a relative 1e-3 in the fig. 2 scene) is neglected beside Phi's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Strength {
+    pub amplitude: f64,
+    pub err: f64,
+}
+
+impl Strength {
+    /// The strength of `phi +- phi_err` in a gas of temperature `temperature` and mean disk
+    /// mass `mass`; None unless all four are finite, the error and mass positive, and the
+    /// temperature positive.
+    pub fn of(phi: f64, phi_err: f64, temperature: f64, mass: f64) -> Option<Strength> {
+        let usable = phi.is_finite()
+            && phi_err.is_finite()
+            && phi_err > 0.0
+            && temperature.is_finite()
+            && temperature > 0.0
+            && mass.is_finite()
+            && mass > 0.0;
+        if !usable {
+            return None;
+        }
+        let v_th = (temperature / mass).sqrt();
+        Some(Strength {
+            amplitude: phi.abs() / v_th,
+            err: phi_err / v_th,
+        })
+    }
+}
+
+/// Classifies one probe for the onset with the strength criterion `min_amplitude` (module
+/// docs); for `two-rolls` it is `classify`. A probe without a strength (no temperature) is
+/// undecided unless the roll counter alone decides it (two or more rolls) or it is still.
+pub fn classify_strength(
+    transition: Transition,
+    e: &Evidence,
+    strength: Option<Strength>,
+    min_amplitude: f64,
+) -> Verdict {
+    let plain = classify(transition, e);
+    if transition != Transition::Onset || plain == Verdict::Class(Class::Still) {
+        return plain;
+    }
+    if e.rolls.is_some_and(|n| n >= 2) {
+        return plain;
+    }
+    let (Some(phi), Some(err)) = (e.phi, e.phi_err) else {
+        return plain;
+    };
+    let Some(s) = strength else {
+        return Verdict::Undecided(
+            "no temperature, so no amplitude for the strength criterion".into(),
+        );
+    };
+    let significant = plain == Verdict::Class(Class::Convecting) || phi.abs() >= Z_STILL * err;
+    if significant && s.amplitude < min_amplitude {
+        return Verdict::Class(Class::Still);
+    }
+    plain
+}
+
+/// Whether the strength criterion turned a significant flow into the lower class: the flow is
+/// weak (for tables and notes).
+pub fn is_weak(
+    transition: Transition,
+    e: &Evidence,
+    strength: Option<Strength>,
+    min_amplitude: f64,
+) -> bool {
+    classify(transition, e) != Verdict::Class(Class::Still)
+        && classify_strength(transition, e, strength, min_amplitude)
+            == Verdict::Class(Class::Still)
 }
 
 /// Classifies one probe for `transition` (see the module docs for the rule).
@@ -249,6 +339,67 @@ mod tests {
         check(O, ev(-5.0, 0.1, 1, &[-5.0; 3]), None);
         check(O, Evidence::default(), None);
         check(O, ev(f64::NAN, 0.1, 0, &[0.0; 6]), None);
+    }
+
+    #[test]
+    fn strength_of_a_solid_body_rotation() {
+        // Phi of a rotation Omega at mean radius r is Omega r (observe::circulation); with
+        // T = 400 and m = 1, v_th = 20 exactly, so A = 0.5 * 40 / 20 = 1, err = 0.2 / 20.
+        let (omega, r) = (0.5, 40.0);
+        let s = Strength::of(-omega * r, 0.2, 400.0, 1.0).unwrap();
+        assert_eq!(s.amplitude, 1.0);
+        assert_eq!(s.err, 0.01);
+        // Heavier disks at the same T are slower: m = 4 halves v_th and doubles A.
+        assert_eq!(Strength::of(omega * r, 0.2, 400.0, 4.0).unwrap().amplitude, 2.0);
+        assert_eq!(Strength::of(1.0, 0.1, 0.0, 1.0), None);
+        assert_eq!(Strength::of(1.0, 0.0, 400.0, 1.0), None);
+        assert_eq!(Strength::of(f64::NAN, 0.1, 400.0, 1.0), None);
+    }
+
+    #[test]
+    fn strength_cases_at_the_boundary() {
+        use Transition::Onset as O;
+        let a_min = 0.04;
+        // v_th = 25 (T = 625, m = 1): A_min is |Phi| = 1.0.
+        let st = |e: &Evidence| Strength::of(e.phi.unwrap(), e.phi_err.unwrap(), 625.0, 1.0);
+        let check_s = |e: Evidence, expected: Option<Class>, weak: bool| {
+            let v = classify_strength(O, &e, st(&e), a_min);
+            match (expected, &v) {
+                (Some(c), Verdict::Class(got)) => assert_eq!(*got, c, "{e:?}"),
+                (None, Verdict::Undecided(_)) => {}
+                _ => panic!("{e:?}: expected {expected:?}, got {v:?}"),
+            }
+            assert_eq!(is_weak(O, &e, st(&e), a_min), weak, "{e:?}");
+        };
+        // A steady roll of 10 errors exactly at A_min: convecting; just below it: weak.
+        check_s(ev(-1.0, 0.1, 1, &[-1.0; 6]), Some(Class::Convecting), false);
+        check_s(ev(-0.999, 0.1, 1, &[-1.0; 6]), Some(Class::Still), true);
+        // A significant flow without a counted roll, below A_min: weak (undecided without it).
+        check(O, ev(0.5, 0.2, 0, &[0.5; 6]), None);
+        check_s(ev(0.5, 0.2, 0, &[0.5; 6]), Some(Class::Still), true);
+        // The same flow at A >= A_min: still undecided (the roll counter does not pass it).
+        check_s(ev(1.5, 0.2, 0, &[1.5; 6]), None, false);
+        // A weak roll below Z_ROLL but above Z_STILL errors and below A_min: weak.
+        check_s(ev(0.39, 0.1, 1, &[0.4; 6]), Some(Class::Still), true);
+        // Below Z_STILL errors: not significant, so not weak; undecided as before (one roll).
+        check_s(ev(0.19, 0.1, 1, &[0.2; 6]), None, false);
+        // A plain still run stays still and is not called weak.
+        check_s(
+            ev(0.14, 0.40, 0, &[0.3, -0.5, 0.2, 0.1, -0.4, 0.6]),
+            Some(Class::Still),
+            false,
+        );
+        // Two rolls: the roll counter decides, whatever Phi (counter-rotating rolls cancel).
+        check_s(ev(0.05, 0.19, 2, &[0.0; 6]), Some(Class::Convecting), false);
+        // No temperature: a roll is not passed, a still run stays still.
+        let roll = ev(-5.34, 0.16, 1, &STEADY);
+        assert!(matches!(
+            classify_strength(O, &roll, None, a_min),
+            Verdict::Undecided(_)
+        ));
+        // Two-rolls refinements ignore the criterion.
+        let v = classify_strength(Transition::TwoRolls, &roll, st(&roll), 10.0);
+        assert_eq!(v, Verdict::Class(Class::OneRoll));
     }
 
     #[test]

@@ -31,7 +31,8 @@ mod temperature;
 pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
 pub use circulation::{circulation, CirclePaths, CirculationWeights};
 pub use classify::{
-    classify, Class, Evidence, Transition, Verdict, MIN_SUBWINDOWS, Z_ROLL, Z_STILL, Z_SUB,
+    classify, classify_strength, is_weak, Class, Evidence, Strength, Transition, Verdict,
+    MIN_SUBWINDOWS, Z_ROLL, Z_STILL, Z_SUB,
 };
 pub use correlated::{correlated_mean_error, CorrelatedError};
 pub use fields::{Fields, SpeciesFields};

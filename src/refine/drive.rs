@@ -57,7 +57,7 @@ pub fn assess_all(
 ) -> Result<Vec<BoundaryReport>, RefineError> {
     let mut rows = Vec::with_capacity(ids.len());
     for &id in ids {
-        rows.push(store::probes(db, id, r.transition)?);
+        rows.push(store::probes(db, id, r.rule())?);
     }
     let probes = |i: usize| -> Vec<_> { rows[i].iter().map(|p| p.probe.clone()).collect() };
     // The round's probes are shared among the boundaries still running.

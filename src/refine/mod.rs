@@ -30,7 +30,7 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use crate::db::DbError;
-pub use crate::observe::{classify, Class, Evidence, Transition, Verdict};
+pub use crate::observe::{classify, classify_strength, Class, Evidence, Strength, Transition, Verdict};
 use crate::plan::{self, Axis, GridSpec, Plan, PlanError};
 pub use drive::{drive, BoundaryReport, DriveReport};
 pub use search::{assess, Assessment, Goal, Need, Outcome, Probe, ProbeStart, Search, Status};
@@ -105,6 +105,43 @@ pub struct RefineSection {
     /// `--jobs`; set it to the number of cores.
     #[serde(default = "default_parallel")]
     pub parallel: usize,
+    /// The strength criterion (`onset` only): a significant flow is convecting only when its
+    /// amplitude |Phi| / sqrt(T / m) is at least this; a weaker one is counted still. None:
+    /// significance alone decides.
+    #[serde(default)]
+    pub min_amplitude: Option<f64>,
+}
+
+/// How a refinement classifies its probes: the transition, and the strength criterion if any.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rule {
+    pub transition: Transition,
+    pub min_amplitude: Option<f64>,
+}
+
+impl Rule {
+    /// The verdict for a probe's evidence and the strength of its flow.
+    pub fn verdict(&self, e: &Evidence, strength: Option<Strength>) -> Verdict {
+        match self.min_amplitude {
+            None => classify(self.transition, e),
+            Some(a) => classify_strength(self.transition, e, strength, a),
+        }
+    }
+
+    /// Whether the strength criterion made this probe's significant flow the lower class.
+    pub fn weak(&self, e: &Evidence, strength: Option<Strength>) -> bool {
+        self.min_amplitude
+            .is_some_and(|a| crate::observe::is_weak(self.transition, e, strength, a))
+    }
+}
+
+impl From<Transition> for Rule {
+    fn from(transition: Transition) -> Rule {
+        Rule {
+            transition,
+            min_amplitude: None,
+        }
+    }
 }
 
 fn default_parallel() -> usize {
@@ -363,6 +400,24 @@ fn check_section(s: &RefineSection, path: &Path) -> Result<(f64, f64), RefineErr
     if s.parallel == 0 {
         return Err(err("refine.parallel", "0".into(), "allowed: >= 1"));
     }
+    if let Some(a) = s.min_amplitude {
+        if !(a.is_finite() && a > 0.0 && a < 1.0) {
+            return Err(err(
+                "refine.min_amplitude",
+                a.to_string(),
+                "allowed: 0 < min_amplitude < 1 (|Phi| over the thermal speed; docs/REFINE.md \
+                 gives the fig. 2 scene's choice, 0.04)",
+            ));
+        }
+        if s.transition != Transition::Onset {
+            return Err(err(
+                "refine.min_amplitude",
+                a.to_string(),
+                "the strength criterion is for `transition = \"onset\"` (two rolls are told \
+                 apart by the roll counter)",
+            ));
+        }
+    }
     if let Some(seeds) = &s.seeds {
         if seeds.is_empty() {
             return Err(err("refine.seeds", "[]".into(), "an empty list"));
@@ -426,6 +481,14 @@ pub fn per_boundary(parallel: usize, running: usize) -> usize {
 }
 
 impl Refinement {
+    /// How this refinement classifies its probes.
+    pub fn rule(&self) -> Rule {
+        Rule {
+            transition: self.transition,
+            min_amplitude: self.section.min_amplitude,
+        }
+    }
+
     fn err(&self, key: &str, value: String, reason: String) -> RefineError {
         value_err(&self.path, key, value, reason)
     }

@@ -5,10 +5,10 @@ use rusqlite::{params, OptionalExtension};
 
 use super::ensemble::{self, Scale, Trial};
 use super::search::{Assessment, Outcome, Probe};
-use super::Refinement;
+use super::{Refinement, Rule};
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
-use crate::observe::{classify, Class, Evidence, Transition};
+use crate::observe::{Class, Evidence, Strength, Transition};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
 /// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi,
@@ -24,7 +24,46 @@ pub struct ProbeRow {
     pub job_id: i64,
     pub probe: Probe,
     pub evidence: Evidence,
+    /// The amplitude of the mean flow (None without Phi or a temperature).
+    pub strength: Option<Strength>,
     pub wall_s: f64,
+}
+
+/// The strength of a job's flow from its Phi, error, temperature and species.
+fn strength_of(
+    phi: Option<f64>,
+    phi_err: Option<f64>,
+    temperature: Option<f64>,
+    species: (i64, i64, f64, Option<f64>),
+) -> Option<Strength> {
+    let (n1, n2, m1, m2) = species;
+    let n = (n1 + n2) as f64;
+    let mass = (n1 as f64 * m1 + n2 as f64 * m2.unwrap_or(0.0)) / n;
+    Strength::of(phi?, phi_err?, temperature?, mass)
+}
+
+/// The SQL columns `strength_of` reads, after the others: `r.temperature, j.n1, j.n2,
+/// j.mass1, j.mass2`.
+const STRENGTH_COLUMNS: &str = "r.temperature, j.n1, j.n2, j.mass1, j.mass2";
+
+/// `strength_of` for a row whose columns from `first` on are `STRENGTH_COLUMNS`.
+fn row_strength(
+    r: &rusqlite::Row,
+    first: usize,
+    phi: Option<f64>,
+    phi_err: Option<f64>,
+) -> rusqlite::Result<Option<Strength>> {
+    Ok(strength_of(
+        phi,
+        phi_err,
+        r.get(first)?,
+        (
+            r.get(first + 1)?,
+            r.get(first + 2)?,
+            r.get(first + 3)?,
+            r.get(first + 4)?,
+        ),
+    ))
 }
 
 fn sql(db: &Db) -> impl Fn(rusqlite::Error) -> DbError + '_ {
@@ -130,19 +169,21 @@ pub fn unfinished(db: &Db) -> Result<Vec<(String, String)>, DbError> {
     Ok(rows)
 }
 
-/// The probes of a boundary, classified for `transition`.
-pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<ProbeRow>, DbError> {
+/// The probes of a boundary, classified by `rule` (a transition, with or without the strength
+/// criterion).
+pub fn probes(db: &Db, boundary: i64, rule: impl Into<Rule>) -> Result<Vec<ProbeRow>, DbError> {
+    let rule = rule.into();
     let e = sql(db);
     let mut st = db
         .conn()
-        .prepare(
+        .prepare(&format!(
             "SELECT p.job_id, p.value, p.seed, p.segment, p.is_end, j.status, j.error,
                     r.phi, r.phi_err, r.rolls, m.phi_series_json, r.wall_s,
-                    r.phi_err_lower_bound
+                    r.phi_err_lower_bound, {STRENGTH_COLUMNS}
              FROM boundary_probes p JOIN jobs j ON j.id = p.job_id
              LEFT JOIN results r ON r.job_id = j.id LEFT JOIN measurements m ON m.job_id = j.id
-             WHERE p.boundary_id = ?1 ORDER BY p.job_id",
-        )
+             WHERE p.boundary_id = ?1 ORDER BY p.job_id"
+        ))
         .map_err(&e)?;
     let rows = st
         .query_map([boundary], |r| {
@@ -160,6 +201,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                 r.get::<_, Option<String>>(10)?,
                 r.get::<_, Option<f64>>(11)?,
                 r.get::<_, Option<bool>>(12)?.unwrap_or(false),
+                row_strength(r, 13, r.get(7)?, r.get(8)?)?,
             ))
         })
         .map_err(&e)?
@@ -182,6 +224,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                 series,
                 wall,
                 phi_err_lower_bound,
+                strength,
             )| {
                 let subwindows = series
                     .and_then(|s| serde_json::from_str::<Vec<SubWindow>>(&s).ok())
@@ -195,7 +238,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                     subwindows,
                 };
                 let outcome = match status.as_str() {
-                    "done" => Outcome::Done(classify(transition, &evidence)),
+                    "done" => Outcome::Done(rule.verdict(&evidence, strength)),
                     "failed" => Outcome::Failed(error.unwrap_or_default()),
                     _ => Outcome::Unfinished,
                 };
@@ -209,6 +252,7 @@ pub fn probes(db: &Db, boundary: i64, transition: Transition) -> Result<Vec<Prob
                         outcome,
                     },
                     evidence,
+                    strength,
                     wall_s: wall.unwrap_or(0.0),
                 }
             },
@@ -317,17 +361,18 @@ pub fn pending_jobs(db: &Db) -> Result<i64, DbError> {
 /// pooled, with the class of the upper side (convecting, or two rolls) as the upper class.
 pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, DbError> {
     let transition = r.transition;
+    let rule = r.rule();
     use std::fmt::Write as _;
     let e = sql(db);
     let mut st = db
         .conn()
-        .prepare(
+        .prepare(&format!(
             "SELECT DISTINCT j.id, j.R, j.F_r, j.K, j.chi, j.seed, r.phi, r.phi_err, r.rolls,
-                    m.phi_series_json, r.phi_err_lower_bound
+                    m.phi_series_json, r.phi_err_lower_bound, {STRENGTH_COLUMNS}
              FROM sweeps s JOIN sweep_jobs sj ON sj.sweep_id = s.id JOIN jobs j ON j.id = sj.job_id
              JOIN results r ON r.job_id = j.id LEFT JOIN measurements m ON m.job_id = j.id
-             WHERE s.name = ?1 AND j.status = ?2 ORDER BY j.K, j.chi, j.F_r, j.R, j.seed, j.id",
-        )
+             WHERE s.name = ?1 AND j.status = ?2 ORDER BY j.K, j.chi, j.F_r, j.R, j.seed, j.id"
+        ))
         .map_err(&e)?;
     let rows = st
         .query_map(params![sweep, JobStatus::Done], |r| {
@@ -351,6 +396,7 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
                         .map(|v| v.into_iter().map(|w| w.phi).collect())
                         .unwrap_or_default(),
                 },
+                row_strength(r, 11, r.get(6)?, r.get(7)?)?,
             ))
         })
         .map_err(&e)?
@@ -373,13 +419,19 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
         log: r.section.log,
     };
     let (mut trials, mut undecided) = (Vec::new(), 0);
-    for (id, point, seed, ev) in rows {
+    for (id, point, seed, ev, strength) in rows {
         let [big_r, fr, k, chi] = point;
-        let v = classify(transition, &ev);
-        let verdict = match &v {
+        let v = rule.verdict(&ev, strength);
+        let mut verdict = match &v {
             super::Verdict::Class(c) => c.name().to_string(),
             super::Verdict::Undecided(why) => format!("undecided: {why}"),
         };
+        if let (true, Some(s), Some(a)) = (rule.weak(&ev, strength), strength, rule.min_amplitude)
+        {
+            verdict = format!("{verdict} (weak: A = {:.4} < {a})", s.amplitude);
+        } else if let (Some(s), Some(_)) = (strength, rule.min_amplitude) {
+            verdict = format!("{verdict} (A = {:.4})", s.amplitude);
+        }
         let _ = writeln!(
             out,
             "{id:>6} {big_r:>9.4} {fr:>8.4} {k:>7.4} {chi:>6.3} {seed:>5}  {:<32} {verdict}",

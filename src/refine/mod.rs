@@ -10,6 +10,8 @@
 //!
 //! - a probe's class (or undecided) comes from its measurement by `observe::classify`;
 //! - `ensemble`: the estimator, pure: the ensemble threshold, its interval and band;
+//! - `amplitude`: the second estimator, pure: the onset where A^2 of the convective side
+//!   extrapolates to zero, with its interval;
 //! - `placement`: the placement rule, pure: where the next realisations go (`refine.ci`);
 //! - `search`: one boundary's bracket, status, fit and next probes as a pure function of its
 //!   probes;
@@ -17,6 +19,7 @@
 //! - `drive`: the loop plan -> run (`orchestrate::run_pending`) -> assess, until every boundary
 //!   is located, unbracketed or out of budget. Its state is the database alone.
 
+pub mod amplitude;
 pub mod drive;
 pub mod ensemble;
 pub mod placement;

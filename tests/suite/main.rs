@@ -1,6 +1,7 @@
 //! The integration tests, as modules of one test binary: every extra binary in tests/ would link
 //! the whole crate again. Add a module here, not a file beside this one.
 
+mod amplitude;
 mod db;
 mod engine;
 mod ensemble;

@@ -268,6 +268,10 @@ CREATE TABLE boundaries (
     separated      INTEGER,               -- 1: the classes do not overlap; the band is an upper bound
     runs           INTEGER NOT NULL DEFAULT 0,   -- decided realisations in the fit
     undecided      INTEGER NOT NULL DEFAULT 0,   -- undecided realisations (never classed)
+    amplitude_estimate REAL,              -- the onset where A^2 of the convective side extrapolates to 0
+    amplitude_ci_lo REAL,                 -- its 95 % (Fieller) interval
+    amplitude_ci_hi REAL,
+    amplitude_runs INTEGER,               -- realisations in that fit
     UNIQUE (refinement_id, edge, fixed_json)
 );
 
@@ -290,7 +294,8 @@ CREATE VIEW boundary_intervals AS
 SELECT b.id AS boundary_id, f.name AS refine, b.parameter, b.transition, b.edge,
        b.fixed_json AS fixed, b.lo, b.hi, b.lo_class, b.hi_class, b.status, b.jobs, b.cpu_s,
        b.estimate, b.ci_lo, b.ci_hi, b.ci_open, b.band_lo, b.band_hi, b.separated, b.runs,
-       b.undecided, b.note
+       b.undecided, b.amplitude_estimate, b.amplitude_ci_lo, b.amplitude_ci_hi,
+       b.amplitude_runs, b.note
 FROM boundaries b JOIN refinements f ON f.id = b.refinement_id
 ORDER BY f.id, b.id;
 -- Every probe of every boundary with its job's point and result (Phi against the parameter).

@@ -245,6 +245,15 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
             b.cpu_s
         );
         let _ = writeln!(s, "    {}", ensemble_line(&r.section.parameter, a));
+        match &b.amplitude {
+            Some(Ok(f)) => {
+                let _ = writeln!(s, "    {}", f.describe(&r.section.parameter));
+            }
+            Some(Err(why)) => {
+                let _ = writeln!(s, "    amplitude: no onset ({why})");
+            }
+            None => {}
+        }
         if !a.note.is_empty() {
             let _ = writeln!(s, "    note: {}", a.note);
         }

@@ -241,6 +241,23 @@ FROM boundary_probes p JOIN boundaries b ON b.id = p.boundary_id
      LEFT JOIN results r ON r.job_id = j.id
 ORDER BY p.boundary_id, p.value, p.seed, p.segment;
 "#,
+    // v6 -> v7: the onset from the squared amplitude of the mean flow (refine/amplitude.rs)
+    // beside the ensemble threshold, and the view that exports it.
+    r#"
+ALTER TABLE boundaries ADD COLUMN amplitude_estimate REAL;
+ALTER TABLE boundaries ADD COLUMN amplitude_ci_lo REAL;
+ALTER TABLE boundaries ADD COLUMN amplitude_ci_hi REAL;
+ALTER TABLE boundaries ADD COLUMN amplitude_runs INTEGER;
+DROP VIEW boundary_intervals;
+CREATE VIEW boundary_intervals AS
+SELECT b.id AS boundary_id, f.name AS refine, b.parameter, b.transition, b.edge,
+       b.fixed_json AS fixed, b.lo, b.hi, b.lo_class, b.hi_class, b.status, b.jobs, b.cpu_s,
+       b.estimate, b.ci_lo, b.ci_hi, b.ci_open, b.band_lo, b.band_hi, b.separated, b.runs,
+       b.undecided, b.amplitude_estimate, b.amplitude_ci_lo, b.amplitude_ci_hi,
+       b.amplitude_runs, b.note
+FROM boundaries b JOIN refinements f ON f.id = b.refinement_id
+ORDER BY f.id, b.id;
+"#,
 ];
 
 /// The version `schema.sql` describes, stored in `PRAGMA user_version`.

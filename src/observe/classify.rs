@@ -209,8 +209,7 @@ pub fn is_weak(
     min_amplitude: f64,
 ) -> bool {
     classify(transition, e) != Verdict::Class(Class::Still)
-        && classify_strength(transition, e, strength, min_amplitude)
-            == Verdict::Class(Class::Still)
+        && classify_strength(transition, e, strength, min_amplitude) == Verdict::Class(Class::Still)
 }
 
 /// Classifies one probe for `transition` (see the module docs for the rule).
@@ -350,7 +349,10 @@ mod tests {
         assert_eq!(s.amplitude, 1.0);
         assert_eq!(s.err, 0.01);
         // Heavier disks at the same T are slower: m = 4 halves v_th and doubles A.
-        assert_eq!(Strength::of(omega * r, 0.2, 400.0, 4.0).unwrap().amplitude, 2.0);
+        assert_eq!(
+            Strength::of(omega * r, 0.2, 400.0, 4.0).unwrap().amplitude,
+            2.0
+        );
         assert_eq!(Strength::of(1.0, 0.1, 0.0, 1.0), None);
         assert_eq!(Strength::of(1.0, 0.0, 400.0, 1.0), None);
         assert_eq!(Strength::of(f64::NAN, 0.1, 400.0, 1.0), None);

@@ -24,6 +24,8 @@
 
 use thiserror::Error;
 
+use crate::observe::{Class, Verdict};
+
 /// At most this ratio between the highest and the lowest value of the convective side fitted.
 pub const RANGE: f64 = 1.5;
 
@@ -37,6 +39,19 @@ pub enum Side {
     /// The lower class.
     Still,
     Undecided,
+}
+
+impl Side {
+    /// The side of a realisation whose verdict (without the strength criterion: the rule does
+    /// not depend on `min_amplitude`) is `v`, with `rolls` rolls counted.
+    pub fn of(v: &Verdict, rolls: Option<i64>) -> Side {
+        match v {
+            Verdict::Class(Class::Convecting) if rolls == Some(1) => Side::Roll,
+            Verdict::Class(Class::Convecting) => Side::Rolls,
+            Verdict::Class(_) => Side::Still,
+            Verdict::Undecided(_) => Side::Undecided,
+        }
+    }
 }
 
 /// One realisation: its value, side and amplitude `a +- err`.
@@ -144,7 +159,10 @@ pub fn fit(points: &[Realisation]) -> Result<AmplitudeFit, NoAmplitudeFit> {
         .map(|p| (p.x, p.a * p.a - p.err * p.err, p.err * p.err))
         .collect();
     let weight = |a2: f64, s2: f64| 1.0 / (4.0 * a2.max(0.0) * s2 + 2.0 * s2 * s2);
-    let mut w: Vec<f64> = points.iter().map(|p| weight(p.a * p.a, p.err * p.err)).collect();
+    let mut w: Vec<f64> = points
+        .iter()
+        .map(|p| weight(p.a * p.a, p.err * p.err))
+        .collect();
     let mut line = Line::of(&y, &w);
     for _ in 0..REWEIGHTS {
         w = y.iter().map(|d| weight(line.at(d.0), d.2)).collect();
@@ -208,7 +226,11 @@ impl Line {
         let sw: f64 = w.iter().sum();
         let xbar = data.iter().zip(w).map(|(d, w)| w * d.0).sum::<f64>() / sw;
         let ybar = data.iter().zip(w).map(|(d, w)| w * d.1).sum::<f64>() / sw;
-        let sxx: f64 = data.iter().zip(w).map(|(d, w)| w * (d.0 - xbar).powi(2)).sum();
+        let sxx: f64 = data
+            .iter()
+            .zip(w)
+            .map(|(d, w)| w * (d.0 - xbar).powi(2))
+            .sum();
         let sxy: f64 = data
             .iter()
             .zip(w)

@@ -6,11 +6,12 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::search::{assess, Assessment, Status};
+use super::amplitude::{self, AmplitudeFit, NoAmplitudeFit, Realisation, Side};
+use super::search::{assess, Assessment, Outcome, Status};
 use super::store::{self, ProbeRow};
 use super::{per_boundary, BoundarySpec, RefineError, Refinement};
 use crate::db::Db;
-use crate::observe::Evidence;
+use crate::observe::{classify, Evidence, Transition};
 use crate::orchestrate::{run_pending, Monitor, RunOptions, RunStats, Runner};
 
 /// Where one boundary stands, with the evidence at its bracket's two ends.
@@ -24,6 +25,38 @@ pub struct BoundaryReport {
     /// What the latest finished probe at `lo` and at `hi` measured.
     pub lo_evidence: Option<Evidence>,
     pub hi_evidence: Option<Evidence>,
+    /// The onset from the amplitude (`onset` boundaries only).
+    pub amplitude: Option<Result<AmplitudeFit, NoAmplitudeFit>>,
+}
+
+/// Every finished realisation (value, seed) of a boundary at its latest segment, for the
+/// amplitude's rule: its side by `classify` (no strength criterion) and its amplitude.
+pub fn realisations(rows: &[ProbeRow], transition: Transition) -> Vec<Realisation> {
+    let mut latest: std::collections::BTreeMap<(u64, u64), &ProbeRow> = Default::default();
+    for r in rows {
+        if !matches!(r.probe.outcome, Outcome::Done(_)) {
+            continue;
+        }
+        let key = (r.probe.value.to_bits(), r.probe.seed);
+        if latest
+            .get(&key)
+            .is_none_or(|o| (o.probe.segment, o.job_id) < (r.probe.segment, r.job_id))
+        {
+            latest.insert(key, r);
+        }
+    }
+    latest
+        .values()
+        .filter_map(|r| {
+            let s = r.strength?;
+            Some(Realisation {
+                x: r.probe.value,
+                side: Side::of(&classify(transition, &r.evidence), r.evidence.rolls),
+                a: s.amplitude,
+                err: s.err,
+            })
+        })
+        .collect()
 }
 
 /// What `drive` did.
@@ -73,7 +106,16 @@ pub fn assess_all(
         let b = &r.boundaries[i];
         let a = assess(&b.search, &probes(i), rows[i].len(), k);
         let cpu_s: f64 = rows[i].iter().map(|p| p.wall_s).sum();
-        store::update(db, id, &a, rows[i].len(), cpu_s)?;
+        let amp = (r.transition == Transition::Onset)
+            .then(|| amplitude::onset(&realisations(&rows[i], r.transition)));
+        store::update(
+            db,
+            id,
+            &a,
+            amp.as_ref().and_then(|f| f.as_ref().ok()),
+            rows[i].len(),
+            cpu_s,
+        )?;
         out.push(BoundaryReport {
             id,
             spec: b.clone(),
@@ -82,6 +124,7 @@ pub fn assess_all(
             assessment: a,
             jobs: rows[i].len(),
             cpu_s,
+            amplitude: amp,
         });
     }
     Ok(out)

@@ -33,7 +33,9 @@ use serde::Deserialize;
 use thiserror::Error;
 
 use crate::db::DbError;
-pub use crate::observe::{classify, classify_strength, Class, Evidence, Strength, Transition, Verdict};
+pub use crate::observe::{
+    classify, classify_strength, Class, Evidence, Strength, Transition, Verdict,
+};
 use crate::plan::{self, Axis, GridSpec, Plan, PlanError};
 pub use drive::{drive, BoundaryReport, DriveReport};
 pub use search::{assess, Assessment, Goal, Need, Outcome, Probe, ProbeStart, Search, Status};

@@ -3,6 +3,7 @@
 
 use rusqlite::{params, OptionalExtension};
 
+use super::amplitude::{self, AmplitudeFit, Realisation, Side};
 use super::ensemble::{self, Scale, Trial};
 use super::search::{Assessment, Outcome, Probe};
 use super::{Refinement, Rule};
@@ -12,11 +13,13 @@ use crate::observe::{Class, Evidence, Strength, Transition};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
 /// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi,
-/// ci_open, band_lo, band_hi, separated, runs, undecided, note.
+/// ci_open, band_lo, band_hi, separated, runs, undecided, amplitude_estimate, amplitude_ci_lo,
+/// amplitude_ci_hi, amplitude_runs, note.
 pub const EXPORT_SQL: &str =
     "SELECT refine, parameter, transition, edge, fixed, lo, hi, lo_class, \
     hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi, ci_open, band_lo, band_hi, \
-    separated, runs, undecided, note FROM boundary_intervals";
+    separated, runs, undecided, amplitude_estimate, amplitude_ci_lo, amplitude_ci_hi, \
+    amplitude_runs, note FROM boundary_intervals";
 
 /// A probe as stored, with its job and what it measured.
 #[derive(Clone, Debug)]
@@ -296,11 +299,13 @@ pub fn job_id(db: &Db, key: &str) -> Result<i64, DbError> {
         .map_err(sql(db))
 }
 
-/// Writes a boundary's summary row: its bracket, status and ensemble fit.
+/// Writes a boundary's summary row: its bracket, status, ensemble fit and the onset from the
+/// amplitude.
 pub fn update(
     db: &Db,
     boundary: i64,
     a: &Assessment,
+    amp: Option<&AmplitudeFit>,
     jobs: usize,
     cpu_s: f64,
 ) -> Result<(), DbError> {
@@ -316,7 +321,8 @@ pub fn update(
             "UPDATE boundaries SET lo = ?2, hi = ?3, lo_class = ?4, hi_class = ?5, status = ?6,
                  jobs = ?7, cpu_s = ?8, note = ?9, updated_at = ?10, estimate = ?11, ci_lo = ?12,
                  ci_hi = ?13, ci_open = ?14, band_lo = ?15, band_hi = ?16, separated = ?17,
-                 runs = ?18, undecided = ?19
+                 runs = ?18, undecided = ?19, amplitude_estimate = ?20, amplitude_ci_lo = ?21,
+                 amplitude_ci_hi = ?22, amplitude_runs = ?23
              WHERE id = ?1",
             params![
                 boundary,
@@ -338,6 +344,10 @@ pub fn update(
                 f.map(|f| i64::from(f.separated)),
                 f.map_or(0, |f| f.runs as i64),
                 a.undecided as i64,
+                amp.map(|f| f.onset),
+                amp.map(|f| f.ci_lo),
+                amp.map(|f| f.ci_hi),
+                amp.map(|f| f.points as i64),
             ],
         )
         .map_err(sql(db))?;
@@ -419,6 +429,7 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
         log: r.section.log,
     };
     let (mut trials, mut undecided) = (Vec::new(), 0);
+    let mut realisations: Vec<Realisation> = Vec::new();
     for (id, point, seed, ev, strength) in rows {
         let [big_r, fr, k, chi] = point;
         let v = rule.verdict(&ev, strength);
@@ -426,8 +437,7 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
             super::Verdict::Class(c) => c.name().to_string(),
             super::Verdict::Undecided(why) => format!("undecided: {why}"),
         };
-        if let (true, Some(s), Some(a)) = (rule.weak(&ev, strength), strength, rule.min_amplitude)
-        {
+        if let (true, Some(s), Some(a)) = (rule.weak(&ev, strength), strength, rule.min_amplitude) {
             verdict = format!("{verdict} (weak: A = {:.4} < {a})", s.amplitude);
         } else if let (Some(s), Some(_)) = (strength, rule.min_amplitude) {
             verdict = format!("{verdict} (A = {:.4})", s.amplitude);
@@ -442,6 +452,14 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
         };
         if !(scale.lo..=scale.hi).contains(&x) {
             continue;
+        }
+        if let (Some(s), Transition::Onset) = (strength, transition) {
+            realisations.push(Realisation {
+                x,
+                side: Side::of(&super::classify(transition, &ev), ev.rolls),
+                a: s.amplitude,
+                err: s.err,
+            });
         }
         match v {
             super::Verdict::Class(c) => trials.push(Trial {
@@ -465,5 +483,11 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
         ),
         (Some(_), Ok(f)) => writeln!(out, "{}", f.describe(&r.section.parameter, undecided)),
     };
+    if column.is_some() && transition == Transition::Onset {
+        let _ = match amplitude::onset(&realisations) {
+            Ok(f) => writeln!(out, "{}", f.describe(&r.section.parameter)),
+            Err(why) => writeln!(out, "amplitude: no onset ({why})"),
+        };
+    }
     Ok(out)
 }

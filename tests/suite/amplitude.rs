@@ -66,10 +66,16 @@ fn the_amplitude_interval_covers_the_true_onset_in_93_to_97_percent() {
     let values = [9.0, 10.0, 11.0, 12.0];
     let c = coverage(&values, 4, (7.5, 0.005, 0.008, 0.0), &[7.0, 8.5], 1000);
     eprintln!("measurement noise alone: coverage {c}");
-    assert!((0.93..=0.97).contains(&c), "measurement noise alone: coverage {c}");
+    assert!(
+        (0.93..=0.97).contains(&c),
+        "measurement noise alone: coverage {c}"
+    );
     // Realisations that differ by 10 % in A^2 besides their errors: the residual scale absorbs
     // it.
     let c = coverage(&values, 4, (7.5, 0.005, 0.008, 0.1), &[7.0, 8.5], 1000);
     eprintln!("with seed-to-seed spread: coverage {c}");
-    assert!((0.93..=0.97).contains(&c), "with seed-to-seed spread: coverage {c}");
+    assert!(
+        (0.93..=0.97).contains(&c),
+        "with seed-to-seed spread: coverage {c}"
+    );
 }

@@ -81,14 +81,16 @@ pub struct AmplitudeFit {
 }
 
 impl AmplitudeFit {
-    /// `amplitude: R = .., 95 % [.., ..], N realisations at M values in [.., ..]`.
+    /// `amplitude: R = .., 95 % [.., ..] (A^2 to zero, slope .., N realisations at M values in
+/// [.., ..], chi^2/dof ..)`.
     pub fn describe(&self, parameter: &str) -> String {
         format!(
-            "amplitude: {parameter} = {:.5}, 95 % [{:.5}, {:.5}] (A^2 to zero, {} realisations \
-             at {} values in [{:.4}, {:.4}], chi^2/dof {:.2})",
+            "amplitude: {parameter} = {:.5}, 95 % [{:.5}, {:.5}] (A^2 to zero, slope {:.3e}, {} \
+             realisations at {} values in [{:.4}, {:.4}], chi^2/dof {:.2})",
             self.onset,
             self.ci_lo,
             self.ci_hi,
+            self.slope,
             self.points,
             self.values,
             self.x_lo,

@@ -438,9 +438,12 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
             super::Verdict::Undecided(why) => format!("undecided: {why}"),
         };
         if let (true, Some(s), Some(a)) = (rule.weak(&ev, strength), strength, rule.min_amplitude) {
-            verdict = format!("{verdict} (weak: A = {:.4} < {a})", s.amplitude);
+            verdict = format!(
+                "{verdict} (weak: A = {:.4} +- {:.4} < {a})",
+                s.amplitude, s.err
+            );
         } else if let (Some(s), Some(_)) = (strength, rule.min_amplitude) {
-            verdict = format!("{verdict} (A = {:.4})", s.amplitude);
+            verdict = format!("{verdict} (A = {:.4} +- {:.4})", s.amplitude, s.err);
         }
         let _ = writeln!(
             out,

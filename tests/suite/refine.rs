@@ -545,6 +545,21 @@ fn bad_refine_files_name_the_key_and_write_nothing() {
             "max_jobs = 12\nseeds = [1, 2, 3]\nvotes = 3",
             "to this width takes at least",
         ),
+        (
+            "max_jobs = 30",
+            "max_jobs = 30\nmin_amplitude = 0.0",
+            "`refine.min_amplitude` = 0: allowed: 0 < min_amplitude < 1",
+        ),
+        (
+            "max_jobs = 30",
+            "max_jobs = 30\nmin_amplitude = 1.5",
+            "`refine.min_amplitude` = 1.5: allowed: 0 < min_amplitude < 1",
+        ),
+        (
+            "transition = \"onset\"",
+            "transition = \"two-rolls\"\nmin_amplitude = 0.04",
+            "`refine.min_amplitude` = 0.04: the strength criterion is for `transition = \"onset\"`",
+        ),
     ];
     for (from, to, expected) in cases {
         let text = ONSET.replace(from, to);

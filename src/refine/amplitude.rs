@@ -82,7 +82,7 @@ pub struct AmplitudeFit {
 
 impl AmplitudeFit {
     /// `amplitude: R = .., 95 % [.., ..] (A^2 to zero, slope .., N realisations at M values in
-/// [.., ..], chi^2/dof ..)`.
+    /// [.., ..], chi^2/dof ..)`.
     pub fn describe(&self, parameter: &str) -> String {
         format!(
             "amplitude: {parameter} = {:.5}, 95 % [{:.5}, {:.5}] (A^2 to zero, slope {:.3e}, {} \

@@ -138,8 +138,10 @@ impl Evidence {
 /// kinetic energy per disk in 2D, `m` the number-weighted mean mass). Phi is itself a velocity
 /// (the mean of `v . t` over circles whose radii scale with the box, eq. (1)), so the box's
 /// scale is already in it: a solid-body rotation of angular velocity Omega has
-/// `A = Omega mean(r) / v_th`, the rim speed in thermal speeds. The temperature's own error
-/// (a relative 1e-3 in the fig. 2 scene) is neglected beside Phi's.
+/// `A = Omega mean(r) / v_th`, the rim speed in thermal speeds. The refinement takes T from the
+/// run's end (`results.temperature`, one snapshot, mean flow included): its scatter between the
+/// runs of one value is about 5 % in the fig. 2 scene, 2.5 % in v_th, and is neglected beside
+/// Phi's error (15 % and more near the onset).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Strength {
     pub amplitude: f64,

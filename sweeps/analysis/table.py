@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Result table of a sweep database for docs/REPRODUCTION.md (items 4 and 7).
+"""Result table of a sweep database for docs/INVESTIGATIONS.md (items 4 and 7).
 
 usage: table.py DB [SWEEP_NAME ...]
 

@@ -404,7 +404,13 @@ mod tests {
             .unwrap();
         let case = scene_case(&config);
         assert_eq!(
-            (case.seed, case.temperature, case.warmup, case.timed, case.epoch),
+            (
+                case.seed,
+                case.temperature,
+                case.warmup,
+                case.timed,
+                case.epoch
+            ),
             (4, 20.0, 0.0, 3.0, 0.5)
         );
         let r = measure_default(&case, 1).unwrap();

@@ -2,8 +2,9 @@
 //! Phi against the parameter for each boundary's probes, marked by their verdicts, with its
 //! bracket and the ensemble fit (the curve P(upper) scaled to the plot's height, the estimate
 //! and its 95 % interval) (`bracket`),
-//! and, for a refinement with `across`, every boundary as an interval [lo, hi] at its `across`
-//! value (`boundaries`).
+//! and, for a refinement with `across`, every boundary at its `across` value (`boundaries`): the
+//! ensemble estimate with its 95 % interval where there is one (dotted when the interval is
+//! open on a side: a bound), else the one-realisation bracket [lo, hi].
 //!
 //! The x axis is logarithmic when the plotted values are positive and span a factor of 10 or
 //! more. With `theory`, a refinement in R against F_r also shows the hydrodynamic R_c(F_r) of
@@ -32,6 +33,8 @@ struct Boundary {
     status: String,
     /// The ensemble fit: estimate, interval, band (None before both classes are seen).
     fit: Option<[f64; 5]>,
+    /// Whether the interval is open on a side (`ci_open`): then it is only a bound.
+    ci_open: bool,
     /// The refinement's `log`: the curve is a logistic in ln x.
     log: bool,
 }
@@ -100,7 +103,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
     let c = db.conn();
     let mut st = c.prepare(
         "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
-                i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, f.text
+                i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, f.text, i.ci_open
          FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
               JOIN refinements f ON f.id = b.refinement_id
          WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)",
@@ -123,6 +126,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                     _ => None,
                 },
                 log: log_of(&r.get::<_, String>(14)?),
+                ci_open: r.get::<_, Option<String>>(15)?.is_some(),
             })
         })?
         .collect::<Result<_, _>>()?;
@@ -307,34 +311,63 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
         let e = plot_err(&name);
         let mut edges: Vec<&str> = bs.iter().map(|b| b.edge.as_str()).collect();
         edges.dedup();
+        // Each boundary's ensemble estimate and interval, or its bracket when it has no fit; a
+        // legend entry per edge and kind.
         let mut named = std::collections::BTreeSet::new();
-        let series: Vec<Series> = bs
-            .iter()
-            .map(|b| {
-                let x = b.fixed.values().next().copied().unwrap_or(f64::NAN);
-                let k = edges.iter().position(|e| *e == b.edge).unwrap_or(0);
-                let name = if named.insert(b.edge.clone()) {
-                    format!("{} [lo, hi]", b.edge)
+        let mut series = Vec::new();
+        for b in &bs {
+            let x = b.fixed.values().next().copied().unwrap_or(f64::NAN);
+            let color = category_color(edges.iter().position(|e| *e == b.edge).unwrap_or(0));
+            let mut label = |what: &str| {
+                let name = format!("{}: {what}", b.edge);
+                if named.insert(name.clone()) {
+                    name
                 } else {
                     String::new()
-                };
-                Series::new(
-                    name,
-                    vec![
-                        Point::new(x, b.lo.unwrap_or(f64::NAN)),
-                        Point::new(x, b.hi.unwrap_or(f64::NAN)),
-                    ],
-                )
-                .with_line(if b.status == "located" {
-                    LineStyle::Solid
-                } else {
-                    LineStyle::Dotted
-                })
-                .with_marker(Marker::Square)
-                .with_color(category_color(k))
-            })
-            .collect();
-        let mut series = series;
+                }
+            };
+            match b.fit {
+                Some([estimate, ci_lo, ci_hi, _, _]) => {
+                    let (what, line) = if b.ci_open {
+                        ("95 % interval, open (a bound)", LineStyle::Dotted)
+                    } else {
+                        ("95 % interval", LineStyle::Solid)
+                    };
+                    series.push(
+                        Series::new(
+                            label(what),
+                            vec![Point::new(x, ci_lo), Point::new(x, ci_hi)],
+                        )
+                        .with_line(line)
+                        .with_marker(Marker::None)
+                        .with_color(color),
+                    );
+                    series.push(
+                        Series::new(label("estimate (P = 1/2)"), vec![Point::new(x, estimate)])
+                            .with_line(LineStyle::None)
+                            .with_marker(Marker::Circle)
+                            .with_color(color),
+                    );
+                }
+                None => {
+                    let (Some(lo), Some(hi)) = (b.lo, b.hi) else {
+                        continue;
+                    };
+                    // An unbracketed boundary's ends fell in one class: no threshold between.
+                    let (what, line) = if b.status == "unbracketed" {
+                        ("unbracketed: both ends in one class", LineStyle::Dotted)
+                    } else {
+                        ("bracket [lo, hi], no ensemble fit", LineStyle::Dashed)
+                    };
+                    series.push(
+                        Series::new(label(what), vec![Point::new(x, lo), Point::new(x, hi)])
+                            .with_line(line)
+                            .with_marker(Marker::Square)
+                            .with_color(color),
+                    );
+                }
+            }
+        }
         if with_theory && bs[0].parameter == "R" && axis == "F_r" {
             let xs = bs.iter().filter_map(|b| b.fixed.values().next().copied());
             let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
@@ -352,7 +385,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
         let mut plot = LinePlot::new(series)
             .map_err(&e)?
             .with_title(format!(
-                "{refine}: {} boundary in {} against {axis}\nsolid: located, dotted: not",
+                "{refine}: {} boundary in {} against {axis}",
                 bs[0].transition, bs[0].parameter
             ))
             .with_x_label(axis.clone())

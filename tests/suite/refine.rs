@@ -1025,6 +1025,11 @@ fn plot_draws_each_bracket_and_the_boundaries_across() {
         );
     }
     assert!(!svg.contains(">undecided<"));
+    // Across F_r: each boundary's ensemble estimate with its interval, not the bracket.
+    let across = std::fs::read_to_string(refine_dir.join("boundaries.svg")).unwrap();
+    assert!(across.contains("onset: 95 % interval"), "{across}");
+    assert!(across.contains("onset: estimate (P = 1/2)"));
+    assert!(!across.contains("bracket [lo, hi]"));
 }
 
 #[test]

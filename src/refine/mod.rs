@@ -387,14 +387,6 @@ fn check_section(s: &RefineSection, path: &Path) -> Result<(f64, f64), RefineErr
         }
         _ => {}
     }
-    if s.ci.is_some() && s.transition != Transition::Onset {
-        return Err(err(
-            "refine.ci",
-            s.ci.unwrap_or_default().to_string(),
-            "placement by information needs independent realisations at every value: \
-             `transition = \"onset\"` (`two-rolls` probes are chain steps of one seed)",
-        ));
-    }
     if s.max_jobs < 2 {
         return Err(err(
             "refine.max_jobs",

@@ -89,14 +89,25 @@ fn marginal_entropy(w: &[f64]) -> (f64, f64) {
     (mass, h)
 }
 
-/// The next `k` realisations: (value, seed) each, a seed never used at its value before (in the
-/// order of `seeds`); fewer when the candidates run out of seeds. `used` holds the (value,
-/// seed) of every probe so far.
+/// Which seeds a new realisation may take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SeedUse {
+    /// A seed once per value: fresh runs, where every (value, seed) is its own realisation.
+    PerValue,
+    /// A seed once in all: chain steps, where a seed's end state starts one realisation only
+    /// (two steps from one state would share its history).
+    Once,
+}
+
+/// The next `k` realisations: (value, seed) each, the first seed of `seeds` that `rule` leaves
+/// free; fewer when the candidates run out of seeds. `used` holds the (value, seed) of every
+/// probe so far.
 pub fn next_probes(
     scale: &Scale,
     trials: &[Trial],
     seeds: &[u64],
     used: &[(f64, u64)],
+    rule: SeedUse,
     k: usize,
 ) -> Vec<(f64, u64)> {
     let cells = grid();
@@ -111,11 +122,15 @@ pub fn next_probes(
             cells.iter().map(|&(m, s)| logistic(s * (z - m))).collect()
         })
         .collect();
+    let taken = |x: f64, sd: u64, by: &[(f64, u64)]| match rule {
+        SeedUse::PerValue => by.contains(&(x, sd)),
+        SeedUse::Once => by.iter().any(|&(_, s)| s == sd),
+    };
     let free_seeds = |x: f64, picked: &[(f64, u64)]| -> Vec<u64> {
         seeds
             .iter()
             .copied()
-            .filter(|&sd| !used.contains(&(x, sd)) && !picked.contains(&(x, sd)))
+            .filter(|&sd| !taken(x, sd, used) && !taken(x, sd, picked))
             .collect()
     };
     let mut branches = vec![posterior(scale, trials)];
@@ -187,7 +202,7 @@ mod tests {
     /// to the centre (the candidate grid holds it), where the outcome is least predictable.
     #[test]
     fn the_first_probe_goes_to_the_centre() {
-        let next = next_probes(&LINEAR, &[], &[7], &[], 1);
+        let next = next_probes(&LINEAR, &[], &[7], &[], SeedUse::PerValue, 1);
         assert_eq!(next, vec![(0.5, 7)]);
     }
 
@@ -200,7 +215,7 @@ mod tests {
             trials.push(Trial { x, upper });
         }
         let used = vec![(0.25, 1), (0.35, 1)];
-        let next = next_probes(&LINEAR, &trials, &[1, 2, 3], &used, 4);
+        let next = next_probes(&LINEAR, &trials, &[1, 2, 3], &used, SeedUse::PerValue, 4);
         assert_eq!(next.len(), 4);
         for (x, seed) in &next {
             assert!((0.2..=0.4).contains(x), "{next:?}");
@@ -210,13 +225,41 @@ mod tests {
         distinct.dedup();
         assert_eq!(distinct.len(), next.len());
         // The same inputs give the same probes.
-        assert_eq!(next, next_probes(&LINEAR, &trials, &[1, 2, 3], &used, 4));
+        assert_eq!(
+            next,
+            next_probes(&LINEAR, &trials, &[1, 2, 3], &used, SeedUse::PerValue, 4)
+        );
     }
 
     /// A value whose seeds are all used is not a candidate.
     #[test]
     fn seeds_run_out() {
         let used: Vec<(f64, u64)> = (1..32).map(|i| (i as f64 / 32.0, 1)).collect();
-        assert!(next_probes(&LINEAR, &[], &[1], &used, 2).is_empty());
+        assert!(next_probes(&LINEAR, &[], &[1], &used, SeedUse::PerValue, 2).is_empty());
+    }
+
+    /// Chain steps take a seed once in all: a round of three picks three seeds, none used
+    /// before at any value, and with two free seeds only two probes come back.
+    #[test]
+    fn chain_steps_never_share_a_seed() {
+        let trials = [
+            Trial {
+                x: 0.3,
+                upper: false,
+            },
+            Trial {
+                x: 0.6,
+                upper: true,
+            },
+        ];
+        let used = vec![(0.3, 1), (0.6, 2)];
+        let next = next_probes(&LINEAR, &trials, &[1, 2, 3, 4, 5], &used, SeedUse::Once, 3);
+        let seeds: Vec<u64> = next.iter().map(|p| p.1).collect();
+        assert_eq!(seeds, vec![3, 4, 5], "{next:?}");
+        let next = next_probes(&LINEAR, &trials, &[1, 2, 3, 4], &used, SeedUse::Once, 3);
+        assert_eq!(next.len(), 2, "{next:?}");
+        // Per value, the same round may give seed 1 again at a new value.
+        let next = next_probes(&LINEAR, &trials, &[1, 2, 3, 4], &used, SeedUse::PerValue, 3);
+        assert!(next.iter().any(|p| p.1 == 1), "{next:?}");
     }
 }

@@ -28,7 +28,7 @@
 //! bracket; undecided realisations are counted, never classed.
 
 use super::ensemble::{self, Fit, Scale, Trial};
-use super::placement;
+use super::placement::{self, SeedUse};
 use crate::observe::{Class, Verdict};
 
 /// How one boundary is searched.
@@ -313,7 +313,9 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
     // The fit from every decided realisation, once the ends give the two classes (also while a
     // round runs, so that the boundary's row keeps its estimate).
     let (trials, undecided) = match (a.lo_class, a.hi_class) {
-        (Some(c_lo), Some(c_hi)) if c_lo != c_hi => realisations(probes, c_hi),
+        (Some(c_lo), Some(c_hi)) if c_lo != c_hi => {
+            realisations(probes, c_hi, s.start == ProbeStart::Fresh)
+        }
         _ => (Vec::new(), 0),
     };
     a.fit = ensemble::fit(&trials, &s.scale()).ok();
@@ -329,6 +331,12 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
     };
     let classes = (lo_end.class, hi_end.class);
     let budget_left = s.max_jobs.saturating_sub(jobs);
+    // For a chain edge, the end whose states start the realisations, and their class.
+    let chain_start = match s.start {
+        ProbeStart::Fresh => None,
+        ProbeStart::FromLo => Some((s.lo, lo_end.class)),
+        ProbeStart::FromHi => Some((s.hi, hi_end.class)),
+    };
     match s.goal {
         Goal::Bracket(tolerance) => bisect(
             s,
@@ -341,7 +349,7 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
             k,
             &mut a,
         ),
-        Goal::Interval(ci) => place(s, probes, &trials, ci, budget_left, k, &mut a),
+        Goal::Interval(ci) => place(s, probes, &trials, chain_start, ci, budget_left, k, &mut a),
     }
     a
 }
@@ -416,9 +424,11 @@ fn at(probes: &[Probe], v: f64, end: bool) -> Vec<&Probe> {
 
 /// Every realisation (value, seed) by its latest finished segment: the decided ones as trials
 /// (`upper`: of class `upper`), and the number of undecided ones. A failed job is neither.
-fn realisations(probes: &[Probe], upper: Class) -> (Vec<Trial>, usize) {
+/// Without `with_ends` only the interior probes count: a chain edge's realisations are its chain
+/// steps (its ends are fresh runs, another protocol).
+fn realisations(probes: &[Probe], upper: Class, with_ends: bool) -> (Vec<Trial>, usize) {
     let mut latest: Vec<&Probe> = Vec::new();
-    for p in probes {
+    for p in probes.iter().filter(|p| with_ends || !p.end) {
         match latest
             .iter_mut()
             .find(|q| q.value == p.value && q.seed == p.seed && q.end == p.end)
@@ -597,11 +607,14 @@ fn bracket_status(lo: f64, hi: f64, fit: Option<&Fit>, notes: &mut Vec<String>) 
 }
 
 /// `Goal::Interval`: undecided realisations continued first, then `k` new realisations where
-/// the placement rule puts them, until the fit's interval is narrow enough.
+/// the placement rule puts them, until the fit's interval is narrow enough. `chain_start` is a
+/// chain edge's starting end and its class (None for fresh runs).
+#[allow(clippy::too_many_arguments)]
 fn place(
     s: &Search,
     probes: &[Probe],
     trials: &[Trial],
+    chain_start: Option<(f64, Class)>,
     ci: f64,
     budget_left: usize,
     k: usize,
@@ -609,19 +622,63 @@ fn place(
 ) {
     (a.lo, a.hi) = mixing_range(s, trials);
     let mut notes = Vec::new();
+    let ends = chain_start.map(|start| {
+        let e = EndStates::of(s, probes, start);
+        if !e.no_start.is_empty() {
+            notes.push(format!(
+                "end states at {} not {} start no realisation: {}",
+                start.0,
+                start.1.name(),
+                e.no_start.join(", ")
+            ));
+        }
+        (start.0, e)
+    });
     if let Some(f) = &a.fit {
         if f.width(s.absolute) <= ci {
             a.status = Status::Located;
+            a.note = notes.join("; ");
             return;
         }
         if f.separated {
             notes.push("the classes do not overlap yet: the band is an upper bound".to_string());
         }
     }
-    let mut next = continuations(s, probes);
+    let mut next = match ends {
+        None => fresh_realisations(s, probes, trials, k),
+        Some((end, e)) => chained_realisations(s, probes, trials, end, e, k),
+    };
+    next.truncate(budget_left);
+    if next.is_empty() {
+        a.status = Status::Budget;
+        notes.push(if budget_left == 0 {
+            format!("max_jobs = {} reached", s.max_jobs)
+        } else if chain_start.is_some() {
+            "every seed's end state has started a realisation".to_string()
+        } else {
+            "every candidate value has used every seed".to_string()
+        });
+    }
+    a.next = next;
+    a.note = notes.join("; ");
+}
+
+/// Fresh runs: the undecided realisations continued, else `k` new (value, seed) pairs, a seed
+/// once per value.
+fn fresh_realisations(s: &Search, probes: &[Probe], trials: &[Trial], k: usize) -> Vec<Need> {
+    let mut next: Vec<Need> = continuations(s, probes)
+        .into_iter()
+        .map(|(value, seed, segment)| Need {
+            value,
+            seed,
+            segment,
+            end: false,
+            from: None,
+        })
+        .collect();
     if next.is_empty() {
         let used: Vec<(f64, u64)> = probes.iter().map(|p| (p.value, p.seed)).collect();
-        next = placement::next_probes(&s.scale(), trials, &s.seeds, &used, k)
+        next = placement::next_probes(&s.scale(), trials, &s.seeds, &used, SeedUse::PerValue, k)
             .into_iter()
             .map(|(value, seed)| Need {
                 value,
@@ -632,22 +689,135 @@ fn place(
             })
             .collect();
     }
-    next.truncate(budget_left);
-    if next.is_empty() {
-        a.status = Status::Budget;
-        notes.push(if budget_left == 0 {
-            format!("max_jobs = {} reached", s.max_jobs)
-        } else {
-            "every candidate value has used every seed".to_string()
-        });
-    }
-    a.next = next;
-    a.note = notes.join("; ");
+    next
 }
 
-/// The jobs that continue undecided interior realisations with segments left.
-fn continuations(s: &Search, probes: &[Probe]) -> Vec<Need> {
-    let mut next: Vec<Need> = Vec::new();
+/// The seeds' end states at a chain edge's starting end, in the order of `seeds`.
+struct EndStates {
+    /// Decided in the end's class: (seed, its segments). Each starts one realisation.
+    ready: Vec<(u64, usize)>,
+    /// The jobs that continue undecided ends.
+    to_continue: Vec<Need>,
+    /// Seeds whose end has not been run.
+    unrun: Vec<u64>,
+    /// Seeds whose end is of the other class or undecided for good: they start nothing.
+    no_start: Vec<String>,
+}
+
+impl EndStates {
+    fn of(s: &Search, probes: &[Probe], (end, class): (f64, Class)) -> EndStates {
+        let mut e = EndStates {
+            ready: Vec::new(),
+            to_continue: Vec::new(),
+            unrun: Vec::new(),
+            no_start: Vec::new(),
+        };
+        for &seed in &s.seeds {
+            let runs: Vec<&Probe> = probes
+                .iter()
+                .filter(|p| p.end && p.value == end && p.seed == seed)
+                .collect();
+            if runs.is_empty() {
+                e.unrun.push(seed);
+                continue;
+            }
+            match point(&runs, &[seed], s.max_segments, 1) {
+                Point::Decided {
+                    class: c, segments, ..
+                } if c == class => e.ready.push((seed, segments)),
+                Point::Decided { class: c, .. } => {
+                    e.no_start.push(format!("seed {seed} {}", c.name()))
+                }
+                Point::Need(jobs) => {
+                    e.to_continue
+                        .extend(jobs.into_iter().map(|(seed, segment)| Need {
+                            value: end,
+                            seed,
+                            segment,
+                            end: true,
+                            from: None,
+                        }))
+                }
+                Point::Exhausted(_) => e.no_start.push(format!("seed {seed} undecided")),
+            }
+        }
+        e
+    }
+
+    /// Where seed `seed`'s chain steps start: the end and its segments.
+    fn from(&self, end: f64, seed: u64) -> Option<(f64, usize)> {
+        self.ready
+            .iter()
+            .find(|r| r.0 == seed)
+            .map(|&(_, n)| (end, n))
+    }
+}
+
+/// Chain steps: every realisation is one seed's own end state carried to one value, so the
+/// realisations are independent and no end state starts two. The undecided chain steps are
+/// continued first, else `k` new ones go where the placement rule puts them, each on a seed
+/// whose end state is unused; and the ends of new seeds are run alongside, so that the next
+/// round has `k` unused end states.
+fn chained_realisations(
+    s: &Search,
+    probes: &[Probe],
+    trials: &[Trial],
+    end: f64,
+    ends: EndStates,
+    k: usize,
+) -> Vec<Need> {
+    let mut next: Vec<Need> = continuations(s, probes)
+        .into_iter()
+        .filter_map(|(value, seed, segment)| {
+            Some(Need {
+                value,
+                seed,
+                segment,
+                end: false,
+                from: Some(ends.from(end, seed)?),
+            })
+        })
+        .collect();
+    if next.is_empty() {
+        let starts: Vec<u64> = ends.ready.iter().map(|r| r.0).collect();
+        let used: Vec<(f64, u64)> = probes
+            .iter()
+            .filter(|p| !p.end)
+            .map(|p| (p.value, p.seed))
+            .collect();
+        let picks = placement::next_probes(&s.scale(), trials, &starts, &used, SeedUse::Once, k);
+        next.extend(picks.into_iter().map(|(value, seed)| Need {
+            value,
+            seed,
+            segment: 0,
+            end: false,
+            from: ends.from(end, seed),
+        }));
+    }
+    // The end states left unused after this round, and those on their way.
+    let started = |seed: u64| {
+        probes.iter().any(|p| !p.end && p.seed == seed) || next.iter().any(|n| n.seed == seed)
+    };
+    let stock = ends.ready.iter().filter(|r| !started(r.0)).count() + ends.to_continue.len();
+    next.extend(ends.to_continue);
+    next.extend(
+        ends.unrun
+            .into_iter()
+            .take(k.saturating_sub(stock))
+            .map(|seed| Need {
+                value: end,
+                seed,
+                segment: 0,
+                end: true,
+                from: None,
+            }),
+    );
+    next
+}
+
+/// The undecided interior realisations with segments left: (value, seed, next segment) each.
+fn continuations(s: &Search, probes: &[Probe]) -> Vec<(f64, u64, usize)> {
+    let mut next = Vec::new();
     for p in probes.iter().filter(|p| !p.end) {
         let latest = probes
             .iter()
@@ -657,13 +827,7 @@ fn continuations(s: &Search, probes: &[Probe]) -> Vec<Need> {
             && matches!(p.outcome, Outcome::Done(Verdict::Undecided(_)))
             && p.segment + 1 < s.max_segments
         {
-            next.push(Need {
-                value: p.value,
-                seed: p.seed,
-                segment: p.segment + 1,
-                end: false,
-                from: None,
-            });
+            next.push((p.value, p.seed, p.segment + 1));
         }
     }
     next

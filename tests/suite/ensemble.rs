@@ -150,3 +150,141 @@ fn placement_by_information_reaches_the_width_with_fewer_jobs_than_bisection_wit
     assert!(placement.iter().all(|&n| n < usize::MAX), "{placement:?}");
     assert!(median(placement) < median(bisection));
 }
+
+/// A chain edge's realisation: seed `seed`'s end state (a fresh run at the bracket's lower end)
+/// carried to `value`. Every seed's state has its own edge t_s, drawn once per data set `rep`
+/// from the logistic (m, s) in ln x, so that P(the state has changed class at x) is that curve
+/// and the ensemble edge is m. One seed in ten ends in the other class at the lower end.
+fn chain_step(rep: u64, value: f64, seed: u64, end: bool, (m, s): (f64, f64)) -> Verdict {
+    let (lo, hi) = (32.0, 120.0);
+    if end && value == hi {
+        return Verdict::Class(Class::TwoRolls);
+    }
+    if end && value == lo {
+        return Verdict::Class(if seed % 10 == 3 {
+            Class::TwoRolls
+        } else {
+            Class::OneRoll
+        });
+    }
+    let key = rep.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ seed.rotate_left(17);
+    let u: f64 = ChaCha8Rng::seed_from_u64(key).gen_range(1e-9..1.0 - 1e-9);
+    let edge = (m.ln() + (u / (1.0 - u)).ln() / s).exp();
+    Verdict::Class(if value > edge {
+        Class::TwoRolls
+    } else {
+        Class::OneRoll
+    })
+}
+
+/// Runs a `ci` search to its end on data set `rep`; returns whether its interval holds `m`,
+/// and its jobs. Every chain step (`ProbeStart::FromLo`) is checked to start from its own
+/// seed's end state, that end decided in the lower class, and no end state to start two.
+fn adaptive_run(s: &Search, rep: u64, curve: (f64, f64)) -> (bool, usize) {
+    let chained = s.start != ProbeStart::Fresh;
+    let mut probes: Vec<Probe> = Vec::new();
+    let a = loop {
+        let a = assess(s, &probes, probes.len(), 2);
+        if a.status != Status::Running {
+            break a;
+        }
+        assert!(!a.next.is_empty(), "{a:?}");
+        for n in a.next {
+            if chained && !n.end {
+                assert_eq!(n.from, Some((s.lo, 1)), "a chain step starts from its end");
+                let own_end = probes
+                    .iter()
+                    .find(|p| p.end && p.value == s.lo && p.seed == n.seed);
+                assert_eq!(
+                    own_end.map(|p| &p.outcome),
+                    Some(&Outcome::Done(Verdict::Class(Class::OneRoll))),
+                    "seed {}",
+                    n.seed
+                );
+                assert!(
+                    !probes.iter().any(|p| !p.end && p.seed == n.seed),
+                    "seed {} starts two realisations",
+                    n.seed
+                );
+            }
+            let outcome = if chained {
+                chain_step(rep, n.value, n.seed, n.end, curve)
+            } else {
+                realise(rep, n.value, n.seed, curve.0, curve.1)
+            };
+            probes.push(Probe {
+                value: n.value,
+                seed: n.seed,
+                segment: n.segment,
+                end: n.end,
+                outcome: Outcome::Done(outcome),
+            });
+        }
+    };
+    assert_eq!(a.status, Status::Located, "rep {rep}: {a:?}");
+    let f = a.fit.expect("a located boundary has a fit");
+    if chained {
+        // The fit is of chain steps alone: one trial per interior probe.
+        assert_eq!(f.runs, probes.iter().filter(|p| !p.end).count());
+    }
+    (f.ci_lo <= curve.0 && curve.0 <= f.ci_hi, probes.len())
+}
+
+/// The adaptive searches themselves, run to their stopping rule (`ci = 0.2`, two probes a
+/// round), over 400 data sets each (the binomial standard error of a 95 % coverage is 1.1 %):
+/// - the fig. 2 onset's shape (fresh runs, threshold 7.4, band +-18 %, bracket [2, 40] in log):
+///   coverage in [92 %, 98 %];
+/// - the hysteresis window's upper edge (chain steps from R = 32, bracket [32, 120] in log, the
+///   edge at 78), band +-18 %: [92 %, 98 %];
+/// - the same edge with a band of +-10 %, narrower than the target: the search stops with
+///   nearly separated classes, whose penalised fit is conservative (at least 92 %; 98.6 % over
+///   1000 data sets), never optimistic.
+#[test]
+fn adaptive_searches_cover_the_ensemble_threshold_at_their_stopping_rule() {
+    let fresh = Search {
+        lo: 2.0,
+        hi: 40.0,
+        log: true,
+        goal: Goal::Interval(0.2),
+        absolute: false,
+        seeds: (1..=60).collect(),
+        votes: 1,
+        max_segments: 1,
+        max_jobs: 300,
+        start: ProbeStart::Fresh,
+    };
+    let chain = Search {
+        lo: 32.0,
+        hi: 120.0,
+        seeds: (1..=120).collect(),
+        start: ProbeStart::FromLo,
+        ..fresh.clone()
+    };
+    let cases = [
+        (
+            "onset, band +-18 %",
+            &fresh,
+            (7.4, 2.197 / 0.18),
+            0.92..=0.98,
+        ),
+        (
+            "chain edge, band +-18 %",
+            &chain,
+            (78.0, 2.197 / 0.18),
+            0.92..=0.98,
+        ),
+        (
+            "chain edge, band +-10 %",
+            &chain,
+            (78.0, 2.197 / 0.1),
+            0.92..=1.0,
+        ),
+    ];
+    for (name, s, curve, allowed) in cases {
+        let runs: Vec<(bool, usize)> = (0..400).map(|rep| adaptive_run(s, rep, curve)).collect();
+        let c = runs.iter().filter(|r| r.0).count() as f64 / runs.len() as f64;
+        let jobs = median(runs.iter().map(|r| r.1).collect());
+        eprintln!("{name}: coverage {c}, median jobs {jobs}");
+        assert!(allowed.contains(&c), "{name}: coverage {c}");
+    }
+}

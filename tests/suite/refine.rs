@@ -673,6 +673,142 @@ fn two_rolls_are_located_along_chains_from_both_ends() {
     );
 }
 
+/// A hysteretic toy whose end states differ by seed: from seed s's one-roll state one roll
+/// survives up to R = 60 + d(s), from its two-roll state two rolls down to 40 + d(s), d(s) in
+/// {-4, -2, 0, 2, 4}; fresh runs give one roll below 50, two above, except that seed 3's fresh
+/// run is two rolls at every R (its one-roll end does not exist).
+struct SeededLoop;
+
+impl Runner for SeededLoop {
+    fn run(
+        &self,
+        config: &RunConfig,
+        start: JobStart,
+        _hooks: &mut Hooks<'_>,
+    ) -> anyhow::Result<JobOutcome> {
+        let r = big_r(config);
+        let d = 2.0 * (config.seed % 5) as f64 - 4.0;
+        let two = match &start {
+            JobStart::FromState { state, .. } if state[0] == 2 => r > 40.0 + d,
+            JobStart::FromState { .. } => r > 60.0 + d,
+            _ => r > 50.0 || config.seed == 3,
+        };
+        let (phi, rolls) = if two { (0.1, 2) } else { (-5.0, 1) };
+        let summary = json!({"phi": phi, "phi_err": 0.1, "rolls": rolls, "wall_s": 1.0});
+        let sub: Vec<_> = (0..6)
+            .map(|_| json!({"t_start": 0.0, "t_end": 1.0, "samples": 1, "phi": phi}))
+            .collect();
+        let result = ResultFields {
+            phi: Some(phi),
+            phi_err: Some(0.1),
+            rolls: Some(rolls),
+            wall_s: Some(1.0),
+            summary_json: summary.to_string(),
+            phi_series_json: Some(json!(sub).to_string()),
+            ..ResultFields::default()
+        };
+        Ok(JobOutcome::Finished(Box::new(Finished {
+            result,
+            final_state: vec![if two { 2 } else { 1 }],
+            final_time: config.t_end,
+        })))
+    }
+}
+
+#[test]
+fn two_roll_edges_by_ci_chain_every_probe_from_its_own_seeds_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let seeds: Vec<String> = (1..=60).map(|s| s.to_string()).collect();
+    let text = ONSET
+        .replace("bracket = [1.0, 100.0]", "bracket = [20.0, 80.0]")
+        .replace("transition = \"onset\"", "transition = \"two-rolls\"")
+        .replace(
+            "tolerance = 0.1\nmax_jobs = 30",
+            &format!("ci = 0.2\nmax_jobs = 300\nseeds = [{}]", seeds.join(", ")),
+        );
+    let r = refine::refine_file(&write(dir.path(), "loop.toml", &text)).unwrap();
+    let db = dir.path().join("r.db");
+    let rep = run_refine(&db, &r, &SeededLoop, 2);
+    for b in &rep.boundaries {
+        let a = &b.assessment;
+        assert_eq!(a.status, Status::Located, "{:?} {a:?}", b.spec.edge);
+        let f = a.fit.as_ref().unwrap();
+        // The ensemble edge lies among the seeds' edges, and the interval holds the median.
+        let median = if b.spec.edge == refine::Edge::FromLo {
+            60.0
+        } else {
+            40.0
+        };
+        assert!(
+            f.ci_lo <= median && median <= f.ci_hi,
+            "{:?} {f:?}",
+            b.spec.edge
+        );
+        assert!(f.width(false) <= 0.2, "{f:?}");
+    }
+    let d = Db::open(&db).unwrap();
+    // Every chain step: its chain begins with a fresh run of its own seed at its edge's end,
+    // and that run is one of the boundary's ends; no seed starts two chain steps.
+    let rows: Vec<(i64, i64, i64, f64, i64)> = {
+        let mut st = d
+            .conn()
+            .prepare(
+                "WITH RECURSIVE up(probe, id, prev) AS (
+                     SELECT p.job_id, j.id, j.prev_job_id FROM boundary_probes p
+                     JOIN jobs j ON j.id = p.job_id WHERE p.is_end = 0
+                     UNION ALL
+                     SELECT up.probe, j.id, j.prev_job_id FROM up JOIN jobs j ON j.id = up.prev)
+                 SELECT p.boundary_id, p.job_id, p.seed, e.value, e.job_id
+                 FROM boundary_probes p JOIN up ON up.probe = p.job_id AND up.prev IS NULL
+                 JOIN jobs root ON root.id = up.id
+                 JOIN boundary_probes e ON e.job_id = root.id AND e.is_end = 1
+                      AND e.boundary_id = p.boundary_id
+                 WHERE p.is_end = 0 AND root.seed = p.seed",
+            )
+            .unwrap();
+        st.query_map([], |r| {
+            Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+        })
+        .unwrap()
+        .collect::<Result<_, _>>()
+        .unwrap()
+    };
+    let steps = count(&db, "SELECT count(*) FROM boundary_probes WHERE is_end = 0");
+    assert!(steps > 10, "{steps}");
+    assert_eq!(
+        rows.len() as i64,
+        steps,
+        "every chain step starts from its own seed's end"
+    );
+    for (boundary, _, seed, end, _) in &rows {
+        let b = &rep.boundaries[(*boundary - rep.boundaries[0].id) as usize];
+        let expected = if b.spec.edge == refine::Edge::FromLo {
+            20.0
+        } else {
+            80.0
+        };
+        assert_eq!(*end, expected, "seed {seed}");
+        if *end == 20.0 {
+            assert_ne!(
+                *seed, 3,
+                "seed 3 has no one-roll end: it starts nothing from R = 20"
+            );
+        }
+        let twice = rows
+            .iter()
+            .filter(|r| r.0 == *boundary && r.2 == *seed)
+            .count();
+        assert_eq!(twice, 1, "seed {seed} starts {twice} chain steps");
+    }
+    let from_lo = &rep.boundaries[0];
+    assert_eq!(from_lo.spec.edge, refine::Edge::FromLo);
+    assert!(
+        from_lo.assessment.note.contains("seed 3 two-rolls"),
+        "{}",
+        from_lo.assessment.note
+    );
+}
+
 #[test]
 fn a_refinement_interrupted_mid_round_continues_and_repeats_no_finished_probe() {
     static CANCEL: AtomicBool = AtomicBool::new(false);

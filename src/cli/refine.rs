@@ -66,7 +66,10 @@ pub fn run(args: RefineArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
     }
     if let Some(sweep) = &args.verdicts {
         let db = args.db.open()?;
-        print_stdout(&refine::store::verdicts_table(&db, sweep, &r)?)?;
+        print_stdout(&refine::verdicts::table(
+            &refine::store::sweep_jobs(&db, sweep)?,
+            &r,
+        ))?;
         return Ok(ExitCode::SUCCESS);
     }
     Db::open_with(&args.db.db, true, args.db.busy())?;

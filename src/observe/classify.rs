@@ -61,6 +61,14 @@ impl Transition {
         }
     }
 
+    /// The class on the transition's upper side (convecting; two or more rolls).
+    pub fn upper(self) -> Class {
+        match self {
+            Transition::Onset => Class::Convecting,
+            Transition::TwoRolls => Class::TwoRolls,
+        }
+    }
+
     /// The transition called `name` (as `name` spells it).
     pub fn from_name(name: &str) -> Option<Transition> {
         [Transition::Onset, Transition::TwoRolls]
@@ -228,10 +236,7 @@ pub fn classify(transition: Transition, e: &Evidence) -> Verdict {
         return undecided(format!("Phi = {phi} +- {err} is not a usable estimate"));
     }
     if rolls >= 2 {
-        return Verdict::Class(match transition {
-            Transition::Onset => Class::Convecting,
-            Transition::TwoRolls => Class::TwoRolls,
-        });
+        return Verdict::Class(transition.upper());
     }
     let n = e.subwindows.len();
     if n < MIN_SUBWINDOWS {

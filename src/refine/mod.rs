@@ -25,6 +25,7 @@ pub mod ensemble;
 pub mod placement;
 pub mod search;
 pub mod store;
+pub mod verdicts;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -483,6 +484,15 @@ impl Refinement {
         Rule {
             transition: self.transition,
             min_amplitude: self.section.min_amplitude,
+        }
+    }
+
+    /// The bracket as the ensemble fit sees it (checked: lo < hi, both > 0 with `log`).
+    pub fn scale(&self) -> ensemble::Scale {
+        ensemble::Scale {
+            lo: self.section.bracket[0],
+            hi: self.section.bracket[1],
+            log: self.section.log,
         }
     }
 

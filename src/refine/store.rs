@@ -3,13 +3,12 @@
 
 use rusqlite::{params, OptionalExtension};
 
-use super::amplitude::{self, AmplitudeFit, Realisation, Side};
-use super::ensemble::{self, Scale, Trial};
+use super::amplitude::AmplitudeFit;
 use super::search::{Assessment, Outcome, Probe};
 use super::{Refinement, Rule};
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
-use crate::observe::{Class, Evidence, Strength, Transition};
+use crate::observe::{Evidence, Strength};
 
 /// What `sweep export --what boundaries` selects: the keys refine, parameter, transition,
 /// edge, fixed, lo, hi, lo_class, hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi,
@@ -365,14 +364,19 @@ pub fn pending_jobs(db: &Db) -> Result<i64, DbError> {
         .map_err(sql(db))
 }
 
-/// One line per finished job of sweep `sweep` (by name): its point, its measurement and the
-/// verdict of `classify` for `r`'s transition (`sweep refine --verdicts`); then the ensemble fit
-/// of every decided job along `r`'s parameter (R, F_r, K or chi) inside its bracket, all jobs
-/// pooled, with the class of the upper side (convecting, or two rolls) as the upper class.
-pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, DbError> {
-    let transition = r.transition;
-    let rule = r.rule();
-    use std::fmt::Write as _;
+/// A finished job of a sweep as `sweep refine --verdicts` reads it.
+#[derive(Clone, Debug)]
+pub struct SweepJob {
+    pub id: i64,
+    /// R, F_r (infinite without gravity), K and chi.
+    pub point: [f64; 4],
+    pub seed: u64,
+    pub evidence: Evidence,
+    pub strength: Option<Strength>,
+}
+
+/// Every finished job of sweep `sweep` (by name), ordered by K, chi, F_r, R, seed.
+pub fn sweep_jobs(db: &Db, sweep: &str) -> Result<Vec<SweepJob>, DbError> {
     let e = sql(db);
     let mut st = db
         .conn()
@@ -386,16 +390,16 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
         .map_err(&e)?;
     let rows = st
         .query_map(params![sweep, JobStatus::Done], |r| {
-            Ok((
-                r.get::<_, i64>(0)?,
-                [
+            Ok(SweepJob {
+                id: r.get(0)?,
+                point: [
                     r.get::<_, f64>(1)?,
                     r.get::<_, Option<f64>>(2)?.unwrap_or(f64::INFINITY),
                     r.get::<_, f64>(3)?,
                     r.get::<_, f64>(4)?,
                 ],
-                r.get::<_, i64>(5)?,
-                Evidence {
+                seed: r.get::<_, i64>(5)? as u64,
+                evidence: Evidence {
                     phi: r.get(6)?,
                     phi_err: r.get(7)?,
                     phi_err_lower_bound: r.get::<_, Option<bool>>(10)?.unwrap_or(false),
@@ -406,91 +410,11 @@ pub fn verdicts_table(db: &Db, sweep: &str, r: &Refinement) -> Result<String, Db
                         .map(|v| v.into_iter().map(|w| w.phi).collect())
                         .unwrap_or_default(),
                 },
-                row_strength(r, 11, r.get(6)?, r.get(7)?)?,
-            ))
+                strength: row_strength(r, 11, r.get(6)?, r.get(7)?)?,
+            })
         })
         .map_err(&e)?
         .collect::<Result<Vec<_>, _>>()
         .map_err(&e)?;
-    let mut out = format!(
-        "{:>6} {:>9} {:>8} {:>7} {:>6} {:>5}  {:<32} verdict\n",
-        "job", "R", "F_r", "K", "chi", "seed", "measured"
-    );
-    let column = ["R", "F_r", "K", "chi"]
-        .iter()
-        .position(|p| *p == r.section.parameter);
-    let upper = match transition {
-        Transition::Onset => Class::Convecting,
-        Transition::TwoRolls => Class::TwoRolls,
-    };
-    let scale = Scale {
-        lo: r.section.bracket[0],
-        hi: r.section.bracket[1],
-        log: r.section.log,
-    };
-    let (mut trials, mut undecided) = (Vec::new(), 0);
-    let mut realisations: Vec<Realisation> = Vec::new();
-    for (id, point, seed, ev, strength) in rows {
-        let [big_r, fr, k, chi] = point;
-        let v = rule.verdict(&ev, strength);
-        let mut verdict = match &v {
-            super::Verdict::Class(c) => c.name().to_string(),
-            super::Verdict::Undecided(why) => format!("undecided: {why}"),
-        };
-        if let (true, Some(s), Some(a)) = (rule.weak(&ev, strength), strength, rule.min_amplitude) {
-            verdict = format!(
-                "{verdict} (weak: A = {:.4} +- {:.4} < {a})",
-                s.amplitude, s.err
-            );
-        } else if let (Some(s), Some(_)) = (strength, rule.min_amplitude) {
-            verdict = format!("{verdict} (A = {:.4} +- {:.4})", s.amplitude, s.err);
-        }
-        let _ = writeln!(
-            out,
-            "{id:>6} {big_r:>9.4} {fr:>8.4} {k:>7.4} {chi:>6.3} {seed:>5}  {:<32} {verdict}",
-            ev.describe()
-        );
-        let Some(x) = column.map(|c| point[c]) else {
-            continue;
-        };
-        if !(scale.lo..=scale.hi).contains(&x) {
-            continue;
-        }
-        if let (Some(s), Transition::Onset) = (strength, transition) {
-            realisations.push(Realisation {
-                x,
-                side: Side::of(&super::classify(transition, &ev), ev.rolls),
-                a: s.amplitude,
-                err: s.err,
-            });
-        }
-        match v {
-            super::Verdict::Class(c) => trials.push(Trial {
-                x,
-                upper: c == upper,
-            }),
-            super::Verdict::Undecided(_) => undecided += 1,
-        }
-    }
-    let _ = match (column, ensemble::fit(&trials, &scale)) {
-        (None, _) => writeln!(
-            out,
-            "ensemble: no fit along `{}` (the table holds R, F_r, K and chi)",
-            r.section.parameter
-        ),
-        (Some(_), Err(_)) => writeln!(
-            out,
-            "ensemble: no fit ({} decided jobs in the bracket, both classes needed; {undecided} \
-             undecided)",
-            trials.len()
-        ),
-        (Some(_), Ok(f)) => writeln!(out, "{}", f.describe(&r.section.parameter, undecided)),
-    };
-    if column.is_some() && transition == Transition::Onset {
-        let _ = match amplitude::onset(&realisations) {
-            Ok(f) => writeln!(out, "{}", f.describe(&r.section.parameter)),
-            Err(why) => writeln!(out, "amplitude: no onset ({why})"),
-        };
-    }
-    Ok(out)
+    Ok(rows)
 }

@@ -809,6 +809,65 @@ fn two_roll_edges_by_ci_chain_every_probe_from_its_own_seeds_end() {
     );
 }
 
+/// `sweep refine --verdicts`' table: every job with its verdict under the refinement's rule;
+/// the fit of the decided jobs inside the bracket, the undecided counted, a job outside the
+/// bracket listed but not fitted.
+#[test]
+fn verdicts_read_a_sweeps_jobs_with_the_refinements_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = refine::refine_file(&write(dir.path(), "onset.toml", ONSET)).unwrap();
+    let job = |id: i64, big_r: f64, seed: u64, phi: f64, rolls: i64| refine::store::SweepJob {
+        id,
+        point: [big_r, 0.36, 0.071, 0.0],
+        seed,
+        evidence: refine::Evidence {
+            phi: Some(phi),
+            phi_err: Some(0.1),
+            phi_err_lower_bound: false,
+            rolls: Some(rolls),
+            subwindows: vec![phi; 6],
+        },
+        strength: None,
+    };
+    let jobs = vec![
+        job(1, 5.0, 1, 0.01, 0),
+        job(2, 10.0, 1, 0.02, 0),
+        job(3, 12.0, 2, -5.0, 1),
+        job(4, 15.0, 1, -0.2, 1),
+        job(5, 20.0, 1, -5.0, 1),
+        job(6, 50.0, 2, -5.0, 1),
+        job(7, 200.0, 1, -5.0, 1),
+    ];
+    let text = refine::verdicts::table(&jobs, &r);
+    let lines: Vec<&str> = text.lines().collect();
+    // The header, one line a job, the fit, and the amplitude onset (none: no strengths).
+    assert_eq!(lines.len(), 1 + jobs.len() + 2, "{text}");
+    assert!(lines[9].starts_with("amplitude: no onset"), "{text}");
+    for (line, verdict) in lines[1..8].iter().zip([
+        "still",
+        "still",
+        "convecting",
+        "undecided: one roll but |Phi| = 2.0 errors",
+        "convecting",
+        "convecting",
+        "convecting",
+    ]) {
+        assert!(line.contains(verdict), "`{verdict}` in `{line}`");
+    }
+    // Five decided jobs in [1, 100], one undecided, R = 200 outside: a fit of separated classes
+    // between 10 and 12.
+    let fit = lines[8];
+    assert!(fit.starts_with("ensemble: R = "), "{fit}");
+    assert!(fit.contains("5 decided + 1 undecided"), "{fit}");
+    let estimate: f64 = fit["ensemble: R = ".len()..]
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((10.0..12.0).contains(&estimate), "{fit}");
+}
+
 #[test]
 fn a_refinement_interrupted_mid_round_continues_and_repeats_no_finished_probe() {
     static CANCEL: AtomicBool = AtomicBool::new(false);

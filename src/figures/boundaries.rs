@@ -19,7 +19,7 @@ use crate::db::Db;
 use crate::observe::{Class, Transition, Verdict};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
-use crate::refine::{store, Outcome};
+use crate::refine::{store, Outcome, Rule};
 
 struct Boundary {
     id: i64,
@@ -136,12 +136,13 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             continue;
         };
         // Every finished probe with its verdict, by the rule the search used.
-        let probes: Vec<(f64, f64, f64, &'static str)> = store::probes(db, b.id, transition)?
+        let rule = Rule::from(transition);
+        let probes: Vec<(f64, f64, f64, &'static str)> = store::probes(db, b.id)?
             .into_iter()
             .filter_map(
-                |p| match (&p.probe.outcome, p.evidence.phi, p.evidence.phi_err) {
+                |p| match (rule.probe(&p).outcome, p.evidence.phi, p.evidence.phi_err) {
                     (Outcome::Done(v), Some(phi), Some(err)) => Some((
-                        p.probe.value,
+                        p.value,
                         phi,
                         err,
                         match v {

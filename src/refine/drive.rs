@@ -7,8 +7,8 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::amplitude::{self, AmplitudeFit, NoAmplitudeFit, Realisation, Side};
-use super::search::{assess, Assessment, Outcome, Status};
-use super::store::{self, ProbeRow};
+use super::search::{assess, Assessment, Status};
+use super::store::{self, JobState, ProbeRow};
 use super::{per_boundary, BoundarySpec, RefineError, Refinement};
 use crate::db::Db;
 use crate::observe::{classify, Evidence, Transition};
@@ -34,13 +34,13 @@ pub struct BoundaryReport {
 pub fn realisations(rows: &[ProbeRow], transition: Transition) -> Vec<Realisation> {
     let mut latest: std::collections::BTreeMap<(u64, u64), &ProbeRow> = Default::default();
     for r in rows {
-        if !matches!(r.probe.outcome, Outcome::Done(_)) {
+        if r.job != JobState::Done {
             continue;
         }
-        let key = (r.probe.value.to_bits(), r.probe.seed);
+        let key = (r.value.to_bits(), r.seed);
         if latest
             .get(&key)
-            .is_none_or(|o| (o.probe.segment, o.job_id) < (r.probe.segment, r.job_id))
+            .is_none_or(|o| (o.segment, o.job_id) < (r.segment, r.job_id))
         {
             latest.insert(key, r);
         }
@@ -50,7 +50,7 @@ pub fn realisations(rows: &[ProbeRow], transition: Transition) -> Vec<Realisatio
         .filter_map(|r| {
             let s = r.strength?;
             Some(Realisation {
-                x: r.probe.value,
+                x: r.value,
                 side: Side::of(&classify(transition, &r.evidence), r.evidence.rolls),
                 a: s.amplitude,
                 err: s.err,
@@ -77,8 +77,8 @@ pub struct DriveReport {
 
 fn evidence_at(rows: &[ProbeRow], value: f64) -> Option<Evidence> {
     rows.iter()
-        .filter(|r| r.probe.value == value && r.probe.outcome != super::Outcome::Unfinished)
-        .max_by_key(|r| (r.probe.segment, r.job_id))
+        .filter(|r| r.value == value && r.job != JobState::Unfinished)
+        .max_by_key(|r| (r.segment, r.job_id))
         .map(|r| r.evidence.clone())
 }
 
@@ -90,9 +90,10 @@ pub fn assess_all(
 ) -> Result<Vec<BoundaryReport>, RefineError> {
     let mut rows = Vec::with_capacity(ids.len());
     for &id in ids {
-        rows.push(store::probes(db, id, r.rule())?);
+        rows.push(store::probes(db, id)?);
     }
-    let probes = |i: usize| -> Vec<_> { rows[i].iter().map(|p| p.probe.clone()).collect() };
+    let rule = r.rule();
+    let probes = |i: usize| -> Vec<_> { rows[i].iter().map(|p| rule.probe(p)).collect() };
     // The round's probes are shared among the boundaries still running.
     let running = (0..ids.len())
         .filter(|&i| {

@@ -134,6 +134,21 @@ impl Rule {
         }
     }
 
+    /// A stored probe as the search reads it: its job's outcome, classified by this rule.
+    pub fn probe(&self, row: &store::ProbeRow) -> Probe {
+        Probe {
+            value: row.value,
+            seed: row.seed,
+            segment: row.segment,
+            end: row.end,
+            outcome: match &row.job {
+                store::JobState::Done => Outcome::Done(self.verdict(&row.evidence, row.strength)),
+                store::JobState::Failed(e) => Outcome::Failed(e.clone()),
+                store::JobState::Unfinished => Outcome::Unfinished,
+            },
+        }
+    }
+
     /// Whether the strength criterion made this probe's significant flow the lower class.
     pub fn weak(&self, e: &Evidence, strength: Option<Strength>) -> bool {
         self.min_amplitude

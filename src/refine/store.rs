@@ -4,8 +4,8 @@
 use rusqlite::{params, OptionalExtension};
 
 use super::amplitude::AmplitudeFit;
-use super::search::{Assessment, Outcome, Probe};
-use super::{Refinement, Rule};
+use super::search::Assessment;
+use super::Refinement;
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
 use crate::observe::{Evidence, Strength};
@@ -20,11 +20,25 @@ pub const EXPORT_SQL: &str =
     separated, runs, undecided, amplitude_estimate, amplitude_ci_lo, amplitude_ci_hi, \
     amplitude_runs, note FROM boundary_intervals";
 
-/// A probe as stored, with its job and what it measured.
+/// How a probe's job stands in the database.
+#[derive(Clone, Debug, PartialEq)]
+pub enum JobState {
+    Done,
+    Failed(String),
+    /// Pending, running or interrupted.
+    Unfinished,
+}
+
+/// A probe as stored: where it stands (value, seed, segment, end), its job and what it
+/// measured. `Rule::probe` classifies it.
 #[derive(Clone, Debug)]
 pub struct ProbeRow {
     pub job_id: i64,
-    pub probe: Probe,
+    pub value: f64,
+    pub seed: u64,
+    pub segment: usize,
+    pub end: bool,
+    pub job: JobState,
     pub evidence: Evidence,
     /// The amplitude of the mean flow (None without Phi or a temperature).
     pub strength: Option<Strength>,
@@ -173,8 +187,7 @@ pub fn unfinished(db: &Db) -> Result<Vec<(String, String)>, DbError> {
 
 /// The probes of a boundary, classified by `rule` (a transition, with or without the strength
 /// criterion).
-pub fn probes(db: &Db, boundary: i64, rule: impl Into<Rule>) -> Result<Vec<ProbeRow>, DbError> {
-    let rule = rule.into();
+pub fn probes(db: &Db, boundary: i64) -> Result<Vec<ProbeRow>, DbError> {
     let e = sql(db);
     let mut st = db
         .conn()
@@ -239,20 +252,18 @@ pub fn probes(db: &Db, boundary: i64, rule: impl Into<Rule>) -> Result<Vec<Probe
                     rolls,
                     subwindows,
                 };
-                let outcome = match status.as_str() {
-                    "done" => Outcome::Done(rule.verdict(&evidence, strength)),
-                    "failed" => Outcome::Failed(error.unwrap_or_default()),
-                    _ => Outcome::Unfinished,
+                let job = match status.as_str() {
+                    "done" => JobState::Done,
+                    "failed" => JobState::Failed(error.unwrap_or_default()),
+                    _ => JobState::Unfinished,
                 };
                 ProbeRow {
                     job_id,
-                    probe: Probe {
-                        value,
-                        seed: seed as u64,
-                        segment: segment as usize,
-                        end: is_end != 0,
-                        outcome,
-                    },
+                    value,
+                    seed: seed as u64,
+                    segment: segment as usize,
+                    end: is_end != 0,
+                    job,
                     evidence,
                     strength,
                     wall_s: wall.unwrap_or(0.0),

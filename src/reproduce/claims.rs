@@ -75,14 +75,20 @@ pub enum Measure {
     /// Phi at a point: the mean over seeds, with its standard error.
     Phi { point: PointSel },
     /// The Pearson correlation over grid cells of two fields of species 1, mean over seeds.
+    /// With `below`, of their horizontal deviations (each cell's value minus its row's mean) in
+    /// the rows whose centre lies below that height: the lateral structure of a convecting
+    /// layer, without the vertical stratification that the whole box mixes in.
     Correlation {
         point: PointSel,
         fields: [FieldName; 2],
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        below: Option<f64>,
     },
     /// (mean height of species 1 - that of species 2) / L_z, from the number densities.
     SpeciesHeight { point: PointSel },
-    /// The largest |Phi_j| / (phi_err sqrt(n)) over the sub-windows ending by `until`: how
-    /// significant a transient roll is (the lowest over seeds).
+    /// The largest departure of a sub-window ending by `until` from the later state, in the
+    /// later state's sub-window standard deviations: how significant a transient roll is (the
+    /// lowest over seeds).
     Transient { point: PointSel, until: f64 },
     /// Along grid axis `along` (the other coordinates in `point`): the interval of its values
     /// where the class is `class`, widened to the neighbouring values of another class.

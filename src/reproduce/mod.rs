@@ -175,11 +175,12 @@ fn measure(
         Measure::Correlation {
             point: p,
             fields: f,
+            below,
         } => {
             let jobs = load(db, plan, &point(p), fields)?;
             let d = done(&jobs);
             let refs: Vec<&JobEvidence> = d.iter().collect();
-            finish(verdict::correlation(&refs, *f, &c.expect), &jobs)
+            finish(verdict::correlation(&refs, *f, *below, &c.expect), &jobs)
         }
         Measure::SpeciesHeight { point: p } => {
             let jobs = load(db, plan, &point(p), fields)?;

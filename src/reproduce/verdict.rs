@@ -266,11 +266,58 @@ fn field(job: &JobEvidence, f: FieldName) -> Option<Vec<Option<f64>>> {
     })
 }
 
-/// The correlation of two fields of species 1, over seeds.
-pub fn correlation(jobs: &[&JobEvidence], fields: [FieldName; 2], expect: &Expect) -> Outcome {
+/// Each cell's deviation from the mean of its row, for the rows whose centre lies below
+/// `height` (cells where either field is undefined are left out of both fields' means, and stay
+/// undefined); the other rows' cells are undefined.
+fn row_deviations(
+    job: &JobEvidence,
+    a: &[Option<f64>],
+    b: &[Option<f64>],
+    height: f64,
+) -> Option<(Vec<Option<f64>>, Vec<Option<f64>>)> {
+    let g = &job.fields.as_ref()?.grid;
+    let (mut da, mut db) = (vec![None; a.len()], vec![None; b.len()]);
+    for row in 0..g.nz {
+        if g.z_lo + (row as f64 + 0.5) * g.dz >= height {
+            continue;
+        }
+        let cells: Vec<(usize, f64, f64)> = (row * g.nx..(row + 1) * g.nx)
+            .filter_map(|c| Some((c, (*a.get(c)?)?, (*b.get(c)?)?)))
+            .collect();
+        if cells.is_empty() {
+            continue;
+        }
+        let n = cells.len() as f64;
+        let ma = cells.iter().map(|c| c.1).sum::<f64>() / n;
+        let mb = cells.iter().map(|c| c.2).sum::<f64>() / n;
+        for (c, x, y) in cells {
+            da[c] = Some(x - ma);
+            db[c] = Some(y - mb);
+        }
+    }
+    Some((da, db))
+}
+
+/// The correlation of two fields of species 1 (of their horizontal deviations in the rows below
+/// `below`, when given), over seeds.
+pub fn correlation(
+    jobs: &[&JobEvidence],
+    fields: [FieldName; 2],
+    below: Option<f64>,
+    expect: &Expect,
+) -> Outcome {
     let v: Vec<(f64, f64)> = jobs
         .iter()
-        .filter_map(|j| pearson(&field(j, fields[0])?, &field(j, fields[1])?))
+        .filter_map(|j| {
+            let (a, b) = (field(j, fields[0])?, field(j, fields[1])?);
+            match below {
+                None => pearson(&a, &b),
+                Some(h) => {
+                    let (a, b) = row_deviations(j, &a, &b, h)?;
+                    pearson(&a, &b)
+                }
+            }
+        })
         .collect();
     value(mean_with_error(&v), v.len(), expect, "correlation")
 }
@@ -313,20 +360,36 @@ pub fn height_difference(jobs: &[&JobEvidence], expect: &Expect) -> Outcome {
     value(mean_with_error(&v), v.len(), expect, "(z1 - z2) / L_z")
 }
 
-/// The most significant sub-window by `until`: max |Phi_j| / (phi_err sqrt(n)), n sub-windows
-/// in all (the error of one sub-window, as `observe::classify` takes it).
+/// Fewest sub-windows after `until` that the later state's scatter is taken from.
+const MIN_LATER_SUBWINDOWS: usize = 5;
+
+/// How far the sub-windows ending by `until` depart from the later state: max |Phi_j - m| / s,
+/// m and s the mean and standard deviation of Phi_j over the sub-windows that start at or after
+/// `until`. The yardstick is the later state's own scatter at the sub-window's scale, which the
+/// transient does not feed (phi_err, the error of the whole window's mean, grows with the
+/// correlation that the transient itself puts into the series). None with fewer than
+/// `MIN_LATER_SUBWINDOWS` later sub-windows or none early, or no scatter.
 pub fn transient_z(job: &JobEvidence, until: f64) -> Option<f64> {
-    let err = job.phi_err?;
-    let n = job.subwindows.len();
-    // A NaN error is no error: `is_finite` and `> 0` both refuse it.
-    if n == 0 || !err.is_finite() || err <= 0.0 {
+    let later: Vec<f64> = job
+        .subwindows
+        .iter()
+        .filter(|w| w.t_start >= until)
+        .map(|w| w.phi)
+        .collect();
+    if later.len() < MIN_LATER_SUBWINDOWS {
         return None;
     }
-    let e = err * (n as f64).sqrt();
+    let n = later.len() as f64;
+    let mean = later.iter().sum::<f64>() / n;
+    let sd = (later.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    // A NaN scatter is no scatter: `is_finite` and `> 0` both refuse it.
+    if !sd.is_finite() || sd <= 0.0 {
+        return None;
+    }
     job.subwindows
         .iter()
         .filter(|w| w.t_end <= until)
-        .map(|w| w.phi.abs() / e)
+        .map(|w| (w.phi - mean).abs() / sd)
         .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
 }
 
@@ -345,7 +408,8 @@ pub fn transient(jobs: &[&JobEvidence], until: f64, threshold: f64) -> Outcome {
     let mut o = Outcome::new(
         verdict,
         format!(
-            "largest sub-window |Phi| / err by t = {until}: {}",
+            "largest departure of a sub-window by t = {until} from the later state, in its \
+             sub-window deviations: {}",
             shown.join(", ")
         ),
         zs.len(),
@@ -697,6 +761,68 @@ mod tests {
 
     use crate::observe::Fields;
 
+    /// A 3 x 4 grid of unit cells: density and temperature both fall with height (row means 4,
+    /// 3, 2, 1 and 8, 6, 4, 2), and across each of the two lowest rows the denser cells are the
+    /// colder (deviations +1, 0, -1 against -1, 0, +1); the upper rows are uniform. Over the
+    /// box the fields correlate positively; their horizontal deviations below z = 2 are exactly
+    /// anti-correlated, and the rows above it are left out.
+    #[test]
+    fn horizontal_deviations_leave_the_stratification_out() {
+        let grid: crate::observe::Grid = serde_json::from_value(serde_json::json!({
+            "nx": 3, "nz": 4, "z_lo": 0.0, "dx": 1.0, "dz": 1.0
+        }))
+        .unwrap();
+        let (mut n, mut t) = (Vec::new(), Vec::new());
+        for (row, (mn, mt)) in [(4.0, 8.0), (3.0, 6.0), (2.0, 4.0), (1.0, 2.0)]
+            .into_iter()
+            .enumerate()
+        {
+            for d in [1.0, 0.0, -1.0] {
+                let lateral = if row < 2 { d } else { 0.0 };
+                n.push(mn + lateral);
+                t.push(Some(mt - lateral));
+            }
+        }
+        let species = crate::observe::SpeciesFields {
+            disk_samples: vec![1; 12],
+            number_density: n,
+            packing_fraction: vec![0.0; 12],
+            velocity: vec![None; 12],
+            temperature: t,
+            number_density_err: vec![Some(0.0); 12],
+            velocity_err: vec![None; 12],
+            temperature_err: vec![None; 12],
+        };
+        let job = JobEvidence {
+            fields: Some(Fields {
+                grid,
+                samples: 1,
+                min_samples: 1,
+                disk_samples: vec![1; 12],
+                mass_density: vec![1.0; 12],
+                velocity: vec![None; 12],
+                velocity_err: vec![None; 12],
+                species: vec![species],
+                temperature_ratio: None,
+                density_ratio: None,
+            }),
+            ..JobEvidence::default()
+        };
+        let fields = [FieldName::Density, FieldName::Temperature];
+        let neg = Expect::Sign(Sign::Negative);
+        let whole = correlation(&[&job], fields, None, &neg);
+        assert!(whole.value.unwrap() > 0.7, "{whole:?}");
+        let lateral = correlation(&[&job], fields, Some(2.0), &neg);
+        assert!((lateral.value.unwrap() + 1.0).abs() < 1e-12, "{lateral:?}");
+        // Six cells in two rows: the Pearson error 1 / sqrt(6 - 3).
+        let (a, b) = (
+            field(&job, fields[0]).unwrap(),
+            field(&job, fields[1]).unwrap(),
+        );
+        let (da, _) = row_deviations(&job, &a, &b, 2.0).unwrap();
+        assert_eq!(da.iter().filter(|x| x.is_some()).count(), 6);
+    }
+
     #[test]
     fn a_value_is_decided_at_two_standard_errors() {
         let neg = Expect::Sign(Sign::Negative);
@@ -850,23 +976,36 @@ mod tests {
         );
     }
 
-    /// Sub-window errors are phi_err sqrt(n): 4 sub-windows, phi_err 0.5, so one sub-window's
-    /// error is 1 and |Phi_j| is its own significance.
+    /// The later state (sub-windows from t = 10 on): Phi_j = 1, -1, 1, -1, 1, -1, a mean of 0 and
+    /// a standard deviation of sqrt(6 / 5); the early ones (6 and -9, ending by t = 10) depart
+    /// from it by 6 and 9.
     #[test]
-    fn a_transient_is_measured_in_sub_window_errors() {
+    fn a_transient_is_measured_against_the_later_states_scatter() {
         let w = |t: f64, phi: f64| SubWindow {
             t_start: t - 5.0,
             t_end: t,
             samples: 10,
             phi,
         };
+        let mut subwindows = vec![w(5.0, 6.0), w(10.0, -9.0)];
+        for (i, phi) in [1.0, -1.0, 1.0, -1.0, 1.0, -1.0].into_iter().enumerate() {
+            subwindows.push(w(15.0 + 5.0 * i as f64, phi));
+        }
         let j = JobEvidence {
-            phi_err: Some(0.5),
-            subwindows: vec![w(5.0, 6.0), w(10.0, -1.0), w(15.0, 9.0), w(20.0, 0.0)],
+            // The whole window's error plays no part.
+            phi_err: Some(100.0),
+            subwindows,
             ..JobEvidence::default()
         };
-        assert_eq!(transient_z(&j, 10.0), Some(6.0));
-        assert_eq!(transient_z(&j, 20.0), Some(9.0));
+        let sd = (6.0f64 / 5.0).sqrt();
+        assert!((transient_z(&j, 10.0).unwrap() - 9.0 / sd).abs() < 1e-12);
+        // Too few later sub-windows (three start at or after t = 25): no yardstick.
+        assert_eq!(transient_z(&j, 25.0), None);
+        let flat = JobEvidence {
+            subwindows: (1..=8).map(|i| w(5.0 * i as f64, 2.0)).collect(),
+            ..JobEvidence::default()
+        };
+        assert_eq!(transient_z(&flat, 5.0), None);
         let _ = job(1, 0.0, 1.0, 0);
     }
 }

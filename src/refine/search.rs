@@ -23,9 +23,13 @@
 //! - `Goal::Interval(ci)` (placement by information, `placement`): every (value, seed) is one
 //!   realisation; `k` new ones go where they shrink the threshold's posterior most, until the
 //!   ensemble fit's 95 % interval is narrower than `ci` (relative to the estimate, or absolute).
+//!   For a chain edge (`ProbeStart::FromLo`, `FromHi`) a realisation is one seed's own end state
+//!   carried to one value: each seed runs the end, an end decided in the end's class starts one
+//!   chain step, and the ends of new seeds run beside each round's steps.
 //!
 //! Either way the ensemble fit (`ensemble`) of every decided realisation is reported beside the
-//! bracket; undecided realisations are counted, never classed.
+//! bracket (a chain edge's: of its chain steps alone); undecided realisations are counted, never
+//! classed.
 
 use super::ensemble::{self, Fit, Scale, Trial};
 use super::placement::{self, SeedUse};

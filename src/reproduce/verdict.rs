@@ -266,6 +266,9 @@ fn field(job: &JobEvidence, f: FieldName) -> Option<Vec<Option<f64>>> {
     })
 }
 
+/// A field's value in each cell (None where undefined).
+type Field = Vec<Option<f64>>;
+
 /// Each cell's deviation from the mean of its row, for the rows whose centre lies below
 /// `height` (cells where either field is undefined are left out of both fields' means, and stay
 /// undefined); the other rows' cells are undefined.
@@ -274,7 +277,7 @@ fn row_deviations(
     a: &[Option<f64>],
     b: &[Option<f64>],
     height: f64,
-) -> Option<(Vec<Option<f64>>, Vec<Option<f64>>)> {
+) -> Option<(Field, Field)> {
     let g = &job.fields.as_ref()?.grid;
     let (mut da, mut db) = (vec![None; a.len()], vec![None; b.len()]);
     for row in 0..g.nz {
@@ -721,6 +724,26 @@ mod tests {
         assert!((r - 1.0).abs() < 1e-12);
     }
 
+    /// Fields over `grid` with these species, the mixture's own fields left empty.
+    fn fields_of(
+        grid: crate::observe::Grid,
+        species: Vec<crate::observe::SpeciesFields>,
+    ) -> Fields {
+        let cells = grid.nx * grid.nz;
+        Fields {
+            grid,
+            samples: 1,
+            min_samples: 1,
+            disk_samples: vec![1; cells],
+            mass_density: vec![1.0; cells],
+            velocity: vec![None; cells],
+            velocity_err: vec![None; cells],
+            species,
+            temperature_ratio: None,
+            density_ratio: None,
+        }
+    }
+
     /// Two species of uniform density in the lower and upper halves of a 1 x 4 grid of unit
     /// cells: mean heights 1 and 3, so (z1 - z2) / L_z = -2 / 4, exactly.
     #[test]
@@ -739,18 +762,10 @@ mod tests {
             velocity_err: vec![None; 4],
             temperature_err: vec![None; 4],
         };
-        let fields = Fields {
+        let fields = fields_of(
             grid,
-            samples: 1,
-            min_samples: 1,
-            disk_samples: vec![1; 4],
-            mass_density: vec![1.0; 4],
-            velocity: vec![None; 4],
-            velocity_err: vec![None; 4],
-            species: vec![species([1.0, 1.0, 0.0, 0.0]), species([0.0, 0.0, 1.0, 1.0])],
-            temperature_ratio: None,
-            density_ratio: None,
-        };
+            vec![species([1.0, 1.0, 0.0, 0.0]), species([0.0, 0.0, 1.0, 1.0])],
+        );
         let j = JobEvidence {
             fields: Some(fields),
             lz: 4.0,
@@ -794,18 +809,7 @@ mod tests {
             temperature_err: vec![None; 12],
         };
         let job = JobEvidence {
-            fields: Some(Fields {
-                grid,
-                samples: 1,
-                min_samples: 1,
-                disk_samples: vec![1; 12],
-                mass_density: vec![1.0; 12],
-                velocity: vec![None; 12],
-                velocity_err: vec![None; 12],
-                species: vec![species],
-                temperature_ratio: None,
-                density_ratio: None,
-            }),
+            fields: Some(fields_of(grid, vec![species])),
             ..JobEvidence::default()
         };
         let fields = [FieldName::Density, FieldName::Temperature];

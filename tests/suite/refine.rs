@@ -603,6 +603,30 @@ fn two_rolls_along_a_forbidden_parameter_is_refused() {
     assert!(!r.continues);
 }
 
+/// A hysteretic toy's run: two rolls (Phi = 0.1) or one (Phi = -5), each +- 0.1 with six
+/// steady sub-windows, and its final state (1 or 2, the roll count) for the next chain step.
+fn loop_run(two: bool, t_end: f64) -> anyhow::Result<JobOutcome> {
+    let (phi, rolls) = if two { (0.1, 2) } else { (-5.0, 1) };
+    let summary = json!({"phi": phi, "phi_err": 0.1, "rolls": rolls, "wall_s": 1.0});
+    let sub: Vec<_> = (0..6)
+        .map(|_| json!({"t_start": 0.0, "t_end": 1.0, "samples": 1, "phi": phi}))
+        .collect();
+    let result = ResultFields {
+        phi: Some(phi),
+        phi_err: Some(0.1),
+        rolls: Some(rolls),
+        wall_s: Some(1.0),
+        summary_json: summary.to_string(),
+        phi_series_json: Some(json!(sub).to_string()),
+        ..ResultFields::default()
+    };
+    Ok(JobOutcome::Finished(Box::new(Finished {
+        result,
+        final_state: vec![if two { 2 } else { 1 }],
+        final_time: t_end,
+    })))
+}
+
 #[test]
 fn two_rolls_are_located_along_chains_from_both_ends() {
     // A hysteretic toy: from a one-roll state, one roll survives up to R = 60; from a two-roll
@@ -621,25 +645,7 @@ fn two_rolls_are_located_along_chains_from_both_ends() {
                 JobStart::FromState { .. } => r > 60.0,
                 _ => r > 50.0,
             };
-            let (phi, rolls) = if two { (0.1, 2) } else { (-5.0, 1) };
-            let summary = json!({"phi": phi, "phi_err": 0.1, "rolls": rolls, "wall_s": 1.0});
-            let sub: Vec<_> = (0..6)
-                .map(|_| json!({"t_start": 0.0, "t_end": 1.0, "samples": 1, "phi": phi}))
-                .collect();
-            let result = ResultFields {
-                phi: Some(phi),
-                phi_err: Some(0.1),
-                rolls: Some(rolls),
-                wall_s: Some(1.0),
-                summary_json: summary.to_string(),
-                phi_series_json: Some(json!(sub).to_string()),
-                ..ResultFields::default()
-            };
-            Ok(JobOutcome::Finished(Box::new(Finished {
-                result,
-                final_state: vec![if two { 2 } else { 1 }],
-                final_time: config.t_end,
-            })))
+            loop_run(two, config.t_end)
         }
     }
     let dir = tempfile::tempdir().unwrap();
@@ -693,25 +699,7 @@ impl Runner for SeededLoop {
             JobStart::FromState { .. } => r > 60.0 + d,
             _ => r > 50.0 || config.seed == 3,
         };
-        let (phi, rolls) = if two { (0.1, 2) } else { (-5.0, 1) };
-        let summary = json!({"phi": phi, "phi_err": 0.1, "rolls": rolls, "wall_s": 1.0});
-        let sub: Vec<_> = (0..6)
-            .map(|_| json!({"t_start": 0.0, "t_end": 1.0, "samples": 1, "phi": phi}))
-            .collect();
-        let result = ResultFields {
-            phi: Some(phi),
-            phi_err: Some(0.1),
-            rolls: Some(rolls),
-            wall_s: Some(1.0),
-            summary_json: summary.to_string(),
-            phi_series_json: Some(json!(sub).to_string()),
-            ..ResultFields::default()
-        };
-        Ok(JobOutcome::Finished(Box::new(Finished {
-            result,
-            final_state: vec![if two { 2 } else { 1 }],
-            final_time: config.t_end,
-        })))
+        loop_run(two, config.t_end)
     }
 }
 

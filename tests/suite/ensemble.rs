@@ -237,8 +237,8 @@ fn adaptive_run(s: &Search, rep: u64, curve: (f64, f64)) -> (bool, usize) {
 /// - the hysteresis window's upper edge (chain steps from R = 32, bracket [32, 120] in log, the
 ///   edge at 78), band +-18 %: [92 %, 98 %];
 /// - the same edge with a band of +-10 %, narrower than the target: the search stops with
-///   nearly separated classes, whose penalised fit is conservative (at least 92 %; 98.6 % over
-///   1000 data sets), never optimistic.
+///   nearly separated classes, whose penalised fit is conservative (at least 92 %), never
+///   optimistic.
 #[test]
 fn adaptive_searches_cover_the_ensemble_threshold_at_their_stopping_rule() {
     let fresh = Search {

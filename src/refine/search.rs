@@ -110,6 +110,30 @@ pub struct Need {
     pub from: Option<(f64, usize)>,
 }
 
+impl Need {
+    /// A bracket end's job: a fresh run (segment 0) or a continuation of its own segments.
+    fn at_end(value: f64, seed: u64, segment: usize) -> Need {
+        Need {
+            value,
+            seed,
+            segment,
+            end: true,
+            from: None,
+        }
+    }
+
+    /// An interior probe's job, chained from an end's final state when `from` is given.
+    fn interior(value: f64, seed: u64, segment: usize, from: Option<(f64, usize)>) -> Need {
+        Need {
+            value,
+            seed,
+            segment,
+            end: false,
+            from,
+        }
+    }
+}
+
 /// Where a boundary's search stands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Status {
@@ -391,13 +415,10 @@ fn assess_ends(s: &Search, probes: &[Probe], a: &mut Assessment) -> Option<(End,
     let mut exhausted = Vec::new();
     for (e, v) in ends.iter().zip([s.lo, s.hi]) {
         match e {
-            Point::Need(jobs) => a.next.extend(jobs.iter().map(|&(seed, segment)| Need {
-                value: v,
-                seed,
-                segment,
-                end: true,
-                from: None,
-            })),
+            Point::Need(jobs) => a.next.extend(
+                jobs.iter()
+                    .map(|&(seed, segment)| Need::at_end(v, seed, segment)),
+            ),
             Point::Exhausted(why) => exhausted.push(format!("end {v}: {why}")),
             Point::Decided { .. } => {}
         }
@@ -536,13 +557,10 @@ fn bisect(
             continue;
         }
         match p {
-            Point::Need(jobs) => a.next.extend(jobs.iter().map(|&(seed, segment)| Need {
-                value: *v,
-                seed,
-                segment,
-                end: false,
-                from,
-            })),
+            Point::Need(jobs) => a.next.extend(
+                jobs.iter()
+                    .map(|&(seed, segment)| Need::interior(*v, seed, segment, from)),
+            ),
             Point::Exhausted(why) => exhausted.push(format!("{v:.4}: {why}")),
             Point::Decided { .. } => {}
         }
@@ -577,13 +595,9 @@ fn bisect(
             let next = split(lo, hi, s.log, points)
                 .into_iter()
                 .flat_map(|v| {
-                    first.iter().map(move |&seed| Need {
-                        value: v,
-                        seed,
-                        segment: 0,
-                        end: false,
-                        from,
-                    })
+                    first
+                        .iter()
+                        .map(move |&seed| Need::interior(v, seed, 0, from))
                 })
                 .collect();
             (Status::Running, next)
@@ -631,12 +645,12 @@ fn place(
         if !e.no_start.is_empty() {
             notes.push(format!(
                 "end states at {} not {} start no realisation: {}",
-                start.0,
+                e.end,
                 start.1.name(),
                 e.no_start.join(", ")
             ));
         }
-        (start.0, e)
+        e
     });
     if let Some(f) = &a.fit {
         if f.width(s.absolute) <= ci {
@@ -650,7 +664,7 @@ fn place(
     }
     let mut next = match ends {
         None => fresh_realisations(s, probes, trials, k),
-        Some((end, e)) => chained_realisations(s, probes, trials, end, e, k),
+        Some(e) => chained_realisations(s, probes, trials, e, k),
     };
     next.truncate(budget_left);
     if next.is_empty() {
@@ -672,25 +686,13 @@ fn place(
 fn fresh_realisations(s: &Search, probes: &[Probe], trials: &[Trial], k: usize) -> Vec<Need> {
     let mut next: Vec<Need> = continuations(s, probes)
         .into_iter()
-        .map(|(value, seed, segment)| Need {
-            value,
-            seed,
-            segment,
-            end: false,
-            from: None,
-        })
+        .map(|(value, seed, segment)| Need::interior(value, seed, segment, None))
         .collect();
     if next.is_empty() {
         let used: Vec<(f64, u64)> = probes.iter().map(|p| (p.value, p.seed)).collect();
         next = placement::next_probes(&s.scale(), trials, &s.seeds, &used, SeedUse::PerValue, k)
             .into_iter()
-            .map(|(value, seed)| Need {
-                value,
-                seed,
-                segment: 0,
-                end: false,
-                from: None,
-            })
+            .map(|(value, seed)| Need::interior(value, seed, 0, None))
             .collect();
     }
     next
@@ -698,6 +700,8 @@ fn fresh_realisations(s: &Search, probes: &[Probe], trials: &[Trial], k: usize) 
 
 /// The seeds' end states at a chain edge's starting end, in the order of `seeds`.
 struct EndStates {
+    /// The end's value.
+    end: f64,
     /// Decided in the end's class: (seed, its segments). Each starts one realisation.
     ready: Vec<(u64, usize)>,
     /// The jobs that continue undecided ends.
@@ -711,6 +715,7 @@ struct EndStates {
 impl EndStates {
     fn of(s: &Search, probes: &[Probe], (end, class): (f64, Class)) -> EndStates {
         let mut e = EndStates {
+            end,
             ready: Vec::new(),
             to_continue: Vec::new(),
             unrun: Vec::new(),
@@ -732,16 +737,10 @@ impl EndStates {
                 Point::Decided { class: c, .. } => {
                     e.no_start.push(format!("seed {seed} {}", c.name()))
                 }
-                Point::Need(jobs) => {
-                    e.to_continue
-                        .extend(jobs.into_iter().map(|(seed, segment)| Need {
-                            value: end,
-                            seed,
-                            segment,
-                            end: true,
-                            from: None,
-                        }))
-                }
+                Point::Need(jobs) => e.to_continue.extend(
+                    jobs.into_iter()
+                        .map(|(seed, segment)| Need::at_end(end, seed, segment)),
+                ),
                 Point::Exhausted(_) => e.no_start.push(format!("seed {seed} undecided")),
             }
         }
@@ -749,11 +748,11 @@ impl EndStates {
     }
 
     /// Where seed `seed`'s chain steps start: the end and its segments.
-    fn from(&self, end: f64, seed: u64) -> Option<(f64, usize)> {
+    fn from(&self, seed: u64) -> Option<(f64, usize)> {
         self.ready
             .iter()
             .find(|r| r.0 == seed)
-            .map(|&(_, n)| (end, n))
+            .map(|&(_, n)| (self.end, n))
     }
 }
 
@@ -766,20 +765,13 @@ fn chained_realisations(
     s: &Search,
     probes: &[Probe],
     trials: &[Trial],
-    end: f64,
     ends: EndStates,
     k: usize,
 ) -> Vec<Need> {
     let mut next: Vec<Need> = continuations(s, probes)
         .into_iter()
         .filter_map(|(value, seed, segment)| {
-            Some(Need {
-                value,
-                seed,
-                segment,
-                end: false,
-                from: Some(ends.from(end, seed)?),
-            })
+            Some(Need::interior(value, seed, segment, Some(ends.from(seed)?)))
         })
         .collect();
     if next.is_empty() {
@@ -790,13 +782,11 @@ fn chained_realisations(
             .map(|p| (p.value, p.seed))
             .collect();
         let picks = placement::next_probes(&s.scale(), trials, &starts, &used, SeedUse::Once, k);
-        next.extend(picks.into_iter().map(|(value, seed)| Need {
-            value,
-            seed,
-            segment: 0,
-            end: false,
-            from: ends.from(end, seed),
-        }));
+        next.extend(
+            picks
+                .into_iter()
+                .map(|(value, seed)| Need::interior(value, seed, 0, ends.from(seed))),
+        );
     }
     // The end states left unused after this round, and those on their way.
     let started = |seed: u64| {
@@ -808,13 +798,7 @@ fn chained_realisations(
         ends.unrun
             .into_iter()
             .take(k.saturating_sub(stock))
-            .map(|seed| Need {
-                value: end,
-                seed,
-                segment: 0,
-                end: true,
-                from: None,
-            }),
+            .map(|seed| Need::at_end(ends.end, seed, 0)),
     );
     next
 }

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use super::amplitude::{self, Realisation, Side};
 use super::ensemble::{self, Trial};
 use super::store::SweepJob;
-use super::{classify, Refinement, Transition, Verdict};
+use super::{classify, Refinement, Rule, Transition, Verdict};
 
 /// The columns of `SweepJob::point`, in order.
 const COLUMNS: [&str; 4] = ["R", "F_r", "K", "chi"];
@@ -38,7 +38,7 @@ pub fn table(jobs: &[SweepJob], r: &Refinement) -> String {
             job.point[3],
             job.seed,
             ev.describe(),
-            verdict_text(r, &v, job)
+            verdict_text(&rule, &v, job)
         );
         let Some(x) = column.map(|c| job.point[c]) else {
             continue;
@@ -86,8 +86,7 @@ pub fn table(jobs: &[SweepJob], r: &Refinement) -> String {
 }
 
 /// A job's verdict, with its flow's amplitude when the rule has a strength criterion.
-fn verdict_text(r: &Refinement, v: &Verdict, job: &SweepJob) -> String {
-    let rule = r.rule();
+fn verdict_text(rule: &Rule, v: &Verdict, job: &SweepJob) -> String {
     let verdict = match v {
         Verdict::Class(c) => c.name().to_string(),
         Verdict::Undecided(why) => format!("undecided: {why}"),

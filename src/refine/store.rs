@@ -82,6 +82,14 @@ fn row_strength(
     ))
 }
 
+/// Phi of each sub-window from `measurements.phi_series_json` (none when absent or unreadable).
+fn subwindow_phis(series: Option<String>) -> Vec<f64> {
+    series
+        .and_then(|s| serde_json::from_str::<Vec<SubWindow>>(&s).ok())
+        .map(|v| v.into_iter().map(|w| w.phi).collect())
+        .unwrap_or_default()
+}
+
 fn sql(db: &Db) -> impl Fn(rusqlite::Error) -> DbError + '_ {
     |e| DbError::from_sqlite(db.path(), e)
 }
@@ -241,10 +249,7 @@ pub fn probes(db: &Db, boundary: i64) -> Result<Vec<ProbeRow>, DbError> {
                 phi_err_lower_bound,
                 strength,
             )| {
-                let subwindows = series
-                    .and_then(|s| serde_json::from_str::<Vec<SubWindow>>(&s).ok())
-                    .map(|v| v.into_iter().map(|w| w.phi).collect())
-                    .unwrap_or_default();
+                let subwindows = subwindow_phis(series);
                 let evidence = Evidence {
                     phi,
                     phi_err,
@@ -415,11 +420,7 @@ pub fn sweep_jobs(db: &Db, sweep: &str) -> Result<Vec<SweepJob>, DbError> {
                     phi_err: r.get(7)?,
                     phi_err_lower_bound: r.get::<_, Option<bool>>(10)?.unwrap_or(false),
                     rolls: r.get(8)?,
-                    subwindows: r
-                        .get::<_, Option<String>>(9)?
-                        .and_then(|s| serde_json::from_str::<Vec<SubWindow>>(&s).ok())
-                        .map(|v| v.into_iter().map(|w| w.phi).collect())
-                        .unwrap_or_default(),
+                    subwindows: subwindow_phis(r.get(9)?),
                 },
                 strength: row_strength(r, 11, r.get(6)?, r.get(7)?)?,
             })

@@ -8,7 +8,7 @@ use clap::Args;
 use super::args::DbArgs;
 use super::output::print_data;
 use crate::db::Db;
-use crate::plan::{plan_file, Plan};
+use crate::plan::Plan;
 
 /// Plan sweep files: add their jobs to the database (only the points not already there).
 ///
@@ -32,7 +32,7 @@ pub fn run(args: PlanArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let plans: Vec<Plan> = args
         .files
         .iter()
-        .map(|f| plan_file(f))
+        .map(|f| crate::reproduce::ClaimedPlan::read(f).map(|c| c.plan))
         .collect::<Result<_, _>>()?;
     if args.dry_run {
         let mut out = String::new();

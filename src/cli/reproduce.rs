@@ -16,9 +16,8 @@ use indicatif::{MultiProgress, ProgressBar};
 use super::{EXIT_CLAIMS_UNEVALUATED, EXIT_INTERRUPTED};
 use crate::db::{Claimed, Db};
 use crate::orchestrate::{self, Ended, EngineRunner, Monitor, Progress, RunOptions, Workload};
-use crate::plan::Plan;
 use crate::reproduce::report::{self, Machine, Reproduction, Timing};
-use crate::reproduce::{self, claims, Refinements};
+use crate::reproduce::{self, claims, ClaimedPlan, Refinements};
 
 /// Reproduce the paper: plan every sweep file of SWEEPS (and the refine files its claims
 /// name) into one database, run them, draw the figures, and check every `[[claim]]` of the
@@ -52,6 +51,10 @@ pub struct ReproduceArgs {
     /// Do not draw the figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// The paper's text (its LaTeX source): every claim's quote is checked against it before
+    /// anything runs, and a quote not found there is refused.
+    #[arg(long, value_name = "FILE")]
+    pub paper: Option<PathBuf>,
 }
 
 pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
@@ -84,9 +87,26 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
     if !args.quick && quick_dir.is_dir() {
         plans.extend(plan_dir(&quick_dir)?);
     }
+    if let Some(paper) = &args.paper {
+        let text = std::fs::read_to_string(paper)
+            .with_context(|| format!("reading the paper `{}`", paper.display()))?;
+        let wrong: Vec<String> = plans
+            .iter()
+            .flat_map(|p| claims::misquoted(&p.plan.path, &p.claims, &text))
+            .map(|e| e.to_string())
+            .collect();
+        if !wrong.is_empty() {
+            anyhow::bail!(
+                "{} quote(s) not in `{}`:\n{}",
+                wrong.len(),
+                paper.display(),
+                wrong.join("\n")
+            );
+        }
+    }
     let mut refines = Refinements::new();
     for p in &plans {
-        for path in claims::refine_paths(p) {
+        for path in claims::refine_paths(&p.plan, &p.claims) {
             if let std::collections::btree_map::Entry::Vacant(e) = refines.entry(path) {
                 let r = crate::refine::refine_file(e.key())?;
                 e.insert(r);
@@ -94,8 +114,8 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
         }
     }
     let mut db = Db::open_with(&db_path, true, crate::db::DEFAULT_BUSY_TIMEOUT)?;
-    for plan in &plans {
-        super::plan::record(&mut db, plan, quiet)?;
+    for p in &plans {
+        super::plan::record(&mut db, &p.plan, quiet)?;
     }
     let rec = db.reclaim(false)?;
     if rec.dead_owner + rec.expired + rec.interrupted > 0 {
@@ -118,7 +138,7 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
     bar.say(format!(
         "reproduce ({mode}): {} sweeps, {} jobs, {} refinements",
         plans.len(),
-        plans.iter().map(|p| p.jobs.len()).sum::<usize>(),
+        plans.iter().map(|p| p.plan.jobs.len()).sum::<usize>(),
         refines.len()
     ));
     let mut failed = false;
@@ -137,7 +157,7 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
     let db = Db::open_with(&db_path, false, crate::db::DEFAULT_BUSY_TIMEOUT)?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating `{}`", out.display()))?;
     if !args.no_figures && !interrupted {
-        let names: Vec<String> = plans.iter().map(|p| p.name.clone()).collect();
+        let names: Vec<String> = plans.iter().map(|p| p.plan.name.clone()).collect();
         let written = crate::figures::write_figures(
             &db,
             &crate::figures::Options {
@@ -154,8 +174,8 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
         tracing::info!("{} figures written", written.len());
     }
     let mut results = Vec::new();
-    for plan in &plans {
-        results.extend(reproduce::evaluate(&db, plan, &refines)?);
+    for p in &plans {
+        results.extend(reproduce::evaluate(&db, &p.plan, &p.claims, &refines)?);
     }
     let rep = Reproduction {
         mode: mode.into(),
@@ -219,7 +239,7 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
 }
 
 /// Plans every `*.toml` of `dir`, in name order.
-fn plan_dir(dir: &Path) -> anyhow::Result<Vec<Plan>> {
+fn plan_dir(dir: &Path) -> anyhow::Result<Vec<ClaimedPlan>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("reading `{}`", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -231,7 +251,7 @@ fn plan_dir(dir: &Path) -> anyhow::Result<Vec<Plan>> {
     }
     files
         .iter()
-        .map(|f| Ok(crate::plan::plan_file(f)?))
+        .map(|f| Ok(ClaimedPlan::read(f)?))
         .collect()
 }
 
@@ -239,10 +259,10 @@ fn write(path: &Path, text: &str) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing `{}`", path.display()))
 }
 
-fn sweep_times(db: &Db, plans: &[Plan]) -> anyhow::Result<Vec<Timing>> {
+fn sweep_times(db: &Db, plans: &[ClaimedPlan]) -> anyhow::Result<Vec<Timing>> {
     plans
         .iter()
-        .map(|p| {
+        .map(|ClaimedPlan { plan: p, .. }| {
             let keys: Vec<&str> = p.jobs.iter().map(|j| j.key.as_str()).collect();
             let (wall_s, run_s) = reproduce::evidence::times(db, &keys)?;
             Ok(Timing {

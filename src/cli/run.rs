@@ -65,7 +65,7 @@ pub fn run(args: RunArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode
         if cancel.load(Ordering::SeqCst) {
             break;
         }
-        plans.push(crate::plan::plan_file(f)?);
+        plans.push(crate::reproduce::ClaimedPlan::read(f)?.plan);
     }
     if cancel.load(Ordering::SeqCst) {
         eprintln!("interrupted while planning: nothing was written");

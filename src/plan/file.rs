@@ -1,6 +1,7 @@
 //! The raw sweep file (serde, TOML): a base scene in the scene file's own tables, plus
-//! `[sweep]`, `[grid]`, `[chain]` and the paper's `[[claim]]` tables (`reproduce::claims`).
-//! Nothing here is validated; `plan::plan_text` does that.
+//! `[sweep]`, `[grid]` and `[chain]`. `[[claim]]` tables are kept as written, unread: the plan
+//! knows nothing of claims (`reproduce::claims` parses them). Nothing here is validated;
+//! `plan::plan_text` does that.
 
 use std::fmt;
 
@@ -12,7 +13,6 @@ use super::axes::{AxisId, GRID_KEYS, VARIANTS};
 
 use crate::config::{BaseSpec, BoxSpec, InitSpec, RestitutionSpec, RunSpec, SpeciesSpec};
 use crate::observe::ObservablesSpec;
-use crate::reproduce::claims::ClaimSpec;
 
 /// A sweep file as written. The scene tables (`box`, `gravity`, `base`, `species`,
 /// `restitution`, `init`, `run`, `observe`) are those of a scene file; with `scene = "path"`
@@ -45,9 +45,9 @@ pub struct SweepFile {
     pub grid: GridSpec,
     #[serde(default)]
     pub chain: Option<ChainSpec>,
-    /// The paper's findings this sweep tests (`sweep reproduce`), checked against the plan.
+    /// `[[claim]]` tables, opaque here: `reproduce::claims::parse` reads and checks them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub claim: Vec<ClaimSpec>,
+    pub claim: Vec<toml::Table>,
 }
 
 /// `[sweep]`: the sweep's name and its seeds.

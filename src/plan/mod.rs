@@ -68,8 +68,6 @@ pub enum PlanError {
         point: String,
         reason: String,
     },
-    #[error(transparent)]
-    Claim(#[from] crate::reproduce::claims::ClaimError),
 }
 
 /// The dimensionless numbers of a job as realised (after rounding N and N_2).
@@ -172,7 +170,6 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, PlanError> {
         jobs,
         chains,
     };
-    crate::reproduce::claims::check(&plan)?;
     Ok(plan)
 }
 

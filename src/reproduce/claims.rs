@@ -1,5 +1,10 @@
-//! The paper's claims as a sweep file's `[[claim]]` tables: what is measured (a typed
-//! `Measure`) and how it is compared (`Expect`), checked against the sweep's plan at plan time.
+//! The paper's claims as a sweep file's `[[claim]]` tables: the paper's words (`quote`), what is
+//! measured (a typed `Measure`) and how it is compared (`Expect`), parsed from the tables that
+//! `plan` keeps unread and checked against the sweep's plan before anything runs.
+//!
+//! A claim is the paper's (`source = "paper"`) only when its quote, a passage of the paper's
+//! text, states the finding, and each number of its `expect` is written in that quote or derived
+//! in its `note`; otherwise it is the project's (`source = "project"`) and reported apart.
 
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -10,22 +15,54 @@ use crate::observe::{Class, Transition};
 use crate::plan::{AxisId, Plan, PlannedJob};
 use crate::refine::{self, Refinement};
 
+/// The paper's figures, numbered as the paper numbers them (in the order of its `\label`s).
+pub const PAPER_FIGURES: u32 = 12;
+/// The paper's sections a claim with no figure may name instead.
+pub const PAPER_SECTIONS: [&str; 5] = ["II", "III", "IV", "V", "VI"];
+
+/// Whose a claim is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Source {
+    /// The paper states it: the quote says so, and every number compared is in the quote or
+    /// derived in the note from the paper's parameters.
+    #[default]
+    Paper,
+    /// This project's own finding or number, tested beside the paper's.
+    Project,
+}
+
+impl Source {
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Paper => "paper",
+            Source::Project => "project",
+        }
+    }
+}
+
 /// One claim as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClaimSpec {
     /// Unique among the paper's files, e.g. `fig2-one-roll`.
     pub id: String,
-    /// The paper's figure (or section) the claim comes from.
+    /// The paper's figure, 1-12 as the paper numbers them, or a section (`V`).
     pub figure: String,
-    /// The paper's finding, in our own words.
+    /// The finding, in this project's words.
     pub statement: String,
-    /// The paper's number or words, where it gives them.
+    /// The paper's own words that state the finding, verbatim (a passage of its text once runs
+    /// of whitespace are collapsed).
+    pub quote: String,
     #[serde(default)]
-    pub paper: Option<String>,
+    pub source: Source,
+    /// How this project's protocol or measure differs from the paper's, where it does: a
+    /// disagreement is then one of method, not of physics.
+    #[serde(default)]
+    pub difference: Option<String>,
     pub measure: Measure,
     pub expect: Expect,
-    /// Where the comparison's bounds come from.
+    /// Where the comparison's numbers come from.
     #[serde(default)]
     pub note: Option<String>,
 }
@@ -44,12 +81,20 @@ pub struct PointSel {
     pub step: Option<usize>,
 }
 
-/// A field of species 1 a correlation is taken of.
+/// A field a correlation is taken of.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FieldName {
+    /// The number density of species 1.
     Density,
+    /// The granular temperature of species 1.
     Temperature,
+    /// The number density of all species.
+    TotalDensity,
+    /// The vertical component of the mass-weighted mean velocity (positive upwards).
+    VerticalVelocity,
+    /// |gamma - 1|, gamma = n_2 / n_1: how far a cell is from the mixture's even composition.
+    Segregation,
 }
 
 /// Which leg of a chain that goes out and back (the turning point is where the chained
@@ -86,10 +131,18 @@ pub enum Measure {
     },
     /// (mean height of species 1 - that of species 2) / L_z, from the number densities.
     SpeciesHeight { point: PointSel },
-    /// The largest departure of a sub-window ending by `until` from the later state, in the
-    /// later state's sub-window standard deviations: how significant a transient roll is (the
-    /// lowest over seeds).
-    Transient { point: PointSel, until: f64 },
+    /// gamma - 1, gamma = n_2 / n_1 the ratio of the species' numbers in the rows whose centre
+    /// lies below `below` (the paper's density ratio near the base), mean over seeds.
+    DensityRatio { point: PointSel, below: f64 },
+    /// The largest departure of a sub-window inside [`from`, `until`] from the later state (the
+    /// sub-windows that start at or after `until`), in the later state's sub-window standard
+    /// deviations: how significant a transient roll is, judged by the majority of seeds.
+    Transient {
+        point: PointSel,
+        #[serde(default)]
+        from: f64,
+        until: f64,
+    },
     /// Along grid axis `along` (the other coordinates in `point`): the interval of its values
     /// where the class is `class`, widened to the neighbouring values of another class.
     Window {
@@ -119,6 +172,14 @@ pub enum Measure {
         edge: String,
         #[serde(default)]
         at: BTreeMap<String, f64>,
+    },
+    /// Two boundaries of one refine file: `upper` minus `lower` (their estimates), with the
+    /// interval from their 95 % intervals' far ends. A window between two edges exists when it
+    /// is positive.
+    BoundaryGap {
+        refine: String,
+        lower: String,
+        upper: String,
     },
     /// The boundaries of a refine file along its `across` axis `along`, for one edge.
     BoundaryTrend {
@@ -167,6 +228,8 @@ pub enum Trend {
 pub enum Expect {
     /// A count or class, by majority of at least `MIN_SEEDS` seeds.
     Equals(Expected),
+    /// A count of at least this, by majority of at least `MIN_SEEDS` seeds.
+    AtLeast(i64),
     /// A count's parity, by majority of at least `MIN_SEEDS` seeds.
     Parity(Parity),
     /// The sign of a value with an uncertainty (decided at 2 standard errors).
@@ -191,16 +254,20 @@ pub struct ClaimError {
     pub reason: String,
 }
 
-/// The refine files a plan's claims name, relative to the current directory.
-pub fn refine_paths(plan: &Plan) -> Vec<PathBuf> {
+/// The refine files `claims` name, relative to the current directory (`plan` is the file that
+/// declares them).
+pub fn refine_paths(plan: &Plan, claims: &[ClaimSpec]) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = Vec::new();
-    for c in &plan.spec.claim {
-        if let Measure::Boundary { refine, .. } | Measure::BoundaryTrend { refine, .. } = &c.measure
-        {
-            let p = relative_to(&plan.path, refine);
-            if !out.contains(&p) {
-                out.push(p);
-            }
+    for c in claims {
+        let rel = match &c.measure {
+            Measure::Boundary { refine, .. }
+            | Measure::BoundaryTrend { refine, .. }
+            | Measure::BoundaryGap { refine, .. } => refine,
+            _ => continue,
+        };
+        let p = relative_to(&plan.path, rel);
+        if !out.contains(&p) {
+            out.push(p);
         }
     }
     out
@@ -210,11 +277,24 @@ fn relative_to(file: &Path, rel: &str) -> PathBuf {
     file.parent().unwrap_or(Path::new(".")).join(rel)
 }
 
-/// Checks every claim of a plan against it: the points, axes, chains and boundaries it names
-/// exist, and the comparison fits the measure.
-pub fn check(plan: &Plan) -> Result<(), ClaimError> {
+/// Reads the `[[claim]]` tables of a plan's file and checks every claim against the plan: the
+/// points, axes, chains and boundaries it names exist, the comparison fits the measure, the
+/// figure is one of the paper's, and a paper's claim writes each number it compares in its
+/// quote (or says in its note where the number comes from).
+pub fn parse(plan: &Plan) -> Result<Vec<ClaimSpec>, ClaimError> {
     let mut ids = HashSet::new();
-    for c in &plan.spec.claim {
+    let mut out = Vec::with_capacity(plan.spec.claim.len());
+    for (k, table) in plan.spec.claim.iter().enumerate() {
+        let id = table
+            .get("id")
+            .and_then(|v| v.as_str())
+            .map_or_else(|| format!("#{}", k + 1), str::to_string);
+        let c: ClaimSpec = table.clone().try_into().map_err(|e: toml::de::Error| ClaimError {
+            path: plan.path.clone(),
+            id: id.clone(),
+            key: "claim".into(),
+            reason: e.message().to_string(),
+        })?;
         let err = |key: &str, reason: String| ClaimError {
             path: plan.path.clone(),
             id: c.id.clone(),
@@ -235,26 +315,122 @@ pub fn check(plan: &Plan) -> Result<(), ClaimError> {
         if !ids.insert(c.id.clone()) {
             return Err(err("id", "appears twice in this file".into()));
         }
+        check_figure(&c.figure).map_err(|r| err("figure", r))?;
+        if normalise(&c.quote).is_empty() {
+            return Err(err("quote", "empty: a claim quotes the paper's words".into()));
+        }
         check_expect(&c.measure, &c.expect).map_err(|r| err("expect", r))?;
-        check_measure(plan, &c.measure).map_err(|(k, r)| err(&k, r))?;
+        if c.source == Source::Paper && c.note.as_deref().map_or(true, |n| n.trim().is_empty()) {
+            if let Some(x) = expect_numbers(&c.expect)
+                .into_iter()
+                .find(|x| !quote_has_number(&c.quote, *x))
+            {
+                return Err(err(
+                    "expect",
+                    format!(
+                        "{x} is not written in the quote: derive it in `note`, or make the \
+                         claim `source = \"project\"`"
+                    ),
+                ));
+            }
+        }
+        check_measure(plan, &c.measure, &c.expect).map_err(|(k, r)| err(&k, r))?;
+        out.push(c);
     }
-    Ok(())
+    Ok(out)
+}
+
+fn check_figure(figure: &str) -> Result<(), String> {
+    let ok = match figure.parse::<u32>() {
+        Ok(n) => (1..=PAPER_FIGURES).contains(&n),
+        Err(_) => PAPER_SECTIONS.contains(&figure),
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "\"{figure}\": allowed the paper's figures 1-{PAPER_FIGURES} or its sections {}",
+            PAPER_SECTIONS.join(", ")
+        ))
+    }
+}
+
+/// Text with every run of whitespace made one space, trimmed: how a quote is found in the
+/// paper whatever its line breaks.
+pub fn normalise(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// Whether `quote` is a passage of `paper` (both normalised).
+pub fn quoted_in(paper: &str, quote: &str) -> bool {
+    let q = normalise(quote);
+    !q.is_empty() && normalise(paper).contains(&q)
+}
+
+/// The claims whose quote is not a passage of the paper's text, as errors naming them.
+pub fn misquoted(path: &Path, claims: &[ClaimSpec], paper: &str) -> Vec<ClaimError> {
+    claims
+        .iter()
+        .filter(|c| !quoted_in(paper, &c.quote))
+        .map(|c| ClaimError {
+            path: path.into(),
+            id: c.id.clone(),
+            key: "quote".into(),
+            reason: format!("\"{}\" is not in the paper's text", normalise(&c.quote)),
+        })
+        .collect()
+}
+
+/// The numbers a comparison names.
+fn expect_numbers(e: &Expect) -> Vec<f64> {
+    match e {
+        Expect::Equals(Expected::Count(n)) | Expect::AtLeast(n) => vec![*n as f64],
+        Expect::Above(x) | Expect::Contains(x) => vec![*x],
+        Expect::Within([a, b]) => vec![*a, *b],
+        Expect::Equals(Expected::Class(_))
+        | Expect::Parity(_)
+        | Expect::Sign(_)
+        | Expect::Trend(_) => vec![],
+    }
+}
+
+/// Whether `x` is written in the quote, as a number (`32`, `0.12`, `$R=159$`) or, for a small
+/// count, as a word (`five`, `two`).
+fn quote_has_number(quote: &str, x: f64) -> bool {
+    const WORDS: [&str; 11] = [
+        "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+    ];
+    let q = normalise(quote).to_lowercase();
+    let numbers = q
+        .split(|ch: char| !(ch.is_ascii_digit() || ch == '.'))
+        .filter_map(|t| t.trim_end_matches('.').parse::<f64>().ok());
+    let as_word = (x.fract() == 0.0 && (0.0..=10.0).contains(&x)).then(|| WORDS[x as usize]);
+    numbers.into_iter().any(|n| n == x)
+        || as_word.is_some_and(|w| {
+            q.split(|ch: char| !ch.is_ascii_alphabetic())
+                .any(|t| t == w)
+        })
 }
 
 fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
     let ok = match (m, e) {
         (Measure::Rolls { .. }, Expect::Equals(Expected::Count(n))) => *n >= 0,
+        (Measure::Rolls { .. }, Expect::AtLeast(n)) => *n >= 1,
         (Measure::Rolls { .. }, Expect::Parity(_)) => true,
         (Measure::Class { .. }, Expect::Equals(Expected::Class(_))) => true,
         (
-            Measure::Phi { .. } | Measure::Correlation { .. } | Measure::SpeciesHeight { .. },
+            Measure::Phi { .. }
+            | Measure::Correlation { .. }
+            | Measure::SpeciesHeight { .. }
+            | Measure::DensityRatio { .. },
             Expect::Sign(_) | Expect::Within(_),
         ) => true,
         (Measure::Transient { .. }, Expect::Above(_)) => true,
-        (
-            Measure::Window { .. } | Measure::ChainEdge { .. } | Measure::Boundary { .. },
-            Expect::Contains(_) | Expect::Within(_),
-        ) => true,
+        // A bracket from one realisation only `within`: with `contains`, an undecided value
+        // widens the bracket and the claim gets easier to pass as the data get worse.
+        (Measure::Window { .. } | Measure::ChainEdge { .. }, Expect::Within(_)) => true,
+        (Measure::Boundary { .. }, Expect::Contains(_) | Expect::Within(_)) => true,
+        (Measure::BoundaryGap { .. }, Expect::Sign(_)) => true,
         (Measure::OnsetTrend { .. } | Measure::BoundaryTrend { .. }, Expect::Trend(_)) => true,
         _ => false,
     };
@@ -267,9 +443,10 @@ fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!(
-            "{} cannot compare a `{}` measure (rolls: equals a count, or parity; class: equals a class; \
-             phi, correlation, species-height: sign or within; transient: above; window, \
-             chain-edge, boundary: contains or within; onset-trend, boundary-trend: trend)",
+            "{} cannot compare a `{}` measure (rolls: equals a count, or at-least a count of 1 or \
+             more; class: equals a class; phi, correlation, species-height, density-ratio: sign \
+             or within; transient: above; window, chain-edge: within; boundary: contains or \
+             within; boundary-gap: sign; onset-trend, boundary-trend: trend)",
             expect_name(e),
             measure_name(m)
         ))
@@ -284,12 +461,14 @@ pub fn measure_name(m: &Measure) -> &'static str {
         Measure::Phi { .. } => "phi",
         Measure::Correlation { .. } => "correlation",
         Measure::SpeciesHeight { .. } => "species-height",
+        Measure::DensityRatio { .. } => "density-ratio",
         Measure::Transient { .. } => "transient",
         Measure::Window { .. } => "window",
         Measure::ChainEdge { .. } => "chain-edge",
         Measure::OnsetTrend { .. } => "onset-trend",
         Measure::Boundary { .. } => "boundary",
         Measure::BoundaryTrend { .. } => "boundary-trend",
+        Measure::BoundaryGap { .. } => "boundary-gap",
     }
 }
 
@@ -299,6 +478,7 @@ fn expect_name(e: &Expect) -> String {
         Expect::Equals(Expected::Class(c)) => format!("equals = \"{}\"", c.name()),
         Expect::Sign(_) => "sign".into(),
         Expect::Parity(_) => "parity".into(),
+        Expect::AtLeast(n) => format!("at-least = {n}"),
         Expect::Above(_) => "above".into(),
         Expect::Within(_) => "within".into(),
         Expect::Contains(_) => "contains".into(),
@@ -308,14 +488,36 @@ fn expect_name(e: &Expect) -> String {
 
 type KeyError = (String, String);
 
-fn check_measure(plan: &Plan, m: &Measure) -> Result<(), KeyError> {
+fn check_measure(plan: &Plan, m: &Measure, expect: &Expect) -> Result<(), KeyError> {
     match m {
-        Measure::Rolls { point }
-        | Measure::Class { point, .. }
+        Measure::Rolls { point } => {
+            let jobs = point_jobs(plan, point, None)?;
+            let periodic = jobs
+                .iter()
+                .any(|&i| plan.jobs[i].scene.box_.lateral == crate::engine::Lateral::Periodic);
+            if periodic && matches!(expect, Expect::Parity(_)) {
+                return Err((
+                    "expect".into(),
+                    "parity at a point with periodic side walls: the roll counter counts only \
+                     even numbers there, so the claim could not fail"
+                        .into(),
+                ));
+            }
+        }
+        Measure::Class { point, .. }
         | Measure::Phi { point }
         | Measure::Correlation { point, .. }
         | Measure::SpeciesHeight { point }
-        | Measure::Transient { point, .. } => {
+        | Measure::DensityRatio { point, .. } => {
+            point_jobs(plan, point, None)?;
+        }
+        Measure::Transient { point, from, until } => {
+            if !(from.is_finite() && until.is_finite() && from < until) {
+                return Err((
+                    "measure.until".into(),
+                    format!("from = {from}, until = {until}: allowed finite from < until"),
+                ));
+            }
             point_jobs(plan, point, None)?;
         }
         Measure::Window { point, along, .. } => {
@@ -364,7 +566,38 @@ fn check_measure(plan: &Plan, m: &Measure) -> Result<(), KeyError> {
         }
         Measure::Boundary { refine, edge, at } => {
             let r = read_refine(plan, refine)?;
-            boundary_index(&r, edge, at).map_err(|reason| ("measure.at".to_string(), reason))?;
+            let i =
+                boundary_index(&r, edge, at).map_err(|reason| ("measure.at".to_string(), reason))?;
+            let s = &r.boundaries[i].search;
+            let (lo, hi) = (s.lo.min(s.hi), s.lo.max(s.hi));
+            let reachable = match expect {
+                Expect::Within([a, b]) => *b > lo && *a < hi,
+                Expect::Contains(x) => (lo..=hi).contains(x),
+                _ => true,
+            };
+            if !reachable {
+                return Err((
+                    "expect".into(),
+                    format!(
+                        "the boundary is searched in [{lo}, {hi}] (`{}`): an interval there \
+                         could never agree",
+                        r.path.display()
+                    ),
+                ));
+            }
+        }
+        Measure::BoundaryGap {
+            refine,
+            lower,
+            upper,
+        } => {
+            let r = read_refine(plan, refine)?;
+            for (key, edge) in [("measure.lower", lower), ("measure.upper", upper)] {
+                boundary_index(&r, edge, &BTreeMap::new()).map_err(|reason| (key.into(), reason))?;
+            }
+            if lower == upper {
+                return Err(("measure.upper".into(), "the same edge as `lower`".into()));
+            }
         }
         Measure::BoundaryTrend {
             refine,

@@ -19,8 +19,8 @@ use serde::{Deserialize, Serialize};
 use crate::db::{Db, DbError};
 use crate::plan::Plan;
 use crate::refine::Refinement;
-use claims::{coordinate, point_jobs, ClaimSpec, Expect, Expected, Leg, Measure};
-use evidence::JobEvidence;
+use claims::{coordinate, point_jobs, ClaimSpec, Expect, Expected, Leg, Measure, Source};
+use evidence::{BoundaryEvidence, JobEvidence};
 use verdict::{Outcome, Verdict};
 
 /// One claim with its outcome.
@@ -31,36 +31,90 @@ pub struct ClaimResult {
     /// The sweep file that declares it.
     pub file: String,
     pub statement: String,
-    pub paper: Option<String>,
+    /// The paper's words the claim tests.
+    pub quote: String,
+    pub source: Source,
+    /// How this project's protocol or measure differs from the paper's, where it does.
+    pub difference: Option<String>,
     pub expect: Expect,
     pub outcome: Outcome,
     /// Whether every job the claim rests on is done (or its boundary no longer running).
     pub evaluated: bool,
 }
 
+/// A sweep file with its claims, read and checked.
+#[derive(Clone, Debug)]
+pub struct ClaimedPlan {
+    pub plan: Plan,
+    pub claims: Vec<ClaimSpec>,
+}
+
+impl ClaimedPlan {
+    /// Plans a sweep file and reads its claims.
+    pub fn read(path: &std::path::Path) -> Result<ClaimedPlan, ReadError> {
+        let plan = crate::plan::plan_file(path)?;
+        let claims = claims::parse(&plan)?;
+        Ok(ClaimedPlan { plan, claims })
+    }
+}
+
+/// Why a sweep file with claims cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error(transparent)]
+    Plan(#[from] crate::plan::PlanError),
+    #[error(transparent)]
+    Claim(#[from] claims::ClaimError),
+}
+
 /// The refinements that a set of plans' claims name, keyed by path as the claims resolve it.
 pub type Refinements = BTreeMap<std::path::PathBuf, Refinement>;
 
-/// Evaluates every claim of `plan` from the database.
-pub fn evaluate(db: &Db, plan: &Plan, refines: &Refinements) -> Result<Vec<ClaimResult>, DbError> {
-    plan.spec
-        .claim
+/// Where a claim's evidence is read from: the database, or (in tests) a world made up to agree
+/// or to disagree with the claim.
+pub trait Records {
+    /// What is recorded of `job` (its fields too with `with_fields`).
+    fn job(&self, job: &crate::plan::PlannedJob, with_fields: bool) -> Result<JobEvidence, DbError>;
+    /// What is recorded of boundary `index` of `r`.
+    fn boundary(&self, r: &Refinement, index: usize) -> Result<BoundaryEvidence, DbError>;
+}
+
+impl Records for Db {
+    fn job(&self, job: &crate::plan::PlannedJob, with_fields: bool) -> Result<JobEvidence, DbError> {
+        evidence::job(self, job, with_fields)
+    }
+    fn boundary(&self, r: &Refinement, index: usize) -> Result<BoundaryEvidence, DbError> {
+        evidence::boundary(self, r, index)
+    }
+}
+
+/// Evaluates `claims` (those of `plan`'s file) from `records`.
+pub fn evaluate(
+    records: &dyn Records,
+    plan: &Plan,
+    claims: &[ClaimSpec],
+    refines: &Refinements,
+) -> Result<Vec<ClaimResult>, DbError> {
+    claims
         .iter()
-        .map(|c| evaluate_claim(db, plan, refines, c))
+        .map(|c| evaluate_claim(records, plan, refines, c))
         .collect()
 }
 
 fn needs_fields(m: &Measure) -> bool {
     matches!(
         m,
-        Measure::Correlation { .. } | Measure::SpeciesHeight { .. }
+        Measure::Correlation { .. } | Measure::SpeciesHeight { .. } | Measure::DensityRatio { .. }
     )
 }
 
-fn load(db: &Db, plan: &Plan, idx: &[usize], fields: bool) -> Result<Vec<JobEvidence>, DbError> {
-    idx.iter()
-        .map(|&i| evidence::job(db, &plan.jobs[i], fields))
-        .collect()
+fn load(
+    db: &dyn Records,
+    plan: &Plan,
+    idx: &[usize],
+    fields: bool,
+) -> Result<Vec<JobEvidence>, DbError> {
+    idx.iter().map(|&i| db.job(&plan.jobs[i], fields)).collect()
 }
 
 /// The part of a claim's jobs that are not done, as a note (None when all are).
@@ -70,7 +124,7 @@ fn unfinished(jobs: &[JobEvidence]) -> Option<String> {
 }
 
 fn evaluate_claim(
-    db: &Db,
+    db: &dyn Records,
     plan: &Plan,
     refines: &Refinements,
     c: &ClaimSpec,
@@ -81,7 +135,9 @@ fn evaluate_claim(
         figure: c.figure.clone(),
         file: plan.path.display().to_string(),
         statement: c.statement.clone(),
-        paper: c.paper.clone(),
+        quote: claims::normalise(&c.quote),
+        source: c.source,
+        difference: c.difference.clone(),
         expect: c.expect.clone(),
         outcome,
         evaluated,
@@ -123,7 +179,7 @@ fn classes_along(
 }
 
 fn measure(
-    db: &Db,
+    db: &dyn Records,
     plan: &Plan,
     refines: &Refinements,
     c: &ClaimSpec,
@@ -148,6 +204,7 @@ fn measure(
             let refs: Vec<&JobEvidence> = d.iter().collect();
             let o = match c.expect {
                 Expect::Equals(Expected::Count(n)) => verdict::rolls(&refs, n),
+                Expect::AtLeast(n) => verdict::rolls_at_least(&refs, n),
                 Expect::Parity(p) => verdict::rolls_parity(&refs, p),
                 _ => unreachable_outcome(),
             };
@@ -188,7 +245,17 @@ fn measure(
             let refs: Vec<&JobEvidence> = d.iter().collect();
             finish(verdict::height_difference(&refs, &c.expect), &jobs)
         }
-        Measure::Transient { point: p, until } => {
+        Measure::DensityRatio { point: p, below } => {
+            let jobs = load(db, plan, &point(p), fields)?;
+            let d = done(&jobs);
+            let refs: Vec<&JobEvidence> = d.iter().collect();
+            finish(verdict::density_ratio(&refs, *below, &c.expect), &jobs)
+        }
+        Measure::Transient {
+            point: p,
+            from,
+            until,
+        } => {
             let jobs = load(db, plan, &point(p), fields)?;
             let d = done(&jobs);
             let refs: Vec<&JobEvidence> = d.iter().collect();
@@ -196,7 +263,7 @@ fn measure(
                 Expect::Above(x) => x,
                 _ => f64::INFINITY,
             };
-            finish(verdict::transient(&refs, *until, threshold), &jobs)
+            finish(verdict::transient(&refs, *from, *until, threshold), &jobs)
         }
         Measure::Window {
             point: p,
@@ -276,6 +343,7 @@ fn measure(
                         interval: None,
                         seeds: 1,
                         note: Some("one chain".into()),
+                        split: false,
                     }
                 }
             };
@@ -327,7 +395,7 @@ fn measure(
                 return Ok((missing_refinement(&path), false));
             };
             let i = claims::boundary_index(r, edge, at).unwrap_or(usize::MAX);
-            let b = evidence::boundary(db, r, i)?;
+            let b = db.boundary(r, i)?;
             let mut o = verdict::boundary(&b.interval, &c.expect);
             o.measured = format!(
                 "{} ({}; {} jobs, {:.0} CPU-s)",
@@ -337,6 +405,28 @@ fn measure(
                 b.cpu_s
             );
             let evaluated = b.status.as_deref().is_some_and(|s| s != "running");
+            (o, evaluated)
+        }
+        Measure::BoundaryGap {
+            refine,
+            lower,
+            upper,
+        } => {
+            let path = plan.path.parent().unwrap_or(".".as_ref()).join(refine);
+            let Some(r) = refines.get(&path) else {
+                return Ok((missing_refinement(&path), false));
+            };
+            let none = std::collections::BTreeMap::new();
+            let mut ends = Vec::new();
+            for edge in [lower, upper] {
+                let i = claims::boundary_index(r, edge, &none).unwrap_or(usize::MAX);
+                ends.push(db.boundary(r, i)?);
+            }
+            let evaluated = ends
+                .iter()
+                .all(|b| b.status.as_deref().is_some_and(|s| s != "running"));
+            let mut o = verdict::gap(&ends[0].interval, &ends[1].interval, &c.expect);
+            o.measured = format!("{upper} - {lower}: {}", o.measured);
             (o, evaluated)
         }
         Measure::BoundaryTrend {
@@ -358,7 +448,7 @@ fn measure(
                 let Some(x) = b.fixed.iter().find(|(k, _)| k == along).map(|p| p.1) else {
                     continue;
                 };
-                let ev = evidence::boundary(db, r, i)?;
+                let ev = db.boundary(r, i)?;
                 evaluated &= ev.status.as_deref().is_some_and(|s| s != "running");
                 let iv = match ev.interval {
                     evidence::BoundaryInterval::Ensemble { ci, .. } => [Some(ci[0]), Some(ci[1])],
@@ -394,6 +484,7 @@ fn missing_refinement(path: &std::path::Path) -> Outcome {
         interval: None,
         seeds: 0,
         note: Some("refinement not run".into()),
+        split: false,
     }
 }
 
@@ -406,6 +497,7 @@ fn unreachable_outcome() -> Outcome {
         interval: None,
         seeds: 0,
         note: Some("the comparison does not fit the measure".into()),
+        split: false,
     }
 }
 

@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
+use super::claims::Source;
 use super::verdict::Verdict;
 use super::ClaimResult;
 
@@ -99,31 +100,60 @@ impl Reproduction {
             u,
             n
         );
-        let _ = writeln!(s, "## Claims\n");
-        let _ = writeln!(
-            s,
-            "| claim | fig. | the paper | verdict | measured | seeds | note |\n| --- | --- | --- | --- | --- | --- | --- |"
-        );
-        for c in &self.claims {
-            let verdict = if c.evaluated {
-                c.outcome.verdict.name().to_string()
-            } else {
-                format!("not evaluated ({})", c.outcome.verdict.name())
-            };
+        for (source, title, intro) in [
+            (
+                Source::Paper,
+                "The paper's claims",
+                "Each quotes the paper's words; every number compared is in the quote or derived \
+                 in the note.",
+            ),
+            (
+                Source::Project,
+                "The project's own claims",
+                "Numbers or findings the paper does not state, tested beside its own.",
+            ),
+        ] {
+            let _ = writeln!(s, "## {title}\n\n{intro}\n");
             let _ = writeln!(
                 s,
-                "| `{}` | {} | {}{} | **{}** | {} | {} | {} |",
-                c.id,
-                c.figure,
-                cell(&c.statement),
-                c.paper
-                    .as_ref()
-                    .map_or(String::new(), |p| format!(" (paper: {})", cell(p))),
-                verdict,
-                cell(&c.outcome.measured),
-                c.outcome.seeds,
-                cell(c.outcome.note.as_deref().unwrap_or(""))
+                "| claim | fig. | finding | the paper's words | verdict | measured | seeds | note |\n| --- | --- | --- | --- | --- | --- | --- | --- |"
             );
+            for c in self.claims.iter().filter(|c| c.source == source) {
+                let _ = writeln!(
+                    s,
+                    "| `{}` | {} | {} | \"{}\" | **{}** | {} | {} | {} |",
+                    c.id,
+                    c.figure,
+                    cell(&c.statement),
+                    cell(&c.quote),
+                    verdict_cell(c),
+                    cell(&c.outcome.measured),
+                    c.outcome.seeds,
+                    cell(c.outcome.note.as_deref().unwrap_or(""))
+                );
+            }
+            s.push('\n');
+        }
+        let method: Vec<&ClaimResult> = self
+            .claims
+            .iter()
+            .filter(|c| c.evaluated && c.difference.is_some())
+            .collect();
+        if !method.is_empty() {
+            let _ = writeln!(
+                s,
+                "## Where the protocol differs from the paper's\n\nA disagreement of these claims \
+                 is one of method until the protocol is the paper's.\n"
+            );
+            for c in method {
+                let _ = writeln!(
+                    s,
+                    "- `{}` ({}): {}",
+                    c.id,
+                    verdict_cell(c),
+                    cell(c.difference.as_deref().unwrap_or(""))
+                );
+            }
         }
         let _ = writeln!(s, "\n## Time per sweep\n");
         let _ = writeln!(
@@ -149,6 +179,28 @@ impl Reproduction {
             );
         }
         s
+    }
+}
+
+/// What kind a disagreement is: of method (the protocol differs from the paper's, as the claim
+/// says), of sampling (the seeds split, so the majority could turn), or of physics.
+pub fn disagreement(c: &ClaimResult) -> Option<&'static str> {
+    (c.evaluated && c.outcome.verdict == Verdict::Disagrees).then(|| {
+        if c.difference.is_some() {
+            "method"
+        } else if c.outcome.split {
+            "sampling"
+        } else {
+            "physics"
+        }
+    })
+}
+
+fn verdict_cell(c: &ClaimResult) -> String {
+    match (c.evaluated, disagreement(c)) {
+        (false, _) => format!("not evaluated ({})", c.outcome.verdict.name()),
+        (true, Some(kind)) => format!("disagrees ({kind})"),
+        (true, None) => c.outcome.verdict.name().to_string(),
     }
 }
 

@@ -56,6 +56,9 @@ pub struct Outcome {
     pub seeds: usize,
     /// Why undecided, or a caveat (fewer than 3 seeds, bracket only).
     pub note: Option<String>,
+    /// The seeds split: a majority that some seeds contradict.
+    #[serde(default)]
+    pub split: bool,
 }
 
 impl Outcome {
@@ -68,6 +71,7 @@ impl Outcome {
             interval: None,
             seeds,
             note: None,
+            split: false,
         }
     }
 
@@ -93,11 +97,14 @@ fn on_majority<T: PartialEq + Copy>(votes: &[Option<T>], expected: T, measured: 
             "{n} seed(s): a count or a class rests on at least {MIN_SEEDS}"
         ));
     }
-    match majority(votes) {
+    let mut o = match majority(votes) {
         Some(v) if v == expected => Outcome::new(Verdict::Agrees, measured, n),
         Some(_) => Outcome::new(Verdict::Disagrees, measured, n),
         None => Outcome::new(Verdict::Undecided, measured, n).noted("no majority among the seeds"),
-    }
+    };
+    let first = votes.first().copied().flatten();
+    o.split = votes.iter().any(|v| *v != first);
+    o
 }
 
 fn seeds_of(jobs: &[&JobEvidence]) -> String {
@@ -114,6 +121,17 @@ pub fn rolls(jobs: &[&JobEvidence], expected: i64) -> Outcome {
         .collect();
     let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
     on_majority(&votes, expected, measured)
+}
+
+/// The roll count: at least `least` by majority.
+pub fn rolls_at_least(jobs: &[&JobEvidence], least: i64) -> Outcome {
+    let votes: Vec<Option<bool>> = jobs.iter().map(|j| j.rolls.map(|n| n >= least)).collect();
+    let shown: Vec<String> = jobs
+        .iter()
+        .map(|j| j.rolls.map_or("-".into(), |v| v.to_string()))
+        .collect();
+    let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
+    on_majority(&votes, true, measured)
 }
 
 /// The roll count's parity: even or odd by majority.
@@ -259,10 +277,21 @@ pub fn pearson(a: &[Option<f64>], b: &[Option<f64>]) -> Option<(f64, f64)> {
 }
 
 fn field(job: &JobEvidence, f: FieldName) -> Option<Vec<Option<f64>>> {
-    let s = job.fields.as_ref()?.species.first()?;
+    let fields = job.fields.as_ref()?;
+    let s = fields.species.first()?;
     Some(match f {
         FieldName::Density => s.number_density.iter().map(|x| Some(*x)).collect(),
         FieldName::Temperature => s.temperature.clone(),
+        FieldName::TotalDensity => (0..s.number_density.len())
+            .map(|c| Some(fields.species.iter().map(|k| k.number_density[c]).sum()))
+            .collect(),
+        FieldName::VerticalVelocity => fields.velocity.iter().map(|v| v.map(|v| v[1])).collect(),
+        FieldName::Segregation => fields
+            .density_ratio
+            .as_ref()?
+            .iter()
+            .map(|g| g.map(|g| (g - 1.0).abs()))
+            .collect(),
     })
 }
 
@@ -363,16 +392,60 @@ pub fn height_difference(jobs: &[&JobEvidence], expect: &Expect) -> Outcome {
     value(mean_with_error(&v), v.len(), expect, "(z1 - z2) / L_z")
 }
 
+/// gamma - 1 near the base: gamma = n_2 / n_1 the ratio of the species' numbers in the rows
+/// whose centre lies below `below`, with its error propagated from the cells' density errors
+/// (cells taken as independent).
+pub fn density_ratio_below(job: &JobEvidence, below: f64) -> Option<(f64, f64)> {
+    let f = job.fields.as_ref()?;
+    let g = &f.grid;
+    let rows = (0..g.nz)
+        .take_while(|&row| g.z_lo + (row as f64 + 0.5) * g.dz < below)
+        .count();
+    let cells = 0..rows * g.nx;
+    let sum = |k: usize| -> Option<(f64, f64)> {
+        let s = f.species.get(k)?;
+        let n: f64 = s.number_density.get(cells.clone())?.iter().sum();
+        let var: f64 = s
+            .number_density_err
+            .get(cells.clone())?
+            .iter()
+            .map(|e| e.unwrap_or(0.0).powi(2))
+            .sum();
+        Some((n, var))
+    };
+    let ((n1, v1), (n2, v2)) = (sum(0)?, sum(1)?);
+    if n1 <= 0.0 || n2 <= 0.0 {
+        return None;
+    }
+    let gamma = n2 / n1;
+    let err = gamma * (v1 / (n1 * n1) + v2 / (n2 * n2)).sqrt();
+    Some((gamma - 1.0, err))
+}
+
+/// gamma - 1 near the base over seeds.
+pub fn density_ratio(jobs: &[&JobEvidence], below: f64, expect: &Expect) -> Outcome {
+    let v: Vec<(f64, f64)> = jobs
+        .iter()
+        .filter_map(|j| density_ratio_below(j, below))
+        .collect();
+    value(
+        mean_with_error(&v),
+        v.len(),
+        expect,
+        &format!("n2 / n1 - 1 below z = {below}"),
+    )
+}
+
 /// Fewest sub-windows after `until` that the later state's scatter is taken from.
 const MIN_LATER_SUBWINDOWS: usize = 5;
 
-/// How far the sub-windows ending by `until` depart from the later state: max |Phi_j - m| / s,
+/// How far the sub-windows inside [`from`, `until`] depart from the later state: max |Phi_j - m| / s,
 /// m and s the mean and standard deviation of Phi_j over the sub-windows that start at or after
 /// `until`. The yardstick is the later state's own scatter at the sub-window's scale, which the
 /// transient does not feed (phi_err, the error of the whole window's mean, grows with the
 /// correlation that the transient itself puts into the series). None with fewer than
 /// `MIN_LATER_SUBWINDOWS` later sub-windows or none early, or no scatter.
-pub fn transient_z(job: &JobEvidence, until: f64) -> Option<f64> {
+pub fn transient_z(job: &JobEvidence, from: f64, until: f64) -> Option<f64> {
     let later: Vec<f64> = job
         .subwindows
         .iter()
@@ -391,33 +464,29 @@ pub fn transient_z(job: &JobEvidence, until: f64) -> Option<f64> {
     }
     job.subwindows
         .iter()
-        .filter(|w| w.t_end <= until)
+        .filter(|w| w.t_start >= from && w.t_end <= until)
         .map(|w| (w.phi - mean).abs() / sd)
         .fold(None, |m: Option<f64>, z| Some(m.map_or(z, |m| m.max(z))))
 }
 
-/// A transient's significance: the weakest seed against `threshold`.
-pub fn transient(jobs: &[&JobEvidence], until: f64, threshold: f64) -> Outcome {
-    let zs: Vec<f64> = jobs.iter().filter_map(|j| transient_z(j, until)).collect();
-    let Some(low) = zs.iter().copied().reduce(f64::min) else {
-        return Outcome::new(Verdict::Undecided, "no sub-windows".into(), 0);
-    };
-    let shown: Vec<String> = zs.iter().map(|z| format!("{z:.1}")).collect();
-    let verdict = if low >= threshold {
-        Verdict::Agrees
-    } else {
-        Verdict::Disagrees
-    };
-    let mut o = Outcome::new(
-        verdict,
-        format!(
-            "largest departure of a sub-window by t = {until} from the later state, in its \
-             sub-window deviations: {}",
-            shown.join(", ")
-        ),
-        zs.len(),
+/// A transient's significance against `threshold`, by majority of the seeds.
+pub fn transient(jobs: &[&JobEvidence], from: f64, until: f64, threshold: f64) -> Outcome {
+    let zs: Vec<Option<f64>> = jobs.iter().map(|j| transient_z(j, from, until)).collect();
+    let votes: Vec<Option<bool>> = zs.iter().map(|z| z.map(|z| z >= threshold)).collect();
+    let shown: Vec<String> = zs
+        .iter()
+        .map(|z| z.map_or("-".into(), |z| format!("{z:.1}")))
+        .collect();
+    let measured = format!(
+        "largest departure of a sub-window in [{from}, {until}] from the later state, in its \
+         sub-window deviations: {} (seeds {})",
+        shown.join(", "),
+        seeds_of(jobs)
     );
-    o.value = Some(low);
+    let mut o = on_majority(&votes, true, measured);
+    let mut known: Vec<f64> = zs.iter().flatten().copied().collect();
+    known.sort_by(f64::total_cmp);
+    o.value = known.get(known.len() / 2).copied();
     o
 }
 
@@ -657,6 +726,56 @@ pub fn boundary(b: &BoundaryInterval, expect: &Expect) -> Outcome {
         BoundaryInterval::None => Outcome::new(Verdict::Undecided, "no bracket".into(), 0)
             .noted("not located, or both ends in one class"),
     }
+}
+
+/// The gap `upper - lower` between two boundaries: its estimate from theirs, and as interval
+/// the far ends of their 95 % intervals (`upper.lo - lower.hi`, `upper.hi - lower.lo`, at least
+/// 95 % when the two are independent). A sign agrees when the whole interval has it, and
+/// disagrees when the whole interval has the other; a bracket alone decides nothing.
+pub fn gap(lower: &BoundaryInterval, upper: &BoundaryInterval, expect: &Expect) -> Outcome {
+    let (
+        BoundaryInterval::Ensemble {
+            estimate: l,
+            ci: lci,
+            runs: ln,
+        },
+        BoundaryInterval::Ensemble {
+            estimate: u,
+            ci: uci,
+            runs: un,
+        },
+    ) = (lower, upper)
+    else {
+        return Outcome::new(Verdict::Undecided, "no ensemble interval".into(), 0)
+            .noted("both edges need an ensemble interval");
+    };
+    let (lo, hi) = (uci[0] - lci[1], uci[1] - lci[0]);
+    let (a, b) = match expect {
+        Expect::Sign(Sign::Negative) => (-hi, -lo),
+        _ => (lo, hi),
+    };
+    let verdict = if a > 0.0 {
+        Verdict::Agrees
+    } else if b < 0.0 {
+        Verdict::Disagrees
+    } else {
+        Verdict::Undecided
+    };
+    let mut o = Outcome::new(
+        verdict,
+        format!(
+            "{:.4} [{lo:.4}, {hi:.4}] (edges {l:.4} [{:.4}, {:.4}] and {u:.4} [{:.4}, {:.4}])",
+            u - l,
+            lci[0],
+            lci[1],
+            uci[0],
+            uci[1]
+        ),
+        (*ln).min(*un) as usize,
+    );
+    o.value = Some(u - l);
+    o.interval = Some([Some(lo), Some(hi)]);
+    o
 }
 
 /// Expected count, class: for messages.

@@ -95,7 +95,7 @@ fn threshold_of_a_refine_file_gives_one_row_per_boundary() {
     // A two-rolls refinement has two boundaries at its one point: one threshold.
     let (ok, out, err) = theory(&[
         "threshold",
-        "sweeps/refine/two_rolls_R_fig5.toml",
+        "sweeps/refine/two_rolls_R_fig4.toml",
         "--json",
         "--no-check",
     ]);

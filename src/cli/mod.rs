@@ -4,7 +4,8 @@
 //! printed to stderr), 2 bad usage (clap), 3 some jobs failed or wait behind a failed chain step
 //! (`run`, `resume`, `worker`), 4 jobs asked for are left for another reason: running in another
 //! process, under a dead owner, or not started (`run`, `resume`), 5 some claims could not be
-//! evaluated (`reproduce`), 130 interrupted by SIGINT/SIGTERM (`run`, `resume`, `worker`,
+//! evaluated (`reproduce`), 6 the quick reproduction differs from its record (`reproduce
+//! --quick`), 130 interrupted by SIGINT/SIGTERM (`run`, `resume`, `worker`,
 //! `reproduce`).
 
 mod args;
@@ -38,6 +39,8 @@ pub const EXIT_JOBS_LEFT: u8 = 4;
 /// Exit code of `reproduce` when some claims could not be evaluated (their jobs failed or are
 /// left); a claim that disagrees with the paper is a result, not this.
 pub const EXIT_CLAIMS_UNEVALUATED: u8 = 5;
+/// Exit code of `reproduce --quick` when a verdict or a value differs from the record.
+pub const EXIT_RECORD_DIFFERS: u8 = 6;
 /// Exit code after SIGINT/SIGTERM: running jobs were checkpointed and marked interrupted.
 pub const EXIT_INTERRUPTED: u8 = 130;
 

@@ -74,10 +74,7 @@ pub fn run(args: RefineArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
     }
     Db::open_with(&args.db.db, true, args.db.busy())?;
     let opts = RunOptions {
-        jobs: args
-            .jobs
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-            .max(1),
+        jobs: super::args::jobs_or_cores(args.jobs),
         busy_timeout: args.db.busy(),
         ..RunOptions::default()
     };

@@ -105,6 +105,10 @@ pub trait Monitor: Sync {
     fn ended(&self, _job: &Claimed, _how: &Ended) {}
     /// A heartbeat found the job `job_id` taken by another process (it is being cancelled).
     fn lease_lost(&self, _job_id: i64) {}
+    /// A line for the reader about what a pipeline is doing (which sweep or refinement runs).
+    fn note(&self, line: &str) {
+        tracing::info!("{line}");
+    }
 }
 
 /// A monitor that only logs.

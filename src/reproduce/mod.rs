@@ -5,12 +5,18 @@
 //!   a plan, at plan time;
 //! - `evidence`: what the database holds for a claim (the one reader of the database here);
 //! - `verdict`: the verdict from the evidence, a pure function;
-//! - `report`: `report.md` and `claims.json`.
+//! - `report`: `report.md` and `claims.json`;
+//! - `record`: the quick subset's recorded verdicts and values, and how a run differs;
+//! - `pipeline`: the whole reproduction as one call (`run`).
 
 pub mod claims;
 pub mod evidence;
+pub mod pipeline;
+pub mod record;
 pub mod report;
 pub mod verdict;
+
+pub use pipeline::{run, Done, Options};
 
 use std::collections::BTreeMap;
 

@@ -120,7 +120,21 @@ pub fn rolls(jobs: &[&JobEvidence], expected: i64) -> Outcome {
         .map(|v| v.map_or("-".into(), |v| v.to_string()))
         .collect();
     let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
-    on_majority(&votes, expected, measured)
+    with_mean_count(on_majority(&votes, expected, measured), jobs)
+}
+
+/// The mean roll count over seeds and its standard error, as the outcome's value (for the
+/// record: a count that changes in one seed moves it).
+fn with_mean_count(mut o: Outcome, jobs: &[&JobEvidence]) -> Outcome {
+    let counts: Vec<(f64, f64)> = jobs
+        .iter()
+        .filter_map(|j| j.rolls.map(|n| (n as f64, 0.0)))
+        .collect();
+    if let Some((m, e)) = mean_with_error(&counts) {
+        o.value = Some(m);
+        o.err = Some(e);
+    }
+    o
 }
 
 /// The roll count: at least `least` by majority.
@@ -131,7 +145,7 @@ pub fn rolls_at_least(jobs: &[&JobEvidence], least: i64) -> Outcome {
         .map(|j| j.rolls.map_or("-".into(), |v| v.to_string()))
         .collect();
     let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
-    on_majority(&votes, true, measured)
+    with_mean_count(on_majority(&votes, true, measured), jobs)
 }
 
 /// The roll count's parity: even or odd by majority.
@@ -179,7 +193,18 @@ pub fn class(jobs: &[&JobEvidence], transition: Transition, expected: Class) -> 
         .map(|v| v.map_or("undecided", |c| c.name()))
         .collect();
     let measured = format!("{} (seeds {})", shown.join(", "), seeds_of(jobs));
-    on_majority(&votes, expected, measured)
+    let mut o = on_majority(&votes, expected, measured);
+    // The mean |Phi| over seeds (a roll turns either way), as the outcome's value (for the
+    // record).
+    let phis: Vec<(f64, f64)> = jobs
+        .iter()
+        .filter_map(|j| Some((j.phi?.abs(), j.phi_err?)))
+        .collect();
+    if let Some((m, e)) = mean_with_error(&phis) {
+        o.value = Some(m);
+        o.err = Some(e);
+    }
+    o
 }
 
 /// The mean of per-seed values with their errors, and its standard error: the larger of the
@@ -1121,14 +1146,17 @@ mod tests {
             ..JobEvidence::default()
         };
         let sd = (6.0f64 / 5.0).sqrt();
-        assert!((transient_z(&j, 10.0).unwrap() - 9.0 / sd).abs() < 1e-12);
+        assert!((transient_z(&j, 0.0, 10.0).unwrap() - 9.0 / sd).abs() < 1e-12);
+        // From t = 5 on, only the second early sub-window counts; from 6 on, none does.
+        assert!((transient_z(&j, 5.0, 10.0).unwrap() - 9.0 / sd).abs() < 1e-12);
+        assert_eq!(transient_z(&j, 6.0, 10.0), None);
         // Too few later sub-windows (three start at or after t = 25): no yardstick.
-        assert_eq!(transient_z(&j, 25.0), None);
+        assert_eq!(transient_z(&j, 0.0, 25.0), None);
         let flat = JobEvidence {
             subwindows: (1..=8).map(|i| w(5.0 * i as f64, 2.0)).collect(),
             ..JobEvidence::default()
         };
-        assert_eq!(transient_z(&flat, 5.0), None);
+        assert_eq!(transient_z(&flat, 0.0, 5.0), None);
         let _ = job(1, 0.0, 1.0, 0);
     }
 }

@@ -2,6 +2,7 @@
 //! the whole crate again. Add a module here, not a file beside this one.
 
 mod amplitude;
+mod claims;
 mod db;
 mod engine;
 mod ensemble;

@@ -26,7 +26,13 @@ fn check_bad(name: &str) {
         .unwrap()
         .strip_prefix("# expect: ")
         .expect("first line `# expect: ...`");
-    let err = plan_text(&text, &path).expect_err(name).to_string();
+    // A sweep file's own errors come from planning it; its claims' from reading them.
+    let err = match plan_text(&text, &path) {
+        Err(e) => e.to_string(),
+        Ok(plan) => sweep::reproduce::claims::parse(&plan)
+            .expect_err(name)
+            .to_string(),
+    };
     assert!(
         err.contains(expected),
         "{name}:\n  error:    {err}\n  expected: {expected}"

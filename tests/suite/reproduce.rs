@@ -3,7 +3,6 @@
 //! and both verdicts. Also: a rerun on the same database runs nothing and gives the same
 //! verdicts, and the report records what it ran on.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use sweep::reproduce::report::Reproduction;
@@ -14,7 +13,9 @@ fn paper() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper")
 }
 
-fn reproduce_quick(db: &Path, out: &Path) -> (Reproduction, i32) {
+/// `sweep reproduce --quick` over the sweep files of `sweeps`: the report, the exit code and
+/// stderr.
+fn reproduce_quick(sweeps: &Path, db: &Path, out: &Path) -> (Reproduction, (i32, String)) {
     let o = sweep()
         .args([
             "reproduce",
@@ -24,7 +25,7 @@ fn reproduce_quick(db: &Path, out: &Path) -> (Reproduction, i32) {
             "--no-figures",
             "--sweeps",
         ])
-        .arg(paper())
+        .arg(sweeps)
         .arg("--db")
         .arg(db)
         .arg("--out")
@@ -35,47 +36,23 @@ fn reproduce_quick(db: &Path, out: &Path) -> (Reproduction, i32) {
     let text = std::fs::read_to_string(out.join("claims.json"))
         .unwrap_or_else(|e| panic!("no claims.json ({e}); stderr:\n{stderr}"));
     let rep: Reproduction = serde_json::from_str(&text).unwrap();
-    (rep, o.status.code().unwrap_or(-1))
+    (rep, (o.status.code().unwrap_or(-1), stderr.into_owned()))
 }
 
-/// Each quick claim's verdict is the recorded one (the same seeds give the same bits, so a
-/// change is a change of the physics or of its measurement, never luck), and every recorded
-/// claim is evaluated.
+/// Each quick claim's verdict and value are the recorded ones (the same seeds give the same
+/// bits, so a change is a change of the physics or of its measurement, never luck): the
+/// command itself compares them with sweeps/paper/quick/expected.json and exits 0. A record
+/// that differs makes it exit 6, naming the claim.
 #[test]
 fn quick_verdicts_are_the_recorded_ones() {
     let dir = tempfile::tempdir().unwrap();
     let (db, out) = (dir.path().join("q.db"), dir.path().join("out"));
-    let (rep, code) = reproduce_quick(&db, &out);
-    let expected: BTreeMap<String, String> = serde_json::from_str(
-        &std::fs::read_to_string(paper().join("quick/expected.json")).unwrap(),
-    )
-    .unwrap();
-    let got: BTreeMap<String, String> = rep
-        .claims
-        .iter()
-        .map(|c| (c.id.clone(), c.outcome.verdict.name().to_string()))
-        .collect();
-    let mut changed = Vec::new();
-    for (id, want) in &expected {
-        match got.get(id) {
-            Some(v) if v == want => {}
-            Some(v) => changed.push(format!("claim `{id}`: recorded `{want}`, now `{v}`")),
-            None => changed.push(format!(
-                "claim `{id}`: recorded `{want}`, no longer declared"
-            )),
-        }
-    }
-    for id in got.keys().filter(|id| !expected.contains_key(*id)) {
-        changed.push(format!(
-            "claim `{id}`: no recorded verdict in quick/expected.json"
-        ));
-    }
-    assert!(
-        changed.is_empty(),
-        "quick verdicts changed:\n{}",
-        changed.join("\n")
+    let (rep, code) = reproduce_quick(&paper(), &db, &out);
+    assert_eq!(
+        code.0, 0,
+        "the quick reproduction differs from its record:\n{}",
+        code.1
     );
-    assert_eq!(code, 0, "every claim evaluated gives exit code 0");
     assert!(rep.complete());
     assert_eq!(rep.mode, "quick");
     assert_eq!(rep.sweeps.len(), 3);
@@ -89,8 +66,8 @@ fn quick_verdicts_are_the_recorded_ones() {
         );
     }
     // Run again on the same database: nothing is left to run, the verdicts are the same.
-    let (again, code) = reproduce_quick(&db, &out);
-    assert_eq!(code, 0);
+    let (again, code) = reproduce_quick(&paper(), &db, &out);
+    assert_eq!(code.0, 0, "{}", code.1);
     let outcomes = |r: &Reproduction| -> Vec<_> {
         r.claims
             .iter()
@@ -98,6 +75,32 @@ fn quick_verdicts_are_the_recorded_ones() {
             .collect()
     };
     assert_eq!(outcomes(&again), outcomes(&rep));
+    // The same files beside a record with one verdict and one value changed: exit 6, each named.
+    let copy = dir.path().join("sweeps");
+    std::fs::create_dir_all(copy.join("quick")).unwrap();
+    for e in std::fs::read_dir(paper().join("quick")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, copy.join("quick").join(p.file_name().unwrap())).unwrap();
+    }
+    let mut record: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(copy.join("quick/expected.json")).unwrap(),
+    )
+    .unwrap();
+    record["fig2-one-roll"]["verdict"] = "disagrees".into();
+    record["fig8-no-segregation"]["value"] = 0.5.into();
+    std::fs::write(copy.join("quick/expected.json"), record.to_string()).unwrap();
+    let (_, code) = reproduce_quick(&copy, &db, &out);
+    assert_eq!(code.0, 6, "{}", code.1);
+    assert!(
+        code.1.contains("claim `fig2-one-roll`: recorded `disagrees`, now `agrees`"),
+        "{}",
+        code.1
+    );
+    assert!(
+        code.1.contains("claim `fig8-no-segregation`: recorded value 0.5"),
+        "{}",
+        code.1
+    );
 }
 
 /// Every quick file plans, and declares at least one claim.
@@ -107,8 +110,8 @@ fn quick_files_plan_with_claims() {
     for e in std::fs::read_dir(paper().join("quick")).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "toml") {
-            let plan = sweep::plan::plan_file(&p).unwrap_or_else(|e| panic!("{e}"));
-            assert!(!plan.spec.claim.is_empty(), "{}", p.display());
+            let c = sweep::reproduce::ClaimedPlan::read(&p).unwrap_or_else(|e| panic!("{e}"));
+            assert!(!c.claims.is_empty(), "{}", p.display());
             n += 1;
         }
     }
@@ -154,10 +157,12 @@ fn a_boundary_claim_on_a_bracket_alone_is_undecided() {
         paper.join("small.toml"),
         format!(
             "{SMALL_VIBRATED_SCENE}\n[sweep]\nname = \"small\"\nseeds = [1, 2, 3]\n[grid]\nR = [0.5]\n\
-             [[claim]]\nid = \"small-still\"\nfigure = \"-\"\nstatement = \"still at R = 0.5\"\n\
+             [[claim]]\nid = \"small-still\"\nfigure = \"2\"\nstatement = \"still at R = 0.5\"\n\
+             quote = \"At $R=0.64$ one observes the absence of convection\"\n\
              measure = {{ kind = \"class\", point = {{ at = {{ R = 0.5 }} }}, transition = \"onset\" }}\n\
              expect = {{ equals = \"still\" }}\n\
-             [[claim]]\nid = \"small-onset\"\nfigure = \"-\"\nstatement = \"R_c in [0.5, 20]\"\n\
+             [[claim]]\nid = \"small-onset\"\nfigure = \"2\"\nstatement = \"R_c in [0.5, 20]\"\n\
+             quote = \"convection rolls appear with increasing inelasticity\"\nsource = \"project\"\n\
              measure = {{ kind = \"boundary\", refine = \"../refine/onset.toml\", edge = \"onset\" }}\n\
              expect = {{ within = [0.5, 20.0] }}\n"
         ),

@@ -164,7 +164,7 @@ pub fn run(args: ExportArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let text = match args.format {
         Format::Csv => to_csv(&table),
         Format::Json if matches!(args.what, What::Boundaries) => {
-            super::refine::boundaries_json(&table)
+            boundaries_json(&table)
         }
         Format::Json => to_json(&table),
     };
@@ -292,4 +292,19 @@ pub fn to_json(t: &Table) -> String {
         })
         .collect();
     serde_json::to_string_pretty(&rows).expect("JSON values serialise") + "\n"
+}
+
+/// `sweep export --what boundaries --format json`: as `to_json`, with `fixed` (the
+/// `across` coordinates) as an object rather than its JSON text.
+pub fn boundaries_json(t: &crate::db::Table) -> String {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&to_json(t)).expect("to_json writes JSON");
+    for row in v.as_array_mut().into_iter().flatten() {
+        if let Some(f) = row.get_mut("fixed") {
+            if let Some(s) = f.as_str() {
+                *f = serde_json::from_str(s).unwrap_or(serde_json::Value::Null);
+            }
+        }
+    }
+    serde_json::to_string_pretty(&v).expect("JSON values serialise") + "\n"
 }

@@ -362,18 +362,3 @@ fn print_stdout(text: &str) -> anyhow::Result<()> {
     }
     Ok(())
 }
-
-/// `sweep export --what boundaries --format json`: as `export::to_json`, with `fixed` (the
-/// `across` coordinates) as an object rather than its JSON text.
-pub fn boundaries_json(t: &crate::db::Table) -> String {
-    let mut v: serde_json::Value =
-        serde_json::from_str(&super::export::to_json(t)).expect("to_json writes JSON");
-    for row in v.as_array_mut().into_iter().flatten() {
-        if let Some(f) = row.get_mut("fixed") {
-            if let Some(s) = f.as_str() {
-                *f = serde_json::from_str(s).unwrap_or(serde_json::Value::Null);
-            }
-        }
-    }
-    serde_json::to_string_pretty(&v).expect("JSON values serialise") + "\n"
-}

@@ -30,8 +30,8 @@
 //! flow is below the amplitude that defines convection, and a longer run only makes it more
 //! significant, never stronger. Everything else is as without the criterion.
 
-use serde::{Deserialize, Serialize};
 
+pub use super::transition::{Class, Transition};
 use super::report::MeasurementReport;
 
 /// |Phi| / err at or above which a single roll counts as convection.
@@ -42,61 +42,6 @@ pub const Z_STILL: f64 = 2.0;
 pub const Z_SUB: f64 = 3.0;
 /// Fewest sub-windows for the stability test; with fewer, a probe is undecided.
 pub const MIN_SUBWINDOWS: usize = 4;
-
-/// The transition a refinement locates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Transition {
-    /// No convection | one or more rolls.
-    Onset,
-    /// One roll | two or more rolls (located along chains, from both ends).
-    TwoRolls,
-}
-
-impl Transition {
-    pub fn name(self) -> &'static str {
-        match self {
-            Transition::Onset => "onset",
-            Transition::TwoRolls => "two-rolls",
-        }
-    }
-
-    /// The class on the transition's upper side (convecting; two or more rolls).
-    pub fn upper(self) -> Class {
-        match self {
-            Transition::Onset => Class::Convecting,
-            Transition::TwoRolls => Class::TwoRolls,
-        }
-    }
-
-    /// The transition called `name` (as `name` spells it).
-    pub fn from_name(name: &str) -> Option<Transition> {
-        [Transition::Onset, Transition::TwoRolls]
-            .into_iter()
-            .find(|t| t.name() == name)
-    }
-}
-
-/// The side of a transition a probe is on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Class {
-    Still,
-    Convecting,
-    OneRoll,
-    TwoRolls,
-}
-
-impl Class {
-    pub fn name(self) -> &'static str {
-        match self {
-            Class::Still => "still",
-            Class::Convecting => "convecting",
-            Class::OneRoll => "one-roll",
-            Class::TwoRolls => "two-rolls",
-        }
-    }
-}
 
 /// A probe's class, or why it has none.
 #[derive(Clone, Debug, PartialEq)]

@@ -16,6 +16,7 @@
 mod blocking;
 mod circulation;
 mod classify;
+mod transition;
 mod correlated;
 mod fields;
 mod grid;

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::BlockAverage;
-use super::classify::Transition;
+use super::transition::Transition;
 use super::correlated::correlated_mean_error;
 use super::fields::Fields;
 use super::rolls::RollProfile;

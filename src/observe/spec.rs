@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::classify::Transition;
+use super::transition::Transition;
 
 /// The observables of one run. Everything is off unless asked for; a scene with no `[observe]`
 /// table runs the bare engine.

@@ -749,9 +749,10 @@ pub fn point_jobs(
                 .at
                 .iter()
                 .all(|(k, v)| coordinate(j, k).is_some_and(|c| close(c, *v)))
+                // The variant's table may hold ", " itself; `seed = ` always follows it.
                 && variant_label
                     .as_ref()
-                    .map_or(true, |l| j.label.split(", ").any(|p| p == l))
+                    .map_or(true, |l| j.label.contains(&format!("{l}, seed = ")))
                 && point
                     .step
                     .map_or(true, |s| j.chain.is_some_and(|(_, p)| p == s))

@@ -322,9 +322,109 @@ fn ratio((lo, hi): (f64, f64), tolerance: f64, s: &Search) -> f64 {
     (hi - lo).abs() / allowed
 }
 
+/// Interior points a fresh search scans when both ends fall in one class.
+pub const SCAN_POINTS: usize = 5;
+/// Seeds run at each scanned point; the majority decides it.
+pub const SCAN_SEEDS: usize = 3;
+
 /// Where a boundary stands given all its probes so far; `jobs` is the number of jobs it holds
 /// and `k` the number of interior probes a round may add.
+///
+/// When both ends of a fresh search fall in one class, an island of the other class may lie
+/// between them (two counter-rotating rolls at intermediate R, say): before it reports
+/// `unbracketed`, the search scans `SCAN_POINTS` interior values with `SCAN_SEEDS` seeds each.
+/// Where some scanned value's majority is the other class, the boundary is that island's lower
+/// edge, searched as usual between the lower end and the lowest such value.
 pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment {
+    let a = assess_bracket(s, probes, jobs, k);
+    if a.status == Status::Unbracketed && s.start == ProbeStart::Fresh && !a.waiting {
+        return scan_for_island(s, probes, jobs, k, a);
+    }
+    a
+}
+
+/// The interior scan of a fresh search whose ends share a class (`assess`).
+fn scan_for_island(s: &Search, probes: &[Probe], jobs: usize, k: usize, mut a: Assessment) -> Assessment {
+    let Some(end_class) = a.lo_class else {
+        return a;
+    };
+    let seeds = &s.seeds[..SCAN_SEEDS.min(s.seeds.len())];
+    let (lo, hi) = (s.lo.min(s.hi), s.lo.max(s.hi));
+    let mut next = Vec::new();
+    let mut island = None;
+    let mut undecided = Vec::new();
+    for v in split(lo, hi, s.log, SCAN_POINTS) {
+        match point(&at(probes, v, false), seeds, s.max_segments, seeds.len()) {
+            Point::Decided { class, .. } if class != end_class => {
+                island = island.or(Some((v, class)));
+            }
+            Point::Decided { .. } => {}
+            Point::Need(jobs) => next.extend(
+                jobs.iter()
+                    .map(|&(seed, segment)| Need::interior(v, seed, segment, None)),
+            ),
+            Point::Exhausted(why) => undecided.push(format!("{v:.4}: {why}")),
+        }
+    }
+    let scan = format!(
+        "both ends are {}; {SCAN_POINTS} interior points scanned with {} seed(s) each",
+        end_class.name(),
+        seeds.len()
+    );
+    if !next.is_empty() {
+        next.truncate(s.max_jobs.saturating_sub(jobs));
+        if next.is_empty() {
+            a.status = Status::Budget;
+            a.note = format!("{scan}: max_jobs = {} reached", s.max_jobs);
+        } else {
+            a.status = Status::Running;
+            a.note = scan;
+            a.next = next;
+        }
+        return a;
+    }
+    let Some((edge, class)) = island else {
+        a.note = if undecided.is_empty() {
+            format!("{scan}, all {}: widen the bracket", end_class.name())
+        } else {
+            format!(
+                "{scan}: no other class among the decided ones; undecided {}",
+                undecided.join("; ")
+            )
+        };
+        return a;
+    };
+    // The island's lower edge: a bracket from the lower end to the lowest value of the other
+    // class, whose scanned seeds stand as its upper end.
+    let inner = Search {
+        lo,
+        hi: edge,
+        votes: seeds.len(),
+        ..s.clone()
+    };
+    let sub: Vec<Probe> = probes
+        .iter()
+        .filter(|p| p.value <= edge)
+        .map(|p| Probe {
+            end: p.end || p.value == edge,
+            ..p.clone()
+        })
+        .collect();
+    let mut b = assess_bracket(&inner, &sub, jobs, k);
+    b.note = format!(
+        "{scan}: an island of {} from {edge:.4}, whose lower edge this is{}",
+        class.name(),
+        if b.note.is_empty() {
+            String::new()
+        } else {
+            format!("; {}", b.note)
+        }
+    );
+    b
+}
+
+/// `assess` without the interior scan.
+fn assess_bracket(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment {
     let mut a = Assessment {
         status: Status::Running,
         lo: s.lo,
@@ -882,6 +982,15 @@ mod tests {
 
     /// Runs the search against an exact threshold until it stops; returns it and the jobs.
     fn drive(s: &Search, k: usize, threshold: f64) -> (Assessment, Vec<Probe>) {
+        drive_with(s, k, |x| class(x, threshold))
+    }
+
+    /// Runs the search against a classification `truth` of each value until it stops.
+    fn drive_with(
+        s: &Search,
+        k: usize,
+        truth: impl Fn(f64) -> Verdict,
+    ) -> (Assessment, Vec<Probe>) {
         let mut probes = Vec::new();
         for _ in 0..100 {
             let a = assess(s, &probes, probes.len(), k);
@@ -890,13 +999,7 @@ mod tests {
             }
             assert!(!a.next.is_empty());
             for n in a.next {
-                probes.push(done(
-                    n.value,
-                    n.seed,
-                    n.segment,
-                    n.end,
-                    class(n.value, threshold),
-                ));
+                probes.push(done(n.value, n.seed, n.segment, n.end, truth(n.value)));
             }
         }
         panic!("no end");
@@ -929,16 +1032,55 @@ mod tests {
         assert!(a.hi - a.lo <= 0.2 * (a.hi + a.lo) / 2.0);
     }
 
+    /// Both ends still and nothing else inside: unbracketed once the ends and the interior
+    /// scan (`SCAN_POINTS` values, each with the search's two seeds) are run.
     #[test]
-    fn same_class_at_both_ends_is_unbracketed_after_two_jobs() {
+    fn same_class_at_both_ends_is_unbracketed_after_the_interior_scan() {
         let s = search(0.0, 1.0);
         let (a, probes) = drive(&s, 2, 5.0);
         assert_eq!(a.status, Status::Unbracketed);
-        assert_eq!(probes.len(), 2);
+        assert_eq!(probes.len(), 2 + SCAN_POINTS * 2);
         assert_eq!(
             (a.lo_class, a.hi_class),
             (Some(Class::Still), Some(Class::Still))
         );
+        assert!(a.note.contains("interior points scanned"), "{}", a.note);
+    }
+
+    /// Both ends still, convection only in [0.3, 0.6] (an island, as two counter-rotating rolls
+    /// at intermediate R are): the scan finds it at 1/3 and the search locates its lower edge,
+    /// 0.3, to the tolerance.
+    #[test]
+    fn an_island_between_ends_of_one_class_is_found_and_its_lower_edge_located() {
+        let mut s = search(0.0, 1.0);
+        s.seeds = vec![1, 2, 3, 4];
+        let island = |x: f64| {
+            Verdict::Class(if (0.3..0.6).contains(&x) {
+                Class::Convecting
+            } else {
+                Class::Still
+            })
+        };
+        let (a, probes) = drive_with(&s, 2, island);
+        assert_eq!(a.status, Status::Located, "{a:?}");
+        assert!(a.lo < 0.3 && 0.3 <= a.hi && a.hi - a.lo <= 0.1, "{a:?}");
+        assert_eq!(
+            (a.lo_class, a.hi_class),
+            (Some(Class::Still), Some(Class::Convecting))
+        );
+        assert!(a.note.contains("island of convecting"), "{}", a.note);
+        // The scan ran three seeds at each of its points.
+        let at_third = probes
+            .iter()
+            .filter(|p| (p.value - 1.0 / 3.0).abs() < 1e-12)
+            .count();
+        assert!(at_third >= SCAN_SEEDS, "{at_third}");
+        // A chain edge does not scan: its ends' states start its realisations.
+        let mut c = search(0.0, 1.0);
+        c.start = ProbeStart::FromLo;
+        let (a, probes) = drive_with(&c, 2, island);
+        assert_eq!(a.status, Status::Unbracketed);
+        assert_eq!(probes.len(), 2);
     }
 
     #[test]

@@ -457,8 +457,11 @@ fn three_votes_locate_the_median_seed_threshold() {
     assert!(a.lo < seed_1 && seed_1 <= a.hi, "{a:?}");
 }
 
+/// Both ends convecting and no island between them: unbracketed once the two ends and the
+/// interior scan (`SCAN_POINTS` values, each with the first `SCAN_SEEDS` seeds, or all seeds
+/// when the file has fewer) have run, and nothing more.
 #[test]
-fn same_class_at_both_ends_is_an_error_after_the_two_ends_only() {
+fn same_class_at_both_ends_is_unbracketed_after_the_ends_and_the_scan() {
     let dir = tempfile::tempdir().unwrap();
     let text = ONSET.replace("bracket = [1.0, 100.0]", "bracket = [20.0, 100.0]");
     let file = write(dir.path(), "unbr.toml", &text);
@@ -468,8 +471,10 @@ fn same_class_at_both_ends_is_an_error_after_the_two_ends_only() {
     let rep = run_refine(&db, &r, &toy, 2);
     let b = &rep.boundaries[0];
     assert_eq!(b.assessment.status, Status::Unbracketed);
-    assert_eq!(toy.runs.load(Ordering::SeqCst), 2);
-    assert_eq!(count(&db, "SELECT count(*) FROM jobs"), 2);
+    let seeds = r.boundaries[0].search.seeds.len().min(sweep::refine::search::SCAN_SEEDS);
+    let jobs = 2 + sweep::refine::search::SCAN_POINTS * seeds;
+    assert_eq!(toy.runs.load(Ordering::SeqCst), jobs);
+    assert_eq!(count(&db, "SELECT count(*) FROM jobs"), jobs as i64);
     assert_eq!(
         count(
             &db,

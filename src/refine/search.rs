@@ -160,6 +160,19 @@ impl Status {
             Status::Budget => "budget",
         }
     }
+
+    /// The status called `name` (as the `boundaries` table stores it).
+    pub fn from_name(name: &str) -> Option<Status> {
+        [
+            Status::Located,
+            Status::WithinBand,
+            Status::Unbracketed,
+            Status::Running,
+            Status::Budget,
+        ]
+        .into_iter()
+        .find(|s| s.name() == name)
+    }
 }
 
 /// The search's answer for the probes it was given.

@@ -6,6 +6,7 @@ use rusqlite::OptionalExtension;
 use crate::db::{Db, DbError, JobStatus};
 use crate::observe::{Fields, SubWindow};
 use crate::plan::PlannedJob;
+use crate::refine::search::Status;
 use crate::refine::{store, Refinement};
 
 /// One job of a claim, as the database has it.
@@ -83,8 +84,8 @@ pub fn job(db: &Db, job: &PlannedJob, with_fields: bool) -> Result<JobEvidence, 
 /// A boundary as the database has it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BoundaryEvidence {
-    /// `boundaries.status`: located, unbracketed, running or budget (None: not registered).
-    pub status: Option<String>,
+    /// `boundaries.status` (None: not registered).
+    pub status: Option<Status>,
     pub interval: BoundaryInterval,
     pub jobs: i64,
     pub cpu_s: f64,
@@ -98,6 +99,13 @@ pub enum BoundaryInterval {
     Ensemble {
         estimate: f64,
         ci: [f64; 2],
+        runs: i64,
+    },
+    /// The ensemble estimate with a 95 % interval open on a side (`ci_open`): that side is only
+    /// a bound at the bracket's end, taken as unbounded (None).
+    Bound {
+        estimate: f64,
+        ci: [Option<f64>; 2],
         runs: i64,
     },
     /// One realisation's bracket [lo, hi] only.
@@ -122,7 +130,7 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
         return Ok(missing);
     };
     let e = |e| DbError::from_sqlite(db.path(), e);
-    let (status, jobs, cpu_s, note): (String, i64, f64, Option<String>) = db
+    let (name, jobs, cpu_s, note): (String, i64, f64, Option<String>) = db
         .conn()
         .query_row(
             "SELECT status, jobs, cpu_s, note FROM boundaries WHERE id = ?1",
@@ -130,8 +138,12 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
         )
         .map_err(e)?;
+    let status = Status::from_name(&name).ok_or_else(|| DbError::NotSweep {
+        path: db.path().into(),
+        why: format!("boundary {id} has the unknown status `{name}`"),
+    })?;
     // An unbracketed boundary's [lo, hi] holds no threshold: both ends fell in one class.
-    let interval = if status == "unbracketed" {
+    let interval = if status == Status::Unbracketed {
         BoundaryInterval::None
     } else {
         boundary_interval(db, id)?
@@ -164,14 +176,24 @@ fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
         )
         .map_err(e)?;
-    // An interval open on a side (`ci_open` = lo, hi or both) is only a bound: no ensemble
-    // verdict rests on it.
-    if let (Some(estimate), Some(lo), Some(hi), Some(runs), None) = row {
-        return Ok(BoundaryInterval::Ensemble {
-            estimate,
-            ci: [lo, hi],
-            runs,
-        });
+    // An interval open on a side (`ci_open` = lo, hi or both) is only a bound there.
+    match row {
+        (Some(estimate), Some(lo), Some(hi), Some(runs), None) => {
+            return Ok(BoundaryInterval::Ensemble {
+                estimate,
+                ci: [lo, hi],
+                runs,
+            })
+        }
+        (Some(estimate), Some(lo), Some(hi), Some(runs), Some(open)) if open != "both" => {
+            let ci = if open == "lo" {
+                [None, Some(hi)]
+            } else {
+                [Some(lo), None]
+            };
+            return Ok(BoundaryInterval::Bound { estimate, ci, runs });
+        }
+        _ => {}
     }
     let (lo, hi): (Option<f64>, Option<f64>) = db
         .conn()

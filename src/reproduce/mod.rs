@@ -23,6 +23,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::db::{Db, DbError};
+use crate::refine::search::Status;
 use crate::plan::Plan;
 use crate::refine::Refinement;
 use claims::{coordinate, point_jobs, ClaimSpec, Expect, Expected, Leg, Measure, Source};
@@ -406,11 +407,11 @@ fn measure(
             o.measured = format!(
                 "{} ({}; {} jobs, {:.0} CPU-s)",
                 o.measured,
-                b.status.as_deref().unwrap_or("not registered"),
+                b.status.map_or("not registered", |s| s.name()),
                 b.jobs,
                 b.cpu_s
             );
-            let evaluated = b.status.as_deref().is_some_and(|s| s != "running");
+            let evaluated = b.status.is_some_and(|s| s != Status::Running);
             (o, evaluated)
         }
         Measure::BoundaryGap {
@@ -430,7 +431,7 @@ fn measure(
             }
             let evaluated = ends
                 .iter()
-                .all(|b| b.status.as_deref().is_some_and(|s| s != "running"));
+                .all(|b| b.status.is_some_and(|s| s != Status::Running));
             let mut o = verdict::gap(&ends[0].interval, &ends[1].interval, &c.expect);
             o.measured = format!("{upper} - {lower}: {}", o.measured);
             (o, evaluated)
@@ -455,9 +456,11 @@ fn measure(
                     continue;
                 };
                 let ev = db.boundary(r, i)?;
-                evaluated &= ev.status.as_deref().is_some_and(|s| s != "running");
+                evaluated &= ev.status.is_some_and(|s| s != Status::Running);
                 let iv = match ev.interval {
                     evidence::BoundaryInterval::Ensemble { ci, .. } => [Some(ci[0]), Some(ci[1])],
+                    // The open side unbounded: a trend rests on the closed side alone.
+                    evidence::BoundaryInterval::Bound { ci, .. } => ci,
                     evidence::BoundaryInterval::Bracket([lo, hi]) => {
                         bracket_only = true;
                         [Some(lo), Some(hi)]

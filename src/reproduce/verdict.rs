@@ -257,7 +257,8 @@ pub fn value(v: Option<(f64, f64)>, seeds: usize, expect: &Expect, what: &str) -
         }
         _ => Verdict::Undecided,
     };
-    let mut o = Outcome::new(verdict, format!("{what} = {x:+.4} +- {e:.4}"), seeds);
+    let d = decimals(e);
+    let mut o = Outcome::new(verdict, format!("{what} = {x:+.d$} +- {e:.d$}"), seeds);
     o.value = Some(x);
     o.err = Some(e);
     o
@@ -515,11 +516,33 @@ pub fn transient(jobs: &[&JobEvidence], from: f64, until: f64, threshold: f64) -
     o
 }
 
+/// Decimals that print a number to the precision of an uncertainty `err`: two significant
+/// digits of it (at most 6 decimals; 2 for no uncertainty).
+pub fn decimals(err: f64) -> usize {
+    if !(err.is_finite() && err > 0.0) {
+        return 2;
+    }
+    (1 - err.log10().floor() as i64).clamp(0, 6) as usize
+}
+
+/// `x` to `n` significant digits, without exponent.
+pub fn significant(x: f64, n: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let d = (n as i64 - 1 - x.abs().log10().floor() as i64).clamp(0, 12) as usize;
+    format!("{x:.d$}")
+}
+
 /// An interval with possibly open ends (None: beyond the values measured).
 pub type Interval = [Option<f64>; 2];
 
 fn show(i: &Interval) -> String {
-    let f = |x: Option<f64>, inf: &str| x.map_or(inf.to_string(), |x| format!("{x:.4}"));
+    let d = match i {
+        [Some(a), Some(b)] => decimals(b - a),
+        _ => decimals(i[0].or(i[1]).map_or(1.0, |x| 0.01 * x.abs())),
+    };
+    let f = |x: Option<f64>, inf: &str| x.map_or(inf.to_string(), |x| format!("{x:.d$}"));
     format!("[{}, {}]", f(i[0], "-inf"), f(i[1], "inf"))
 }
 
@@ -718,7 +741,7 @@ pub fn trend(seq: &[Interval], expected: Trend) -> Verdict {
 pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Outcome {
     let shown: Vec<String> = seq
         .iter()
-        .map(|(x, i)| format!("{x}: {}", show(i)))
+        .map(|(x, i)| format!("{}: {}", significant(*x, 3), show(i)))
         .collect();
     let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
     Outcome::new(
@@ -740,7 +763,15 @@ pub fn boundary(b: &BoundaryInterval, expect: &Expect) -> Outcome {
                 "95 % interval",
             );
             o.value = Some(*estimate);
-            o.measured = format!("estimate {estimate:.4}, {}", o.measured);
+            let d = decimals(ci[1] - ci[0]);
+            o.measured = format!("estimate {estimate:.d$}, {}", o.measured);
+            o
+        }
+        BoundaryInterval::Bound { estimate, ci, runs } => {
+            let mut o = interval(*ci, *runs as usize, expect, "95 % interval, open on one side");
+            o.value = Some(*estimate);
+            let d = decimals(ci.iter().flatten().map(|c| (c - estimate).abs()).fold(0.0, f64::max));
+            o.measured = format!("estimate {estimate:.d$}, {}", o.measured);
             o
         }
         BoundaryInterval::Bracket([lo, hi]) => {
@@ -775,6 +806,7 @@ pub fn gap(lower: &BoundaryInterval, upper: &BoundaryInterval, expect: &Expect) 
             .noted("both edges need an ensemble interval");
     };
     let (lo, hi) = (uci[0] - lci[1], uci[1] - lci[0]);
+    let d = decimals((lci[1] - lci[0]).min(uci[1] - uci[0]));
     let (a, b) = match expect {
         Expect::Sign(Sign::Negative) => (-hi, -lo),
         _ => (lo, hi),
@@ -789,7 +821,7 @@ pub fn gap(lower: &BoundaryInterval, upper: &BoundaryInterval, expect: &Expect) 
     let mut o = Outcome::new(
         verdict,
         format!(
-            "{:.4} [{lo:.4}, {hi:.4}] (edges {l:.4} [{:.4}, {:.4}] and {u:.4} [{:.4}, {:.4}])",
+            "{:.d$} [{lo:.d$}, {hi:.d$}] (edges {l:.d$} [{:.d$}, {:.d$}] and {u:.d$} [{:.d$}, {:.d$}])",
             u - l,
             lci[0],
             lci[1],
@@ -815,6 +847,21 @@ pub fn expected_name(e: &Expected) -> String {
 mod tests {
     use super::*;
     use crate::observe::SubWindow;
+
+    #[test]
+    fn numbers_are_printed_to_their_error() {
+        assert_eq!(decimals(0.0324), 3);
+        assert_eq!(decimals(8.0), 1);
+        assert_eq!(decimals(0.74), 2);
+        assert_eq!(decimals(150.0), 0);
+        assert_eq!(significant(0.26826957952797265, 3), "0.268");
+        assert_eq!(significant(13.894954943731378, 3), "13.9");
+        assert_eq!(significant(100.0, 3), "100");
+        assert_eq!(
+            value(Some((-0.7597, 0.0324)), 3, &Expect::Sign(Sign::Negative), "r").measured,
+            "r = -0.760 +- 0.032"
+        );
+    }
 
     fn job(seed: u64, phi: f64, err: f64, rolls: i64) -> JobEvidence {
         JobEvidence {

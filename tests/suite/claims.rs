@@ -61,7 +61,7 @@ impl Records for World {
             .cloned()
             .unwrap_or(BoundaryInterval::None);
         Ok(BoundaryEvidence {
-            status: Some("located".into()),
+            status: Some(sweep::refine::search::Status::Located),
             interval,
             jobs: 20,
             cpu_s: 0.0,

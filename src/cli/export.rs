@@ -35,9 +35,11 @@ pub enum What {
     Boundaries,
 }
 
-/// Export results joined with their parameters as CSV or JSON (to stdout, or --out); with
-/// `--slurm DIR`, write a manifest and an sbatch array script that run the jobs not yet done on
-/// a Slurm cluster (then `sbatch DIR/sweep-NNN.sbatch`, and `sweep ingest DIR` afterwards).
+/// Export results as CSV or JSON, or the jobs left as a Slurm array (`--slurm DIR`).
+///
+/// Results are joined with their parameters (to stdout, or --out). With `--slurm DIR`: a
+/// manifest and an sbatch array script that run the jobs not yet done on a Slurm cluster (then
+/// `sbatch DIR/sweep-NNN.sbatch`, and `sweep ingest DIR` afterwards).
 #[derive(Args, Debug)]
 pub struct ExportArgs {
     /// Output format: CSV with a header line, or a JSON array of objects keyed by column.

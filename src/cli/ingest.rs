@@ -8,8 +8,10 @@ use clap::Args;
 
 use super::args::DbArgs;
 
-/// Load the results a Slurm array wrote to DIR into the database, one transaction per result,
-/// keyed by job hash. Safe to repeat: results already in the database are skipped.
+/// Load the results a Slurm array wrote to DIR into the database.
+///
+/// One transaction per result, keyed by job hash. Safe to repeat: results already in the
+/// database are skipped.
 ///
 /// Exit codes: 0 success, 1 error (also when some result files are damaged: they are listed).
 #[derive(Args, Debug)]

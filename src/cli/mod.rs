@@ -72,8 +72,9 @@ enum Command {
     Export(export::ExportArgs),
     Worker(worker::WorkerArgs),
     Ingest(ingest::IngestArgs),
-    /// Run the physics validation suite (each case a short simulation against theory) and
-    /// print a table; exit code 1 when a check fails.
+    /// Run the physics validation suite: short simulations against theory.
+    ///
+    /// Prints a table; exit code 1 when a check fails.
     Validate(validate::ValidateArgs),
     /// Draw the paper's figures from the database (SVG and PNG).
     Plot(plot::PlotArgs),

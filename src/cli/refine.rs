@@ -18,8 +18,9 @@ use crate::db::Db;
 use crate::orchestrate::{EngineRunner, RunOptions};
 use crate::refine::{self, BoundaryReport, Refinement, Status};
 
-/// Locate phase boundaries adaptively: rounds of probes, each an ordinary job, until every
-/// boundary of FILE reaches its goal: the ensemble threshold's 95 % interval within `ci`
+/// Locate phase boundaries adaptively, each with its ensemble threshold and interval.
+///
+/// Rounds of probes, each an ordinary job, run until every boundary of FILE reaches its goal: the ensemble threshold's 95 % interval within `ci`
 /// (probes placed by information), or a bracket within `tolerance` (bisection). Every boundary
 /// reports the ensemble threshold (P = 1/2 over realisations), its interval and band.
 ///

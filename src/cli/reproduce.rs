@@ -14,9 +14,11 @@ use crate::db::Claimed;
 use crate::orchestrate::{Ended, EngineRunner, Monitor, Progress, RunOptions, Workload};
 use crate::reproduce;
 
-/// Reproduce the paper: plan every sweep file of SWEEPS (and the refine files its claims
-/// name) into one database, run them, draw the figures, and check every `[[claim]]` of the
-/// files: agrees, disagrees or undecided, with the value measured and its uncertainty.
+/// Reproduce the paper: run its sweeps and check every claim against the paper.
+///
+/// Plans every sweep file of SWEEPS (and the refine files its claims name) into one database,
+/// runs them, draws the figures, and checks every `[[claim]]` of the files: agrees, disagrees
+/// or undecided, with the value measured and its uncertainty.
 ///
 /// Writes OUT/report.md, OUT/claims.json and OUT/figures/. Resumable: after a kill the same
 /// command continues where it stopped. With --quick: only the files of SWEEPS/quick (under a

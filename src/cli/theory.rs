@@ -14,8 +14,10 @@ use crate::theory::{
     TransportModel, DEFAULT_CUT,
 };
 
-/// Granular hydrodynamics beside the simulations (dilute Navier-Stokes, Khain & Meerson's
-/// model; equations and sources in docs/THEORY.md).
+/// Granular hydrodynamics beside the simulations.
+///
+/// Dilute and Enskog Navier-Stokes, Khain & Meerson's model; equations and sources in
+/// docs/THEORY.md.
 #[derive(Args, Debug)]
 pub struct TheoryArgs {
     #[command(subcommand)]

@@ -13,8 +13,10 @@ use super::{EXIT_INTERRUPTED, EXIT_JOBS_FAILED};
 use crate::orchestrate::EngineRunner;
 use crate::slurm::{self, WorkerOptions};
 
-/// Run one array task of a manifest written by `sweep export --slurm` (the sbatch script calls
-/// this on the compute node). Results and final states go to the manifest's folder.
+/// Run one array task of a Slurm manifest (on the compute node).
+///
+/// The task reads a manifest written by `sweep export --slurm` (the sbatch script calls this on
+/// the compute node). Results and final states go to the manifest's folder.
 ///
 /// Exit codes: 0 the task's jobs are done, 1 error, 3 some jobs failed, 130 stopped by
 /// SIGTERM/SIGINT (the running job's checkpoint is saved; run the task again to resume it).

@@ -14,8 +14,8 @@ pub enum SceneError {
     #[error("{0}")]
     Invalid(String),
     #[error(
-        "cannot place {n} disks in the box: packing fraction {packing:.4} (the lattice fallback \
-         places at most {max:.4} here)"
+        "cannot place {n} disks in the box: packing fraction {packing:.4}, and at most {max:.4} \
+         can be placed here"
     )]
     TooDense { n: usize, packing: f64, max: f64 },
 }

@@ -9,6 +9,10 @@ use super::error::SceneError;
 use super::scene::{Floor, Lateral, Scene, Vertical};
 use super::state::{RngState, State};
 
+/// The densest packing fraction of equal disks in the plane, pi / (2 sqrt 3) (Thue, Fejes
+/// Toth); mixtures of sizes can exceed it.
+const DENSEST_PACKING: f64 = 0.906_899_682_117_108_9;
+
 /// Random insertion attempts per disk before falling back to a lattice.
 const ATTEMPTS_PER_DISK: usize = 200;
 /// Gap kept between placed disks, in units of the largest diameter.
@@ -39,6 +43,19 @@ fn region(scene: &Scene) -> (f64, f64, f64, f64) {
 pub fn initial_state(scene: &Scene, seed: u64, temperature: f64) -> Result<State, SceneError> {
     scene.validate()?;
     let n = scene.n();
+    // No placement packs equal disks beyond the densest packing of the plane (the triangular
+    // lattice), nor disks of any sizes beyond the box's area: refuse at once what random
+    // insertion would try for minutes.
+    let packing = scene.area_fraction();
+    let one_size = scene.species.iter().all(|s| s.diameter == scene.species[0].diameter);
+    let densest = if one_size { DENSEST_PACKING } else { 1.0 };
+    if packing > densest {
+        return Err(SceneError::TooDense {
+            n,
+            packing,
+            max: densest,
+        });
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     // Species labels in random order, so that a prefix of the disks is a random subset.
     let mut species: Vec<u8> = scene
@@ -115,6 +132,25 @@ fn remove_drift(v: &mut [f64], m: &[f64]) {
     v.iter_mut().for_each(|v| *v -= mean);
 }
 
+/// Most cells of the placement's hash grid for `n` disks.
+fn hash_cells(n: usize) -> usize {
+    n.saturating_mul(8).max(1 << 16)
+}
+
+/// Columns and rows of a hash grid over `width` x `height` with cells at least `min_cell` wide
+/// and at most about `max_cells` of them.
+fn hash_grid(width: f64, height: f64, min_cell: f64, max_cells: usize) -> (usize, usize) {
+    let mut cell = min_cell;
+    loop {
+        let ncx = ((width / cell).floor() as usize).max(1);
+        let ncz = ((height / cell).floor() as usize).max(1);
+        if ncx.saturating_mul(ncz) <= max_cells {
+            return (ncx, ncz);
+        }
+        cell *= 1.25;
+    }
+}
+
 /// Random sequential insertion; None when it runs out of attempts.
 fn place_random(scene: &Scene, diam: &[f64], rng: &mut ChaCha8Rng) -> Option<(Vec<f64>, Vec<f64>)> {
     let n = diam.len();
@@ -122,9 +158,10 @@ fn place_random(scene: &Scene, diam: &[f64], rng: &mut ChaCha8Rng) -> Option<(Ve
     let dmax = scene.max_diameter() * (1.0 + GAP);
     let periodic_x = scene.lateral == Lateral::Periodic;
     let periodic_z = scene.vertical == Vertical::Periodic;
-    // A hash grid over the region for overlap checks.
-    let ncx = (((x_hi - x_lo) / dmax).floor() as usize).max(1);
-    let ncz = (((z_hi - z_lo) / dmax).floor() as usize).max(1);
+    // A hash grid over the region for overlap checks: cells at least one largest diameter wide,
+    // and no more than `hash_cells(n)` of them (a tall or wide box with few disks gets wider
+    // cells, not a grid that outgrows memory). Only the speed of the overlap test depends on it.
+    let (ncx, ncz) = hash_grid(x_hi - x_lo, z_hi - z_lo, dmax, hash_cells(n));
     let (wx, wz) = ((x_hi - x_lo) / ncx as f64, (z_hi - z_lo) / ncz as f64);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); ncx * ncz];
     let (mut xs, mut zs) = (Vec::with_capacity(n), Vec::with_capacity(n));

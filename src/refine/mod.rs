@@ -66,6 +66,11 @@ pub enum RefineError {
     Stored { path: PathBuf, why: String },
 }
 
+/// Most interior probes of one round (`refine.parallel`).
+pub const MAX_PARALLEL: usize = 4096;
+/// Most jobs of one boundary (`refine.max_jobs`): a sweep file's limit.
+pub const MAX_BOUNDARY_JOBS: usize = crate::plan::MAX_JOBS;
+
 /// The `[refine]` table as written.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -410,8 +415,19 @@ fn check_section(s: &RefineSection, path: &Path) -> Result<(f64, f64), RefineErr
             "allowed: >= 2 (the two bracket ends)",
         ));
     }
-    if s.parallel == 0 {
-        return Err(err("refine.parallel", "0".into(), "allowed: >= 1"));
+    if s.max_jobs > MAX_BOUNDARY_JOBS {
+        return Err(err(
+            "refine.max_jobs",
+            s.max_jobs.to_string(),
+            &format!("allowed: at most {MAX_BOUNDARY_JOBS} per boundary"),
+        ));
+    }
+    if s.parallel == 0 || s.parallel > MAX_PARALLEL {
+        return Err(err(
+            "refine.parallel",
+            s.parallel.to_string(),
+            &format!("allowed: 1 to {MAX_PARALLEL} probes per round (set it to the cores)"),
+        ));
     }
     if let Some(a) = s.min_amplitude {
         if !(a.is_finite() && a > 0.0 && a < 1.0) {

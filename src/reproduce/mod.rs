@@ -397,9 +397,9 @@ fn measure(
             finish(o, &jobs)
         }
         Measure::Boundary { refine, edge, at } => {
-            let path = plan.path.parent().unwrap_or(".".as_ref()).join(refine);
-            let Some(r) = refines.get(&path) else {
-                return Ok((missing_refinement(&path), false));
+            let r = match named_refinement(plan, refines, refine) {
+                Ok(r) => r,
+                Err(not_run) => return Ok((not_run, false)),
             };
             let i = claims::boundary_index(r, edge, at).unwrap_or(usize::MAX);
             let b = db.boundary(r, i)?;
@@ -419,9 +419,9 @@ fn measure(
             lower,
             upper,
         } => {
-            let path = plan.path.parent().unwrap_or(".".as_ref()).join(refine);
-            let Some(r) = refines.get(&path) else {
-                return Ok((missing_refinement(&path), false));
+            let r = match named_refinement(plan, refines, refine) {
+                Ok(r) => r,
+                Err(not_run) => return Ok((not_run, false)),
             };
             let none = std::collections::BTreeMap::new();
             let mut ends = Vec::new();
@@ -441,9 +441,9 @@ fn measure(
             edge,
             along,
         } => {
-            let path = plan.path.parent().unwrap_or(".".as_ref()).join(refine);
-            let Some(r) = refines.get(&path) else {
-                return Ok((missing_refinement(&path), false));
+            let r = match named_refinement(plan, refines, refine) {
+                Ok(r) => r,
+                Err(not_run) => return Ok((not_run, false)),
             };
             let mut seq = Vec::new();
             let mut bracket_only = false;
@@ -482,6 +482,17 @@ fn measure(
             (o, evaluated)
         }
     })
+}
+
+/// The refinement a claim names (relative to its sweep file), or, when it was not run, the
+/// claim's outcome.
+fn named_refinement<'a>(
+    plan: &Plan,
+    refines: &'a Refinements,
+    rel: &str,
+) -> Result<&'a Refinement, Outcome> {
+    let path = plan.path.parent().unwrap_or(".".as_ref()).join(rel);
+    refines.get(&path).ok_or_else(|| missing_refinement(&path))
 }
 
 fn missing_refinement(path: &std::path::Path) -> Outcome {

@@ -116,6 +116,12 @@ fn observables_that_would_exhaust_memory_are_refused() {
             "circulation = true\nsubwindows = 1000000000000",
             "`observe.subwindows` = 1000000000000 is out of range: allowed at most 10000",
         ),
+        (
+            "grid = [6, 6]",
+            "grid = [100000, 100000]",
+            "`observe.grid` = 10000000000 is out of range: allowed [100000, 100000]: at most 1e6 \
+             cells of the field grid",
+        ),
     ];
     for (old, new, expected) in cases {
         let msg = refusal(&TINY_SCENE.replace(old, new));
@@ -126,6 +132,36 @@ fn observables_that_would_exhaust_memory_are_refused() {
         .replace("dt_sample = 0.1", "dt_sample = 5e-7")
         .replace("circulation = true", "circulation = true\npaths = 15625");
     SceneFile::parse(&at_limit).unwrap().into_run().unwrap();
+}
+
+/// A box far taller or wider than its disks need is planned, not allocated cell by cell: the
+/// placement's hash grid widens its cells instead (regression: L_z = 1e8 aborted on a 266 GB
+/// allocation, L_x = 1e6 took minutes).
+#[test]
+fn a_box_far_larger_than_its_disks_is_placed_without_a_grid_per_diameter() {
+    for (old, new) in [("lz = 20.0", "lz = 1e8"), ("lx = 20.0", "lx = 1e6")] {
+        let text = TINY_SCENE.replace(old, new);
+        assert_ne!(text, TINY_SCENE, "{old}");
+        let run = SceneFile::parse(&text).unwrap().into_run().unwrap();
+        let state = sweep::engine::initial_state(&run.scene, run.seed, run.temperature).unwrap();
+        assert_eq!(state.n(), 60);
+    }
+}
+
+/// A box that cannot hold its disks is refused before any disk is placed (regression: 1e8 disks
+/// in the fig. 2 box tried random insertion for minutes before the lattice fallback refused them).
+#[test]
+fn disks_beyond_the_densest_packing_are_refused_before_placement() {
+    let text = TINY_SCENE.replace("count = 60", "count = 100000000");
+    let run = SceneFile::parse(&text).unwrap().into_run().unwrap();
+    let e = sweep::engine::initial_state(&run.scene, run.seed, run.temperature)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("cannot place 100000000 disks") && e.contains("at most 0.9069"),
+        "{e}"
+    );
 }
 
 // ----- files that cannot be read ----------------------------------------------------------------

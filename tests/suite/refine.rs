@@ -552,6 +552,16 @@ fn bad_refine_files_name_the_key_and_write_nothing() {
         ),
         (
             "max_jobs = 30",
+            "max_jobs = 30\nparallel = 4294967296",
+            "`refine.parallel` = 4294967296: allowed: 1 to 4096",
+        ),
+        (
+            "max_jobs = 30",
+            "max_jobs = 100000000",
+            "`refine.max_jobs` = 100000000: allowed: at most 100000",
+        ),
+        (
+            "max_jobs = 30",
             "max_jobs = 30\nmin_amplitude = 0.0",
             "`refine.min_amplitude` = 0: allowed: 0 < min_amplitude < 1",
         ),

@@ -37,9 +37,6 @@ pub const MAX_SNAPSHOTS: f64 = 1e7;
 /// `observe.points_per_circle`), and the most sub-windows (`observe.subwindows`).
 pub const MAX_PATH_POINTS: usize = 1_000_000;
 pub const MAX_SUBWINDOWS: usize = 10_000;
-/// Most cells of the field grid (`observe.grid`): its moments are kept per cell, species and
-/// block, so 1e6 cells of a two-species run hold a few hundred MB.
-pub const MAX_FIELD_CELLS: usize = 1_000_000;
 
 /// The largest scene or sweep file read, in bytes: they are hand-written TOML of a few kB.
 pub const MAX_INPUT_BYTES: u64 = 1 << 20;
@@ -314,14 +311,6 @@ fn check_observe_size(obs: &ObservablesSpec) -> Result<(), SceneError> {
             "subwindows",
             obs.subwindows as f64,
             format!("at most {MAX_SUBWINDOWS}"),
-        ));
-    }
-    let [nx, nz] = obs.grid;
-    if nx.saturating_mul(nz) > MAX_FIELD_CELLS {
-        return Err(oor(
-            "grid",
-            nx.saturating_mul(nz) as f64,
-            format!("[{nx}, {nz}]: at most {MAX_FIELD_CELLS:e} cells of the field grid"),
         ));
     }
     Ok(())

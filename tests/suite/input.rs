@@ -118,9 +118,8 @@ fn observables_that_would_exhaust_memory_are_refused() {
         ),
         (
             "grid = [6, 6]",
-            "grid = [100000, 100000]",
-            "`observe.grid` = 10000000000 is out of range: allowed [100000, 100000]: at most 1e6 \
-             cells of the field grid",
+            "grid = [6, 100000]",
+            "`observe.grid[1]` = 100000 is out of range: allowed 1 to 4096 cells",
         ),
     ];
     for (old, new, expected) in cases {

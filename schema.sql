@@ -265,7 +265,7 @@ CREATE TABLE boundaries (
     ci_open        TEXT CHECK (ci_open IN ('lo', 'hi', 'both')),  -- a side cut by the bracket: a bound
     band_lo        REAL,                  -- P = 0.1 and 0.9: the spread of single realisations
     band_hi        REAL,
-    separated      INTEGER,               -- 1: the classes do not overlap; the band is an upper bound
+    separated      INTEGER,               -- 1: the classes do not overlap, or meet at one value only; the band is the penalty's
     runs           INTEGER NOT NULL DEFAULT 0,   -- decided realisations in the fit
     undecided      INTEGER NOT NULL DEFAULT 0,   -- undecided realisations (never classed)
     amplitude_estimate REAL,              -- the onset where A^2 of the convective side extrapolates to 0

@@ -95,7 +95,8 @@ pub struct Fit {
     pub slope: f64,
     /// Decided realisations used.
     pub runs: usize,
-    /// The classes do not overlap: the slope is set by the penalty, the band is an upper bound.
+    /// The classes do not overlap, or meet at one value only (quasi-complete separation): the
+    /// slope is set by the penalty, not by observed mixing.
     pub separated: bool,
 }
 
@@ -128,8 +129,8 @@ impl Fit {
         );
         if self.separated {
             line.push_str(
-                "; the classes do not overlap: the band is an upper bound, the slope comes \
-                 from the Jeffreys penalty",
+                "; the classes do not overlap (or meet at one value only): the slope and the \
+                 band come from the Jeffreys penalty, not from observed mixing",
             );
         }
         line
@@ -310,7 +311,10 @@ pub fn fit(trials: &[Trial], scale: &Scale) -> Result<Fit, NoFit> {
         .filter(|&i| data.k[i] > 0.0)
         .map(|i| data.z[i])
         .fold(f64::INFINITY, f64::min);
-    let separated = highest_lower < lowest_upper;
+    // Complete separation (every lower-class value below every upper-class one) or
+    // quasi-complete (the classes meet at one value only): either way the likelihood alone
+    // does not bound the slope, and the penalty sets the band.
+    let separated = highest_lower <= lowest_upper;
     // The profile on a grid over the bracket, then its maximum between grid points.
     let (a, b) = (-0.5, 0.5);
     let h = (b - a) / M_GRID as f64;
@@ -440,6 +444,24 @@ mod tests {
         assert!(f.estimate > 4.0 && f.estimate < 5.0, "{f:?}");
         assert!(f.ci_lo <= 4.0 && f.ci_hi >= 5.0, "{f:?}");
         assert!(f.slope.is_finite() && f.band_lo < f.band_hi);
+    }
+
+    /// Quasi-complete separation: the classes mix at one value only (4 holds both), all lower
+    /// values below it and all upper ones above; flagged as separated like complete separation.
+    /// One more mixed value makes the overlap real.
+    #[test]
+    fn classes_that_meet_at_one_value_only_are_flagged_separated() {
+        let quasi = trials(&[(0.0, false), (4.0, false), (4.0, true), (10.0, true)]);
+        assert!(fit(&quasi, &LINEAR).unwrap().separated);
+        let mixed = trials(&[
+            (0.0, false),
+            (4.0, false),
+            (4.0, true),
+            (6.0, false),
+            (6.0, true),
+            (10.0, true),
+        ]);
+        assert!(!fit(&mixed, &LINEAR).unwrap().separated);
     }
 
     /// In log, a design symmetric in ln x about ln 10 gives 10, with the interval and band

@@ -772,7 +772,9 @@ fn place(
             return;
         }
         if f.separated {
-            notes.push("the classes do not overlap yet: the band is an upper bound".to_string());
+            notes.push(
+                "the classes do not overlap yet: the band is the penalty's, not measured".to_string(),
+            );
         }
     }
     let mut next = match ends {

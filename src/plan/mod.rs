@@ -680,12 +680,25 @@ pub fn numbers(run: &RunConfig) -> Numbers {
 
 /// Validates a planned scene as the run will: `SceneFile::into_run`, then the engine's own
 /// initial placement, so a point too dense to place is refused now rather than at run time.
-// NOTE: placement costs ~1 ms per 1000 disks, negligible at plan time.
+// NOTE: placement costs ~1 ms per 1000 disks, negligible at plan time for the paper's scenes,
+// but seconds a point for 10^7 disks (a grid at fixed K over a wide box). A large scene that
+// is dilute (packing below `SURE_PACKING`, far below random insertion's jamming at about 0.55 and
+// the lattice fallback's 0.9) always places, so only its engine-side checks run here.
 fn check_scene(scene: &SceneFile) -> Result<RunConfig, PointError> {
     let run = scene.clone().into_run().map_err(scene_error)?;
-    crate::engine::initial_state(&run.scene, run.seed, run.temperature).map_err(scene_error)?;
+    if run.scene.n() >= LARGE_SCENE && run.scene.area_fraction() < SURE_PACKING {
+        run.scene.validate().map_err(scene_error)?;
+    } else {
+        crate::engine::initial_state(&run.scene, run.seed, run.temperature)
+            .map_err(scene_error)?;
+    }
     Ok(run)
 }
+
+/// Disks from which a dilute scene's placement is not tried at plan time (`check_scene`).
+const LARGE_SCENE: usize = 100_000;
+/// Packing fraction below which a large scene always places.
+const SURE_PACKING: f64 = 0.4;
 
 fn scene_error(e: SceneError) -> PointError {
     match e {

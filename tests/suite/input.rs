@@ -147,6 +147,33 @@ fn a_box_far_larger_than_its_disks_is_placed_without_a_grid_per_diameter() {
     }
 }
 
+/// A grid at fixed K over a very wide box plans at once although each point holds 1.6e7 disks:
+/// a large dilute scene always places, so planning does not place it (regression: L_x = 1e6 at
+/// K = 0.071 took seconds a point, a grid of them minutes).
+#[test]
+fn a_large_dilute_grid_is_planned_without_placing_its_disks() {
+    let text = r#"
+gravity = 1.0
+[sweep]
+name = "wide"
+[box]
+lx = 1e6
+lz = 113.0
+[[species]]
+count = 1800
+[restitution]
+r11 = 0.96
+[run]
+t_end = 10.0
+[grid]
+K = 0.071
+R = [1.0, 10.0, 100.0]
+"#;
+    let plan = sweep::plan::plan_text(text, Path::new("wide.toml")).unwrap();
+    assert_eq!(plan.jobs.len(), 3);
+    assert!(plan.jobs.iter().all(|j| j.run.scene.n() > 10_000_000));
+}
+
 /// A box that cannot hold its disks is refused before any disk is placed (regression: 1e8 disks
 /// in the fig. 2 box tried random insertion for minutes before the lattice fallback refused them).
 #[test]

@@ -443,7 +443,19 @@ mod tests {
         assert!(f.separated);
         assert!(f.estimate > 4.0 && f.estimate < 5.0, "{f:?}");
         assert!(f.ci_lo <= 4.0 && f.ci_hi >= 5.0, "{f:?}");
-        assert!(f.slope.is_finite() && f.band_lo < f.band_hi);
+        // The penalty, not the data, sets the slope: two more realisations on each side, still
+        // separated, leave the band wide, where observed mixing would narrow it.
+        let more = trials(&[
+            (0.0, false),
+            (3.0, false),
+            (4.0, false),
+            (5.0, true),
+            (6.0, true),
+            (10.0, true),
+        ]);
+        let g = fit(&more, &LINEAR).unwrap();
+        assert!(g.separated);
+        assert!(g.band_hi - g.band_lo > 1.0, "{g:?}");
     }
 
     /// Quasi-complete separation: the classes mix at one value only (4 holds both), all lower

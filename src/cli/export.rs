@@ -165,9 +165,7 @@ pub fn run(args: ExportArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let table = db.table(sql, &[])?;
     let text = match args.format {
         Format::Csv => to_csv(&table),
-        Format::Json if matches!(args.what, What::Boundaries) => {
-            boundaries_json(&table)
-        }
+        Format::Json if matches!(args.what, What::Boundaries) => boundaries_json(&table),
         Format::Json => to_json(&table),
     };
     match &args.out {
@@ -299,8 +297,7 @@ pub fn to_json(t: &Table) -> String {
 /// `sweep export --what boundaries --format json`: as `to_json`, with `fixed` (the
 /// `across` coordinates) as an object rather than its JSON text.
 pub fn boundaries_json(t: &crate::db::Table) -> String {
-    let mut v: serde_json::Value =
-        serde_json::from_str(&to_json(t)).expect("to_json writes JSON");
+    let mut v: serde_json::Value = serde_json::from_str(&to_json(t)).expect("to_json writes JSON");
     for row in v.as_array_mut().into_iter().flatten() {
         if let Some(f) = row.get_mut("fixed") {
             if let Some(s) = f.as_str() {

@@ -47,7 +47,10 @@ pub fn initial_state(scene: &Scene, seed: u64, temperature: f64) -> Result<State
     // lattice), nor disks of any sizes beyond the box's area: refuse at once what random
     // insertion would try for minutes.
     let packing = scene.area_fraction();
-    let one_size = scene.species.iter().all(|s| s.diameter == scene.species[0].diameter);
+    let one_size = scene
+        .species
+        .iter()
+        .all(|s| s.diameter == scene.species[0].diameter);
     let densest = if one_size { DENSEST_PACKING } else { 1.0 };
     if packing > densest {
         return Err(SceneError::TooDense {

@@ -30,9 +30,8 @@
 //! flow is below the amplitude that defines convection, and a longer run only makes it more
 //! significant, never stronger. Everything else is as without the criterion.
 
-
-pub use super::transition::{Class, Transition};
 use super::report::MeasurementReport;
+pub use super::transition::{Class, Transition};
 
 /// |Phi| / err at or above which a single roll counts as convection.
 pub const Z_ROLL: f64 = 4.0;

@@ -16,7 +16,6 @@
 mod blocking;
 mod circulation;
 mod classify;
-mod transition;
 mod correlated;
 mod fields;
 mod grid;
@@ -28,6 +27,7 @@ mod rolls;
 mod series;
 mod spec;
 mod temperature;
+mod transition;
 
 pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
 pub use circulation::{circulation, CirclePaths, CirculationWeights};

@@ -4,11 +4,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::BlockAverage;
-use super::transition::Transition;
 use super::correlated::correlated_mean_error;
 use super::fields::Fields;
 use super::rolls::RollProfile;
 use super::series::{Series, SeriesSummary};
+use super::transition::Transition;
 
 /// A number with its standard error, and what kind of error it is.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

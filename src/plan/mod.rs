@@ -689,8 +689,7 @@ fn check_scene(scene: &SceneFile) -> Result<RunConfig, PointError> {
     if run.scene.n() >= LARGE_SCENE && run.scene.area_fraction() < SURE_PACKING {
         run.scene.validate().map_err(scene_error)?;
     } else {
-        crate::engine::initial_state(&run.scene, run.seed, run.temperature)
-            .map_err(scene_error)?;
+        crate::engine::initial_state(&run.scene, run.seed, run.temperature).map_err(scene_error)?;
     }
     Ok(run)
 }

@@ -357,7 +357,13 @@ pub fn assess(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assessment
 }
 
 /// The interior scan of a fresh search whose ends share a class (`assess`).
-fn scan_for_island(s: &Search, probes: &[Probe], jobs: usize, k: usize, mut a: Assessment) -> Assessment {
+fn scan_for_island(
+    s: &Search,
+    probes: &[Probe],
+    jobs: usize,
+    k: usize,
+    mut a: Assessment,
+) -> Assessment {
     let Some(end_class) = a.lo_class else {
         return a;
     };
@@ -773,7 +779,8 @@ fn place(
         }
         if f.separated {
             notes.push(
-                "the classes do not overlap yet: the band is the penalty's, not measured".to_string(),
+                "the classes do not overlap yet: the band is the penalty's, not measured"
+                    .to_string(),
             );
         }
     }

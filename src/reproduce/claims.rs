@@ -289,12 +289,15 @@ pub fn parse(plan: &Plan) -> Result<Vec<ClaimSpec>, ClaimError> {
             .get("id")
             .and_then(|v| v.as_str())
             .map_or_else(|| format!("#{}", k + 1), str::to_string);
-        let c: ClaimSpec = table.clone().try_into().map_err(|e: toml::de::Error| ClaimError {
-            path: plan.path.clone(),
-            id: id.clone(),
-            key: "claim".into(),
-            reason: e.message().to_string(),
-        })?;
+        let c: ClaimSpec = table
+            .clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| ClaimError {
+                path: plan.path.clone(),
+                id: id.clone(),
+                key: "claim".into(),
+                reason: e.message().to_string(),
+            })?;
         let err = |key: &str, reason: String| ClaimError {
             path: plan.path.clone(),
             id: c.id.clone(),
@@ -317,7 +320,10 @@ pub fn parse(plan: &Plan) -> Result<Vec<ClaimSpec>, ClaimError> {
         }
         check_figure(&c.figure).map_err(|r| err("figure", r))?;
         if normalise(&c.quote).is_empty() {
-            return Err(err("quote", "empty: a claim quotes the paper's words".into()));
+            return Err(err(
+                "quote",
+                "empty: a claim quotes the paper's words".into(),
+            ));
         }
         check_expect(&c.measure, &c.expect).map_err(|r| err("expect", r))?;
         if c.source == Source::Paper && c.note.as_deref().map_or(true, |n| n.trim().is_empty()) {
@@ -566,8 +572,8 @@ fn check_measure(plan: &Plan, m: &Measure, expect: &Expect) -> Result<(), KeyErr
         }
         Measure::Boundary { refine, edge, at } => {
             let r = read_refine(plan, refine)?;
-            let i =
-                boundary_index(&r, edge, at).map_err(|reason| ("measure.at".to_string(), reason))?;
+            let i = boundary_index(&r, edge, at)
+                .map_err(|reason| ("measure.at".to_string(), reason))?;
             let s = &r.boundaries[i].search;
             let (lo, hi) = (s.lo.min(s.hi), s.lo.max(s.hi));
             let reachable = match expect {
@@ -593,7 +599,8 @@ fn check_measure(plan: &Plan, m: &Measure, expect: &Expect) -> Result<(), KeyErr
         } => {
             let r = read_refine(plan, refine)?;
             for (key, edge) in [("measure.lower", lower), ("measure.upper", upper)] {
-                boundary_index(&r, edge, &BTreeMap::new()).map_err(|reason| (key.into(), reason))?;
+                boundary_index(&r, edge, &BTreeMap::new())
+                    .map_err(|reason| (key.into(), reason))?;
             }
             if lower == upper {
                 return Err(("measure.upper".into(), "the same edge as `lower`".into()));

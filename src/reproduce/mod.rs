@@ -23,8 +23,8 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::db::{Db, DbError};
-use crate::refine::search::Status;
 use crate::plan::Plan;
+use crate::refine::search::Status;
 use crate::refine::Refinement;
 use claims::{coordinate, point_jobs, ClaimSpec, Expect, Expected, Leg, Measure, Source};
 use evidence::{BoundaryEvidence, JobEvidence};
@@ -81,13 +81,18 @@ pub type Refinements = BTreeMap<std::path::PathBuf, Refinement>;
 /// or to disagree with the claim.
 pub trait Records {
     /// What is recorded of `job` (its fields too with `with_fields`).
-    fn job(&self, job: &crate::plan::PlannedJob, with_fields: bool) -> Result<JobEvidence, DbError>;
+    fn job(&self, job: &crate::plan::PlannedJob, with_fields: bool)
+        -> Result<JobEvidence, DbError>;
     /// What is recorded of boundary `index` of `r`.
     fn boundary(&self, r: &Refinement, index: usize) -> Result<BoundaryEvidence, DbError>;
 }
 
 impl Records for Db {
-    fn job(&self, job: &crate::plan::PlannedJob, with_fields: bool) -> Result<JobEvidence, DbError> {
+    fn job(
+        &self,
+        job: &crate::plan::PlannedJob,
+        with_fields: bool,
+    ) -> Result<JobEvidence, DbError> {
         evidence::job(self, job, with_fields)
     }
     fn boundary(&self, r: &Refinement, index: usize) -> Result<BoundaryEvidence, DbError> {

@@ -203,10 +203,7 @@ fn read_dir(dir: &Path) -> anyhow::Result<Vec<ClaimedPlan>> {
     if files.is_empty() {
         anyhow::bail!("`{}`: no sweep files (*.toml)", dir.display());
     }
-    files
-        .iter()
-        .map(|f| Ok(ClaimedPlan::read(f)?))
-        .collect()
+    files.iter().map(|f| Ok(ClaimedPlan::read(f)?)).collect()
 }
 
 fn check_quotes(plans: &[ClaimedPlan], paper: &Path) -> anyhow::Result<()> {

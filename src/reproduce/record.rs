@@ -78,7 +78,8 @@ pub fn differences(record: &Record, claims: &[ClaimResult]) -> Vec<String> {
         match (r.value, c.outcome.value) {
             (None, None) => {}
             (Some(a), Some(b)) => {
-                let e = (r.err.unwrap_or(0.0).powi(2) + c.outcome.err.unwrap_or(0.0).powi(2)).sqrt();
+                let e =
+                    (r.err.unwrap_or(0.0).powi(2) + c.outcome.err.unwrap_or(0.0).powi(2)).sqrt();
                 let same = if e > 0.0 {
                     (a - b).abs() <= Z_SAME * e
                 } else {
@@ -93,10 +94,7 @@ pub fn differences(record: &Record, claims: &[ClaimResult]) -> Vec<String> {
                     ));
                 }
             }
-            (a, b) => out.push(format!(
-                "claim `{}`: recorded value {a:?}, now {b:?}",
-                c.id
-            )),
+            (a, b) => out.push(format!("claim `{}`: recorded value {a:?}, now {b:?}", c.id)),
         }
     }
     for id in record.0.keys() {
@@ -170,7 +168,10 @@ mod tests {
         ];
         let d = differences(&rec, &far);
         assert_eq!(d.len(), 4, "{d:?}");
-        assert!(d[0].contains("`a`") && d[0].contains("recorded value 1"), "{d:?}");
+        assert!(
+            d[0].contains("`a`") && d[0].contains("recorded value 1"),
+            "{d:?}"
+        );
         assert!(d[1].contains("`b`") && d[1].contains("recorded `agrees`, now `disagrees`"));
         assert!(d[2].contains("`new`") && d[2].contains("not in the record"));
         assert!(d[3].contains("`gone`") && d[3].contains("no longer declared"));

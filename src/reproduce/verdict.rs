@@ -768,9 +768,19 @@ pub fn boundary(b: &BoundaryInterval, expect: &Expect) -> Outcome {
             o
         }
         BoundaryInterval::Bound { estimate, ci, runs } => {
-            let mut o = interval(*ci, *runs as usize, expect, "95 % interval, open on one side");
+            let mut o = interval(
+                *ci,
+                *runs as usize,
+                expect,
+                "95 % interval, open on one side",
+            );
             o.value = Some(*estimate);
-            let d = decimals(ci.iter().flatten().map(|c| (c - estimate).abs()).fold(0.0, f64::max));
+            let d = decimals(
+                ci.iter()
+                    .flatten()
+                    .map(|c| (c - estimate).abs())
+                    .fold(0.0, f64::max),
+            );
             o.measured = format!("estimate {estimate:.d$}, {}", o.measured);
             o
         }
@@ -858,7 +868,13 @@ mod tests {
         assert_eq!(significant(13.894954943731378, 3), "13.9");
         assert_eq!(significant(100.0, 3), "100");
         assert_eq!(
-            value(Some((-0.7597, 0.0324)), 3, &Expect::Sign(Sign::Negative), "r").measured,
+            value(
+                Some((-0.7597, 0.0324)),
+                3,
+                &Expect::Sign(Sign::Negative),
+                "r"
+            )
+            .measured,
             "r = -0.760 +- 0.032"
         );
     }

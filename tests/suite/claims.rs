@@ -266,7 +266,12 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             let n = candidates
                 .into_iter()
                 .find(|&n| fits(n) == agree)
-                .ok_or_else(|| format!("the roll counter here returns no count that {}", if agree { "agrees" } else { "disagrees" }))?;
+                .ok_or_else(|| {
+                    format!(
+                        "the roll counter here returns no count that {}",
+                        if agree { "agrees" } else { "disagrees" }
+                    )
+                })?;
             w.job = rolls_evidence(n);
         }
         (Measure::Class { transition, .. }, Expect::Equals(Expected::Class(k))) => {
@@ -301,7 +306,12 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 ..JobEvidence::default()
             };
         }
-        (Measure::Correlation { fields: f, below, .. }, Expect::Sign(s)) => {
+        (
+            Measure::Correlation {
+                fields: f, below, ..
+            },
+            Expect::Sign(s),
+        ) => {
             if f[0] == f[1] {
                 return Err("a field's correlation with itself cannot be negative".into());
             }
@@ -336,7 +346,14 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             let ci = boundary_interval(lo, hi, e, agree)?;
             w.boundaries.insert((r.path.clone(), i), ensemble(ci));
         }
-        (Measure::BoundaryGap { refine, lower, upper }, Expect::Sign(s)) => {
+        (
+            Measure::BoundaryGap {
+                refine,
+                lower,
+                upper,
+            },
+            Expect::Sign(s),
+        ) => {
             let r = refinement(plan, refines, refine);
             let none = BTreeMap::new();
             let (il, iu) = (
@@ -346,13 +363,24 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             let (ll, lh) = bracket(r, il);
             let (ul, uh) = bracket(r, iu);
             let up = sign_of(s) > 0.0;
-            let (fl, fu) = if up { ((0.1, 0.3), (0.7, 0.9)) } else { ((0.7, 0.9), (0.1, 0.3)) };
+            let (fl, fu) = if up {
+                ((0.1, 0.3), (0.7, 0.9))
+            } else {
+                ((0.7, 0.9), (0.1, 0.3))
+            };
             w.boundaries
                 .insert((r.path.clone(), il), ensemble(at(ll, lh, fl.0, fl.1)));
             w.boundaries
                 .insert((r.path.clone(), iu), ensemble(at(ul, uh, fu.0, fu.1)));
         }
-        (Measure::BoundaryTrend { refine, edge, along }, Expect::Trend(t)) => {
+        (
+            Measure::BoundaryTrend {
+                refine,
+                edge,
+                along,
+            },
+            Expect::Trend(t),
+        ) => {
             let r = refinement(plan, refines, refine);
             let mut idx: Vec<(f64, usize)> = r
                 .boundaries
@@ -375,8 +403,10 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 };
                 let (lo, hi) = bracket(r, i);
                 let width = 0.6 / n as f64;
-                w.boundaries
-                    .insert((r.path.clone(), i), ensemble(at(lo, hi, f, f + width.min(0.2))));
+                w.boundaries.insert(
+                    (r.path.clone(), i),
+                    ensemble(at(lo, hi, f, f + width.min(0.2))),
+                );
             }
         }
         (m, e) => {
@@ -464,7 +494,11 @@ fn every_quote_is_the_papers() {
     let mut wrong = Vec::new();
     for path in paper_files() {
         let cp = ClaimedPlan::read(&path).unwrap();
-        wrong.extend(claims::misquoted(&path, &cp.claims, &text).into_iter().map(|e| e.to_string()));
+        wrong.extend(
+            claims::misquoted(&path, &cp.claims, &text)
+                .into_iter()
+                .map(|e| e.to_string()),
+        );
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
     // A quote that is not the paper's is caught.
@@ -492,11 +526,18 @@ fn a_number_the_paper_does_not_give_is_refused_as_the_papers() {
     let p = dir.path().join("c.toml");
     std::fs::write(&p, claim("")).unwrap();
     let e = ClaimedPlan::read(&p).unwrap_err().to_string();
-    assert!(e.contains("`expect`") && e.contains("3 is not written in the quote"), "{e}");
+    assert!(
+        e.contains("`expect`") && e.contains("3 is not written in the quote"),
+        "{e}"
+    );
     std::fs::write(&p, claim("source = \"project\"\n")).unwrap();
     ClaimedPlan::read(&p).unwrap();
     // A figure the paper does not have is refused.
-    std::fs::write(&p, claim("source = \"project\"\n").replace("figure = \"2\"", "figure = \"13\"")).unwrap();
+    std::fs::write(
+        &p,
+        claim("source = \"project\"\n").replace("figure = \"2\"", "figure = \"13\""),
+    )
+    .unwrap();
     let e = ClaimedPlan::read(&p).unwrap_err().to_string();
     assert!(e.contains("`figure`") && e.contains("1-12"), "{e}");
 }

@@ -471,7 +471,11 @@ fn same_class_at_both_ends_is_unbracketed_after_the_ends_and_the_scan() {
     let rep = run_refine(&db, &r, &toy, 2);
     let b = &rep.boundaries[0];
     assert_eq!(b.assessment.status, Status::Unbracketed);
-    let seeds = r.boundaries[0].search.seeds.len().min(sweep::refine::search::SCAN_SEEDS);
+    let seeds = r.boundaries[0]
+        .search
+        .seeds
+        .len()
+        .min(sweep::refine::search::SCAN_SEEDS);
     let jobs = 2 + sweep::refine::search::SCAN_POINTS * seeds;
     assert_eq!(toy.runs.load(Ordering::SeqCst), jobs);
     assert_eq!(count(&db, "SELECT count(*) FROM jobs"), jobs as i64);

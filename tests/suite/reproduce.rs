@@ -82,22 +82,23 @@ fn quick_verdicts_are_the_recorded_ones() {
         let p = e.unwrap().path();
         std::fs::copy(&p, copy.join("quick").join(p.file_name().unwrap())).unwrap();
     }
-    let mut record: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(copy.join("quick/expected.json")).unwrap(),
-    )
-    .unwrap();
+    let mut record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(copy.join("quick/expected.json")).unwrap())
+            .unwrap();
     record["fig2-one-roll"]["verdict"] = "disagrees".into();
     record["fig8-no-segregation"]["value"] = 0.5.into();
     std::fs::write(copy.join("quick/expected.json"), record.to_string()).unwrap();
     let (_, code) = reproduce_quick(&copy, &db, &out);
     assert_eq!(code.0, 6, "{}", code.1);
     assert!(
-        code.1.contains("claim `fig2-one-roll`: recorded `disagrees`, now `agrees`"),
+        code.1
+            .contains("claim `fig2-one-roll`: recorded `disagrees`, now `agrees`"),
         "{}",
         code.1
     );
     assert!(
-        code.1.contains("claim `fig8-no-segregation`: recorded value 0.5"),
+        code.1
+            .contains("claim `fig8-no-segregation`: recorded value 0.5"),
         "{}",
         code.1
     );

@@ -117,13 +117,8 @@ fn drive(
     let mut handle = db.open()?;
     let rec = handle.reclaim(false)?;
     drop(handle);
-    if rec.dead_owner + rec.expired + rec.interrupted > 0 {
-        tracing::info!(
-            "{} jobs of dead owners, {} expired, {} interrupted returned to pending",
-            rec.dead_owner,
-            rec.expired,
-            rec.interrupted
-        );
+    if let Some(line) = rec.describe() {
+        tracing::info!("{line}");
     }
     let bars = Bars::new(verbose || quiet);
     let rep = refine::drive(&db.db, r, &EngineRunner, opts, &cancel, &bars, plan_only)?;

@@ -155,6 +155,25 @@ pub struct ReclaimReport {
     pub failed: usize,
 }
 
+impl ReclaimReport {
+    /// What went back to pending, in a line; None when nothing did.
+    pub fn describe(&self) -> Option<String> {
+        let any = self.dead_owner + self.expired + self.interrupted + self.failed > 0;
+        any.then(|| {
+            let failed = if self.failed > 0 {
+                format!(", {} failed", self.failed)
+            } else {
+                String::new()
+            };
+            format!(
+                "{} jobs of dead owners, {} with expired leases, {} interrupted{failed} returned \
+                 to pending",
+                self.dead_owner, self.expired, self.interrupted
+            )
+        })
+    }
+}
+
 const JOB_COLUMNS: &str = "job_key, seed, chain_id, chain_pos, prev_job_id, n, n1, n2, lx, lz, lateral, \
     gravity, base_kind, amplitude, omega, phase, base_restitution, base_temperature, sigma1, mass1, \
     sigma2, mass2, r11, r22, r12, law, v0, tc, temperature0, t_end, epoch, window_t1, window_t2, \
@@ -809,5 +828,24 @@ fn remove_files(files: &[PathBuf]) {
         if let Err(e) = std::fs::remove_file(f) {
             tracing::warn!("cannot remove `{}`: {e}", f.display());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ReclaimReport;
+
+    #[test]
+    fn a_reclaim_is_described_only_when_it_returned_jobs() {
+        assert_eq!(ReclaimReport::default().describe(), None);
+        let r = ReclaimReport {
+            dead_owner: 2,
+            interrupted: 1,
+            ..ReclaimReport::default()
+        };
+        assert_eq!(
+            r.describe().as_deref(),
+            Some("2 jobs of dead owners, 0 with expired leases, 1 interrupted returned to pending")
+        );
     }
 }

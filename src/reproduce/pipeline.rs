@@ -89,11 +89,8 @@ pub fn run(
     }
     // After a kill: the jobs of dead owners go back to pending, to be run again.
     let rec = db.reclaim(false)?;
-    if rec.dead_owner + rec.expired + rec.interrupted > 0 {
-        monitor.note(&format!(
-            "{} jobs of dead owners, {} expired, {} interrupted returned to pending",
-            rec.dead_owner, rec.expired, rec.interrupted
-        ));
+    if let Some(line) = rec.describe() {
+        monitor.note(&line);
     }
     drop(db);
     monitor.note(&format!(

@@ -65,6 +65,26 @@ pub struct Fields {
     pub density_ratio: Option<Vec<Option<f64>>>,
 }
 
+impl Fields {
+    /// Fields over `grid` with these species' own fields and the mixture's left empty (one
+    /// sample, no velocity, no ratios): for fields built by hand.
+    pub fn of_species(grid: Grid, species: Vec<SpeciesFields>) -> Fields {
+        let cells = grid.nx * grid.nz;
+        Fields {
+            grid,
+            samples: 1,
+            min_samples: 1,
+            disk_samples: vec![1; cells],
+            mass_density: vec![1.0; cells],
+            velocity: vec![None; cells],
+            velocity_err: vec![None; cells],
+            species,
+            temperature_ratio: None,
+            density_ratio: None,
+        }
+    }
+}
+
 /// Mass-weighted cell velocities from summed moments, masked below `min_samples`; also the
 /// summed mass of each cell.
 pub fn mixture_velocity(

@@ -936,19 +936,7 @@ mod tests {
         grid: crate::observe::Grid,
         species: Vec<crate::observe::SpeciesFields>,
     ) -> Fields {
-        let cells = grid.nx * grid.nz;
-        Fields {
-            grid,
-            samples: 1,
-            min_samples: 1,
-            disk_samples: vec![1; cells],
-            mass_density: vec![1.0; cells],
-            velocity: vec![None; cells],
-            velocity_err: vec![None; cells],
-            species,
-            temperature_ratio: None,
-            density_ratio: None,
-        }
+        Fields::of_species(grid, species)
     }
 
     /// Two species of uniform density in the lower and upper halves of a 1 x 4 grid of unit

@@ -180,16 +180,9 @@ fn fields(
         number_density: n,
     };
     Fields {
-        grid,
-        samples: 100,
-        min_samples: 1,
-        disk_samples: vec![200; cells],
-        mass_density: vec![1.0; cells],
         velocity: vz,
-        velocity_err: vec![None; cells],
-        species: vec![species(n1), species(n2)],
-        temperature_ratio: None,
         density_ratio: Some(gamma),
+        ..Fields::of_species(grid, vec![species(n1), species(n2)])
     }
 }
 

@@ -19,6 +19,7 @@ use crate::db::Db;
 use crate::observe::{Class, Transition, Verdict};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
+use crate::refine::search::Status;
 use crate::refine::{store, Outcome, Rule};
 
 struct Boundary {
@@ -30,7 +31,8 @@ struct Boundary {
     fixed: BTreeMap<String, f64>,
     lo: Option<f64>,
     hi: Option<f64>,
-    status: String,
+    /// None: a status this build does not know (a newer database).
+    status: Option<Status>,
     /// The ensemble fit: estimate, interval, band (None before both classes are seen).
     fit: Option<[f64; 5]>,
     /// Whether the interval is open on a side (`ci_open`): then it is only a bound.
@@ -120,7 +122,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                 fixed: serde_json::from_str(&fixed).unwrap_or_default(),
                 lo: r.get(6)?,
                 hi: r.get(7)?,
-                status: r.get(8)?,
+                status: Status::from_name(&r.get::<_, String>(8)?),
                 fit: match (r.get(9)?, r.get(10)?, r.get(11)?, r.get(12)?, r.get(13)?) {
                     (Some(a), Some(b), Some(c), Some(d), Some(e)) => Some([a, b, c, d, e]),
                     _ => None,
@@ -261,7 +263,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             b.parameter,
             b.lo.map_or("-".into(), num),
             b.hi.map_or("-".into(), num),
-            b.status
+            b.status.map_or("unknown", |s| s.name())
         ));
         if let Some(f) = &b.fit {
             title.push_str(&format!(
@@ -355,7 +357,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                         continue;
                     };
                     // An unbracketed boundary's ends fell in one class: no threshold between.
-                    let (what, line) = if b.status == "unbracketed" {
+                    let (what, line) = if b.status == Some(Status::Unbracketed) {
                         ("unbracketed: both ends in one class", LineStyle::Dotted)
                     } else {
                         ("bracket [lo, hi], no ensemble fit", LineStyle::Dashed)

@@ -8,6 +8,7 @@ mod engine;
 mod ensemble;
 mod extreme;
 mod figures;
+mod fuzz;
 mod input;
 mod observables;
 mod orchestrate;

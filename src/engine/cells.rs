@@ -42,6 +42,20 @@ pub struct CellGrid {
     links: Vec<Link>,
 }
 
+/// Columns and rows of a grid over `lx` x `lz` whose cells are at least `min_width` wide and
+/// at most about `max_cells` in all: the width grows by a quarter until the count fits.
+pub(crate) fn grid_shape(lx: f64, lz: f64, min_width: f64, max_cells: usize) -> (usize, usize) {
+    let mut width = min_width;
+    loop {
+        let ncx = ((lx / width).floor() as usize).max(1);
+        let ncz = ((lz / width).floor() as usize).max(1);
+        if ncx.saturating_mul(ncz) <= max_cells.max(1) {
+            return (ncx, ncz);
+        }
+        width *= 1.25;
+    }
+}
+
 impl CellGrid {
     /// A grid over [x0, x0 + lx) x [z0, z0 + lz) with cells at least `min_width` wide,
     /// and at most about `max_cells` cells in all.
@@ -57,28 +71,21 @@ impl CellGrid {
         periodic_z: bool,
         max_cells: usize,
     ) -> CellGrid {
-        let mut width = min_width * (1.0 + 1e-9);
-        loop {
-            let ncx = ((lx / width).floor() as usize).max(1);
-            let ncz = ((lz / width).floor() as usize).max(1);
-            if ncx * ncz <= max_cells.max(1) {
-                return CellGrid {
-                    ncx,
-                    ncz,
-                    x0,
-                    z0,
-                    wx: lx / ncx as f64,
-                    wz: lz / ncz as f64,
-                    periodic_x,
-                    periodic_z,
-                    // One more than the cells: the last stays empty (`empty_cell`).
-                    head: vec![NONE; ncx * ncz + 1],
-                    // One more than the disks: the last is never filed, so that `next_or_none`
-                    // can read a link for NONE.
-                    links: vec![UNFILED; n + 1],
-                };
-            }
-            width *= 1.25;
+        let (ncx, ncz) = grid_shape(lx, lz, min_width * (1.0 + 1e-9), max_cells);
+        CellGrid {
+            ncx,
+            ncz,
+            x0,
+            z0,
+            wx: lx / ncx as f64,
+            wz: lz / ncz as f64,
+            periodic_x,
+            periodic_z,
+            // One more than the cells: the last stays empty (`empty_cell`).
+            head: vec![NONE; ncx * ncz + 1],
+            // One more than the disks: the last is never filed, so that `next_or_none`
+            // can read a link for NONE.
+            links: vec![UNFILED; n + 1],
         }
     }
 

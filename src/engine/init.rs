@@ -5,6 +5,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::accounts::Accounts;
+use super::cells::grid_shape;
 use super::error::SceneError;
 use super::scene::{Floor, Lateral, Scene, Vertical};
 use super::state::{RngState, State};
@@ -135,23 +136,10 @@ fn remove_drift(v: &mut [f64], m: &[f64]) {
     v.iter_mut().for_each(|v| *v -= mean);
 }
 
-/// Most cells of the placement's hash grid for `n` disks.
+/// Most cells of the placement's hash grid for `n` disks (`cells::grid_shape` widens its cells
+/// to fit).
 fn hash_cells(n: usize) -> usize {
     n.saturating_mul(8).max(1 << 16)
-}
-
-/// Columns and rows of a hash grid over `width` x `height` with cells at least `min_cell` wide
-/// and at most about `max_cells` of them.
-fn hash_grid(width: f64, height: f64, min_cell: f64, max_cells: usize) -> (usize, usize) {
-    let mut cell = min_cell;
-    loop {
-        let ncx = ((width / cell).floor() as usize).max(1);
-        let ncz = ((height / cell).floor() as usize).max(1);
-        if ncx.saturating_mul(ncz) <= max_cells {
-            return (ncx, ncz);
-        }
-        cell *= 1.25;
-    }
 }
 
 /// Random sequential insertion; None when it runs out of attempts.
@@ -164,7 +152,7 @@ fn place_random(scene: &Scene, diam: &[f64], rng: &mut ChaCha8Rng) -> Option<(Ve
     // A hash grid over the region for overlap checks: cells at least one largest diameter wide,
     // and no more than `hash_cells(n)` of them (a tall or wide box with few disks gets wider
     // cells, not a grid that outgrows memory). Only the speed of the overlap test depends on it.
-    let (ncx, ncz) = hash_grid(x_hi - x_lo, z_hi - z_lo, dmax, hash_cells(n));
+    let (ncx, ncz) = grid_shape(x_hi - x_lo, z_hi - z_lo, dmax, hash_cells(n));
     let (wx, wz) = ((x_hi - x_lo) / ncx as f64, (z_hi - z_lo) / ncz as f64);
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); ncx * ncz];
     let (mut xs, mut zs) = (Vec::with_capacity(n), Vec::with_capacity(n));

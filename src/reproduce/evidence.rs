@@ -92,6 +92,13 @@ pub struct BoundaryEvidence {
     pub note: Option<String>,
 }
 
+impl BoundaryEvidence {
+    /// Registered and no longer running: a claim on it can be evaluated.
+    pub fn settled(&self) -> bool {
+        self.status.is_some_and(|s| s != Status::Running)
+    }
+}
+
 /// What a boundary's row says of where the threshold is.
 #[derive(Clone, Debug, PartialEq)]
 pub enum BoundaryInterval {

@@ -24,7 +24,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::db::{Db, DbError};
 use crate::plan::Plan;
-use crate::refine::search::Status;
 use crate::refine::Refinement;
 use claims::{coordinate, point_jobs, ClaimSpec, Expect, Expected, Leg, Measure, Source};
 use evidence::{BoundaryEvidence, JobEvidence};
@@ -416,7 +415,7 @@ fn measure(
                 b.jobs,
                 b.cpu_s
             );
-            let evaluated = b.status.is_some_and(|s| s != Status::Running);
+            let evaluated = b.settled();
             (o, evaluated)
         }
         Measure::BoundaryGap {
@@ -434,9 +433,7 @@ fn measure(
                 let i = claims::boundary_index(r, edge, &none).unwrap_or(usize::MAX);
                 ends.push(db.boundary(r, i)?);
             }
-            let evaluated = ends
-                .iter()
-                .all(|b| b.status.is_some_and(|s| s != Status::Running));
+            let evaluated = ends.iter().all(BoundaryEvidence::settled);
             let mut o = verdict::gap(&ends[0].interval, &ends[1].interval, &c.expect);
             o.measured = format!("{upper} - {lower}: {}", o.measured);
             (o, evaluated)
@@ -461,7 +458,7 @@ fn measure(
                     continue;
                 };
                 let ev = db.boundary(r, i)?;
-                evaluated &= ev.status.is_some_and(|s| s != Status::Running);
+                evaluated &= ev.settled();
                 let iv = match ev.interval {
                     evidence::BoundaryInterval::Ensemble { ci, .. } => [Some(ci[0]), Some(ci[1])],
                     // The open side unbounded: a trend rests on the closed side alone.

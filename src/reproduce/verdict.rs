@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::claims::{Expect, Expected, FieldName, Parity, Sign, Trend};
 use super::evidence::{BoundaryInterval, JobEvidence};
 use crate::observe::{classify, Class, Evidence, Transition, Verdict as ClassVerdict};
+use crate::plot::ticks::format_significant;
 
 /// The fewest seeds a verdict on a count or a class rests on.
 pub const MIN_SEEDS: usize = 3;
@@ -115,12 +116,16 @@ fn seeds_of(jobs: &[&JobEvidence]) -> String {
 /// The roll count: equals `expected` by majority.
 pub fn rolls(jobs: &[&JobEvidence], expected: i64) -> Outcome {
     let votes: Vec<Option<i64>> = jobs.iter().map(|j| j.rolls).collect();
-    let shown: Vec<String> = votes
+    with_mean_count(on_majority(&votes, expected, rolls_measured(jobs)), jobs)
+}
+
+/// Each seed's roll count, in words: `rolls 1, 1, 2 (seeds 1, 2, 3)`.
+fn rolls_measured(jobs: &[&JobEvidence]) -> String {
+    let shown: Vec<String> = jobs
         .iter()
-        .map(|v| v.map_or("-".into(), |v| v.to_string()))
+        .map(|j| j.rolls.map_or("-".into(), |v| v.to_string()))
         .collect();
-    let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
-    with_mean_count(on_majority(&votes, expected, measured), jobs)
+    format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs))
 }
 
 /// The mean roll count over seeds and its standard error, as the outcome's value (for the
@@ -140,12 +145,7 @@ fn with_mean_count(mut o: Outcome, jobs: &[&JobEvidence]) -> Outcome {
 /// The roll count: at least `least` by majority.
 pub fn rolls_at_least(jobs: &[&JobEvidence], least: i64) -> Outcome {
     let votes: Vec<Option<bool>> = jobs.iter().map(|j| j.rolls.map(|n| n >= least)).collect();
-    let shown: Vec<String> = jobs
-        .iter()
-        .map(|j| j.rolls.map_or("-".into(), |v| v.to_string()))
-        .collect();
-    let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
-    with_mean_count(on_majority(&votes, true, measured), jobs)
+    with_mean_count(on_majority(&votes, true, rolls_measured(jobs)), jobs)
 }
 
 /// The roll count's parity: even or odd by majority.
@@ -162,12 +162,7 @@ pub fn rolls_parity(jobs: &[&JobEvidence], expected: Parity) -> Outcome {
             })
         })
         .collect();
-    let shown: Vec<String> = jobs
-        .iter()
-        .map(|j| j.rolls.map_or("-".into(), |v| v.to_string()))
-        .collect();
-    let measured = format!("rolls {} (seeds {})", shown.join(", "), seeds_of(jobs));
-    on_majority(&votes, expected, measured)
+    on_majority(&votes, expected, rolls_measured(jobs))
 }
 
 /// One job's class for `transition` (None: undecided).
@@ -525,15 +520,6 @@ pub fn decimals(err: f64) -> usize {
     (1 - err.log10().floor() as i64).clamp(0, 6) as usize
 }
 
-/// `x` to `n` significant digits, without exponent.
-pub fn significant(x: f64, n: usize) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let d = (n as i64 - 1 - x.abs().log10().floor() as i64).clamp(0, 12) as usize;
-    format!("{x:.d$}")
-}
-
 /// An interval with possibly open ends (None: beyond the values measured).
 pub type Interval = [Option<f64>; 2];
 
@@ -741,7 +727,7 @@ pub fn trend(seq: &[Interval], expected: Trend) -> Verdict {
 pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Outcome {
     let shown: Vec<String> = seq
         .iter()
-        .map(|(x, i)| format!("{}: {}", significant(*x, 3), show(i)))
+        .map(|(x, i)| format!("{}: {}", format_significant(*x, 3), show(i)))
         .collect();
     let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
     Outcome::new(
@@ -864,9 +850,11 @@ mod tests {
         assert_eq!(decimals(8.0), 1);
         assert_eq!(decimals(0.74), 2);
         assert_eq!(decimals(150.0), 0);
-        assert_eq!(significant(0.26826957952797265, 3), "0.268");
-        assert_eq!(significant(13.894954943731378, 3), "13.9");
-        assert_eq!(significant(100.0, 3), "100");
+        // A trend's positions: three significant digits.
+        let at = |x| trend_outcome(&[(x, [Some(1.0), Some(2.0)])], Trend::Increasing, "t").measured;
+        assert_eq!(at(0.26826957952797265), "t: 0.268: [1.0, 2.0]");
+        assert_eq!(at(13.894954943731378), "t: 13.9: [1.0, 2.0]");
+        assert_eq!(at(100.0), "t: 100: [1.0, 2.0]");
         assert_eq!(
             value(
                 Some((-0.7597, 0.0324)),

@@ -11,9 +11,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::observe::{Class, Transition};
+use crate::observe::Class;
 use crate::plan::{AxisId, Plan, PlannedJob};
 use crate::refine::{self, Refinement};
+
+pub use super::measure::chain::Leg;
+pub use super::measure::Measure;
+use super::measure::KeyError;
 
 /// The paper's figures, numbered as the paper numbers them (in the order of its `\label`s).
 pub const PAPER_FIGURES: u32 = 12;
@@ -97,98 +101,6 @@ pub enum FieldName {
     Segregation,
 }
 
-/// Which leg of a chain that goes out and back (the turning point is where the chained
-/// parameter reverses).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Leg {
-    Out,
-    Back,
-}
-
-/// What a claim measures.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum Measure {
-    /// The roll count at a point: the majority over its seeds.
-    Rolls { point: PointSel },
-    /// The class (`observe::classify`) at a point for a transition: the majority over seeds.
-    Class {
-        point: PointSel,
-        transition: Transition,
-    },
-    /// Phi at a point: the mean over seeds, with its standard error.
-    Phi { point: PointSel },
-    /// The Pearson correlation over grid cells of two fields of species 1, mean over seeds.
-    /// With `below`, of their horizontal deviations (each cell's value minus its row's mean) in
-    /// the rows whose centre lies below that height: the lateral structure of a convecting
-    /// layer, without the vertical stratification that the whole box mixes in.
-    Correlation {
-        point: PointSel,
-        fields: [FieldName; 2],
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        below: Option<f64>,
-    },
-    /// (mean height of species 1 - that of species 2) / L_z, from the number densities.
-    SpeciesHeight { point: PointSel },
-    /// gamma - 1, gamma = n_2 / n_1 the ratio of the species' numbers in the rows whose centre
-    /// lies below `below` (the paper's density ratio near the base), mean over seeds.
-    DensityRatio { point: PointSel, below: f64 },
-    /// The largest departure of a sub-window inside [`from`, `until`] from the later state (the
-    /// sub-windows that start at or after `until`), in the later state's sub-window standard
-    /// deviations: how significant a transient roll is, judged by the majority of seeds.
-    Transient {
-        point: PointSel,
-        #[serde(default)]
-        from: f64,
-        until: f64,
-    },
-    /// Along grid axis `along` (the other coordinates in `point`): the interval of its values
-    /// where the class is `class`, widened to the neighbouring values of another class.
-    Window {
-        point: PointSel,
-        along: String,
-        transition: Transition,
-        class: Class,
-    },
-    /// Along one leg of chain `chain` (index among the sweep's chains, 0 by default): where the
-    /// class first changes from `from` to `to`, as the bracket of `quantity` ("R", or the chained
-    /// parameter's name) between the two steps.
-    ChainEdge {
-        #[serde(default)]
-        chain: usize,
-        leg: Leg,
-        transition: Transition,
-        from: Class,
-        to: Class,
-        quantity: String,
-    },
-    /// For each value of grid axis `along`: the onset's bracket along axis `over` (the highest
-    /// still value below the lowest convecting one; majority over seeds).
-    OnsetTrend { along: String, over: String },
-    /// A boundary of a refine file (path relative to this file): its edge and `across` point.
-    Boundary {
-        refine: String,
-        edge: String,
-        #[serde(default)]
-        at: BTreeMap<String, f64>,
-    },
-    /// Two boundaries of one refine file: `upper` minus `lower` (their estimates), with the
-    /// interval from their 95 % intervals' far ends. A window between two edges exists when it
-    /// is positive.
-    BoundaryGap {
-        refine: String,
-        lower: String,
-        upper: String,
-    },
-    /// The boundaries of a refine file along its `across` axis `along`, for one edge.
-    BoundaryTrend {
-        refine: String,
-        edge: String,
-        along: String,
-    },
-}
-
 /// An expected count or class.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -236,6 +148,8 @@ pub enum Expect {
     Sign(Sign),
     /// A value above a threshold.
     Above(f64),
+    /// A value below a threshold.
+    Below(f64),
     /// A value (at 2 standard errors) or an interval inside [lo, hi].
     Within([f64; 2]),
     /// An interval that contains the paper's value.
@@ -259,11 +173,8 @@ pub struct ClaimError {
 pub fn refine_paths(plan: &Plan, claims: &[ClaimSpec]) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = Vec::new();
     for c in claims {
-        let rel = match &c.measure {
-            Measure::Boundary { refine, .. }
-            | Measure::BoundaryTrend { refine, .. }
-            | Measure::BoundaryGap { refine, .. } => refine,
-            _ => continue,
+        let Some(rel) = c.measure.kind().refine() else {
+            continue;
         };
         let p = relative_to(&plan.path, rel);
         if !out.contains(&p) {
@@ -340,7 +251,7 @@ pub fn parse(plan: &Plan) -> Result<Vec<ClaimSpec>, ClaimError> {
                 ));
             }
         }
-        check_measure(plan, &c.measure, &c.expect).map_err(|(k, r)| err(&k, r))?;
+        c.measure.kind().check(plan, &c.expect).map_err(|(k, r)| err(&k, r))?;
         out.push(c);
     }
     Ok(out)
@@ -391,7 +302,7 @@ pub fn misquoted(path: &Path, claims: &[ClaimSpec], paper: &str) -> Vec<ClaimErr
 fn expect_numbers(e: &Expect) -> Vec<f64> {
     match e {
         Expect::Equals(Expected::Count(n)) | Expect::AtLeast(n) => vec![*n as f64],
-        Expect::Above(x) | Expect::Contains(x) => vec![*x],
+        Expect::Above(x) | Expect::Below(x) | Expect::Contains(x) => vec![*x],
         Expect::Within([a, b]) => vec![*a, *b],
         Expect::Equals(Expected::Class(_))
         | Expect::Parity(_)
@@ -419,63 +330,27 @@ fn quote_has_number(quote: &str, x: f64) -> bool {
 }
 
 fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
-    let ok = match (m, e) {
-        (Measure::Rolls { .. }, Expect::Equals(Expected::Count(n))) => *n >= 0,
-        (Measure::Rolls { .. }, Expect::AtLeast(n)) => *n >= 1,
-        (Measure::Rolls { .. }, Expect::Parity(_)) => true,
-        (Measure::Class { .. }, Expect::Equals(Expected::Class(_))) => true,
-        (
-            Measure::Phi { .. }
-            | Measure::Correlation { .. }
-            | Measure::SpeciesHeight { .. }
-            | Measure::DensityRatio { .. },
-            Expect::Sign(_) | Expect::Within(_),
-        ) => true,
-        (Measure::Transient { .. }, Expect::Above(_)) => true,
-        // A bracket from one realisation only `within`: with `contains`, an undecided value
-        // widens the bracket and the claim gets easier to pass as the data get worse.
-        (Measure::Window { .. } | Measure::ChainEdge { .. }, Expect::Within(_)) => true,
-        (Measure::Boundary { .. }, Expect::Contains(_) | Expect::Within(_)) => true,
-        (Measure::BoundaryGap { .. }, Expect::Sign(_)) => true,
-        (Measure::OnsetTrend { .. } | Measure::BoundaryTrend { .. }, Expect::Trend(_)) => true,
-        _ => false,
-    };
     if let Expect::Within([lo, hi]) = e {
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
             return Err(format!("within = [{lo}, {hi}]: allowed finite lo < hi"));
         }
     }
-    if ok {
+    let k = m.kind();
+    if k.accepts(e) {
         Ok(())
     } else {
         Err(format!(
-            "{} cannot compare a `{}` measure (rolls: equals a count, or at-least a count of 1 or \
-             more; class: equals a class; phi, correlation, species-height, density-ratio: sign \
-             or within; transient: above; window, chain-edge: within; boundary: contains or \
-             within; boundary-gap: sign; onset-trend, boundary-trend: trend)",
+            "{} cannot compare a `{}` measure (it takes {})",
             expect_name(e),
-            measure_name(m)
+            k.name(),
+            k.takes()
         ))
     }
 }
 
 /// The measure's `kind`, as written.
 pub fn measure_name(m: &Measure) -> &'static str {
-    match m {
-        Measure::Rolls { .. } => "rolls",
-        Measure::Class { .. } => "class",
-        Measure::Phi { .. } => "phi",
-        Measure::Correlation { .. } => "correlation",
-        Measure::SpeciesHeight { .. } => "species-height",
-        Measure::DensityRatio { .. } => "density-ratio",
-        Measure::Transient { .. } => "transient",
-        Measure::Window { .. } => "window",
-        Measure::ChainEdge { .. } => "chain-edge",
-        Measure::OnsetTrend { .. } => "onset-trend",
-        Measure::Boundary { .. } => "boundary",
-        Measure::BoundaryTrend { .. } => "boundary-trend",
-        Measure::BoundaryGap { .. } => "boundary-gap",
-    }
+    m.kind().name()
 }
 
 fn expect_name(e: &Expect) -> String {
@@ -486,153 +361,14 @@ fn expect_name(e: &Expect) -> String {
         Expect::Parity(_) => "parity".into(),
         Expect::AtLeast(n) => format!("at-least = {n}"),
         Expect::Above(_) => "above".into(),
+        Expect::Below(_) => "below".into(),
         Expect::Within(_) => "within".into(),
         Expect::Contains(_) => "contains".into(),
         Expect::Trend(_) => "trend".into(),
     }
 }
 
-type KeyError = (String, String);
-
-fn check_measure(plan: &Plan, m: &Measure, expect: &Expect) -> Result<(), KeyError> {
-    match m {
-        Measure::Rolls { point } => {
-            let jobs = point_jobs(plan, point, None)?;
-            let periodic = jobs
-                .iter()
-                .any(|&i| plan.jobs[i].scene.box_.lateral == crate::engine::Lateral::Periodic);
-            if periodic && matches!(expect, Expect::Parity(_)) {
-                return Err((
-                    "expect".into(),
-                    "parity at a point with periodic side walls: the roll counter counts only \
-                     even numbers there, so the claim could not fail"
-                        .into(),
-                ));
-            }
-        }
-        Measure::Class { point, .. }
-        | Measure::Phi { point }
-        | Measure::Correlation { point, .. }
-        | Measure::SpeciesHeight { point }
-        | Measure::DensityRatio { point, .. } => {
-            point_jobs(plan, point, None)?;
-        }
-        Measure::Transient { point, from, until } => {
-            if !(from.is_finite() && until.is_finite() && from < until) {
-                return Err((
-                    "measure.until".into(),
-                    format!("from = {from}, until = {until}: allowed finite from < until"),
-                ));
-            }
-            point_jobs(plan, point, None)?;
-        }
-        Measure::Window { point, along, .. } => {
-            grid_axis(plan, along).map_err(|r| ("measure.along".to_string(), r))?;
-            if point.at.contains_key(along) {
-                return Err((
-                    format!("measure.point.at.{along}"),
-                    "the axis the window runs along is not fixed".into(),
-                ));
-            }
-            point_jobs(plan, point, Some(along))?;
-        }
-        Measure::ChainEdge {
-            chain,
-            from,
-            to,
-            quantity,
-            ..
-        } => {
-            if *chain >= plan.chains.len() {
-                return Err((
-                    "measure.chain".into(),
-                    format!(
-                        "{chain}: the sweep has {} chains (0-based)",
-                        plan.chains.len()
-                    ),
-                ));
-            }
-            if from == to {
-                return Err(("measure.to".into(), "the same class as `from`".into()));
-            }
-            let param = &plan.chains[*chain].parameter;
-            if quantity != "R" && quantity != param {
-                return Err((
-                    "measure.quantity".into(),
-                    format!("\"{quantity}\": allowed \"R\" or the chained \"{param}\""),
-                ));
-            }
-        }
-        Measure::OnsetTrend { along, over } => {
-            grid_axis(plan, along).map_err(|r| ("measure.along".to_string(), r))?;
-            grid_axis(plan, over).map_err(|r| ("measure.over".to_string(), r))?;
-            if along == over {
-                return Err(("measure.over".into(), "the same axis as `along`".into()));
-            }
-        }
-        Measure::Boundary { refine, edge, at } => {
-            let r = read_refine(plan, refine)?;
-            let i = boundary_index(&r, edge, at)
-                .map_err(|reason| ("measure.at".to_string(), reason))?;
-            let s = &r.boundaries[i].search;
-            let (lo, hi) = (s.lo.min(s.hi), s.lo.max(s.hi));
-            let reachable = match expect {
-                Expect::Within([a, b]) => *b > lo && *a < hi,
-                Expect::Contains(x) => (lo..=hi).contains(x),
-                _ => true,
-            };
-            if !reachable {
-                return Err((
-                    "expect".into(),
-                    format!(
-                        "the boundary is searched in [{lo}, {hi}] (`{}`): an interval there \
-                         could never agree",
-                        r.path.display()
-                    ),
-                ));
-            }
-        }
-        Measure::BoundaryGap {
-            refine,
-            lower,
-            upper,
-        } => {
-            let r = read_refine(plan, refine)?;
-            for (key, edge) in [("measure.lower", lower), ("measure.upper", upper)] {
-                boundary_index(&r, edge, &BTreeMap::new())
-                    .map_err(|reason| (key.into(), reason))?;
-            }
-            if lower == upper {
-                return Err(("measure.upper".into(), "the same edge as `lower`".into()));
-            }
-        }
-        Measure::BoundaryTrend {
-            refine,
-            edge,
-            along,
-        } => {
-            let r = read_refine(plan, refine)?;
-            let n = r
-                .boundaries
-                .iter()
-                .filter(|b| b.edge.name() == edge && b.fixed.iter().any(|(k, _)| k == along))
-                .count();
-            if n < 3 {
-                return Err((
-                    "measure.along".into(),
-                    format!(
-                        "\"{along}\": `{}` has {n} boundaries of edge \"{edge}\" across it; a \
-                         trend needs 3 or more",
-                        r.path.display()
-                    ),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-fn read_refine(plan: &Plan, rel: &str) -> Result<Refinement, KeyError> {
+pub fn read_refine(plan: &Plan, rel: &str) -> Result<Refinement, KeyError> {
     refine::refine_file(&relative_to(&plan.path, rel))
         .map_err(|e| ("measure.refine".to_string(), e.to_string()))
 }
@@ -666,7 +402,7 @@ pub fn boundary_index(
         })
 }
 
-fn grid_axis(plan: &Plan, name: &str) -> Result<(), String> {
+pub fn grid_axis(plan: &Plan, name: &str) -> Result<(), String> {
     let id = AxisId::by_name(name).ok_or_else(|| format!("\"{name}\" is not a grid axis"))?;
     if plan.spec.grid.axes.iter().any(|(k, _)| *k == id) {
         Ok(())

@@ -63,7 +63,7 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    fn new(verdict: Verdict, measured: String, seeds: usize) -> Outcome {
+    pub fn new(verdict: Verdict, measured: String, seeds: usize) -> Outcome {
         Outcome {
             verdict,
             measured,
@@ -76,14 +76,19 @@ impl Outcome {
         }
     }
 
-    fn noted(mut self, note: impl Into<String>) -> Outcome {
+    pub fn noted(mut self, note: impl Into<String>) -> Outcome {
         self.note = Some(note.into());
+        self
+    }
+
+    pub fn with_measured(mut self, measured: String) -> Outcome {
+        self.measured = measured;
         self
     }
 }
 
 /// The majority value of `votes` (more than half of them), if any.
-fn majority<T: PartialEq + Copy>(votes: &[Option<T>]) -> Option<T> {
+pub fn majority<T: PartialEq + Copy>(votes: &[Option<T>]) -> Option<T> {
     votes.iter().flatten().find_map(|v| {
         let n = votes.iter().filter(|w| **w == Some(*v)).count();
         (2 * n > votes.len()).then_some(*v)
@@ -656,24 +661,6 @@ pub fn window_outcome(
     o
 }
 
-/// Along a chain's leg of (quantity, class) steps: the first change from `from` to `to`, as the
-/// bracket between the last `from` step before it and the first `to` step.
-pub fn chain_edge(steps: &[(f64, Option<Class>)], from: Class, to: Class) -> Option<[f64; 2]> {
-    let mut last_from = None;
-    for &(q, c) in steps {
-        match c {
-            Some(c) if c == from => last_from = Some(q),
-            Some(c) if c == to => {
-                if let Some(f) = last_from {
-                    return Some(if f <= q { [f, q] } else { [q, f] });
-                }
-            }
-            _ => {}
-        }
-    }
-    None
-}
-
 /// The onset's bracket along sorted `values` (majority classes): from the highest still value
 /// below the lowest convecting one to that one; open ends where there is none.
 pub fn onset_bracket(values: &[(f64, Option<Class>)]) -> Option<Interval> {
@@ -1086,21 +1073,6 @@ mod tests {
             window_outcome(&v, C, &Expect::Contains(10.0), 1).verdict,
             Verdict::Undecided
         );
-    }
-
-    #[test]
-    fn a_chain_edge_is_bracketed_by_the_steps_either_side() {
-        use Class::{OneRoll as O, TwoRolls as T};
-        let down = [
-            (40.0, Some(O)),
-            (60.0, Some(O)),
-            (70.0, None),
-            (80.0, Some(T)),
-        ];
-        assert_eq!(chain_edge(&down, O, T), Some([60.0, 80.0]));
-        let back = [(80.0, Some(T)), (60.0, Some(T)), (50.0, Some(O))];
-        assert_eq!(chain_edge(&back, T, O), Some([50.0, 60.0]));
-        assert_eq!(chain_edge(&back, O, T), None);
     }
 
     #[test]

@@ -15,8 +15,9 @@ use sweep::observe::{Class, Fields, Grid, SpeciesFields, SubWindow, Transition};
 use sweep::plan::{Plan, PlannedJob};
 use sweep::refine::Refinement;
 use sweep::reproduce::claims::{
-    self, ClaimSpec, Expect, Expected, FieldName, Measure, Parity, Sign, Trend,
+    self, ClaimSpec, Expect, Expected, FieldName, Leg, Measure, Parity, Sign, Trend,
 };
+use sweep::reproduce::measure::roll_strength::End as RollEnd;
 use sweep::reproduce::evidence::{BoundaryEvidence, BoundaryInterval, JobEvidence};
 use sweep::reproduce::verdict::{class_of, Verdict};
 use sweep::reproduce::{evaluate, ClaimedPlan, Records, Refinements};
@@ -37,9 +38,11 @@ fn paper_files() -> Vec<PathBuf> {
     out
 }
 
-/// A made-up world: the same evidence for every job, and one row per boundary.
+/// A made-up world: the same evidence for every job (or a job's own, by its key), and one row
+/// per boundary.
 struct World {
     job: JobEvidence,
+    by_key: BTreeMap<String, JobEvidence>,
     boundaries: BTreeMap<(PathBuf, usize), BoundaryInterval>,
 }
 
@@ -51,7 +54,7 @@ impl Records for World {
             big_r: job.numbers.big_r,
             lz: job.scene.box_.lz,
             label: job.label.clone(),
-            ..self.job.clone()
+            ..self.by_key.get(&job.key).unwrap_or(&self.job).clone()
         })
     }
     fn boundary(&self, r: &Refinement, index: usize) -> Result<BoundaryEvidence, DbError> {
@@ -116,6 +119,40 @@ fn countable(plan: &Plan, jobs: &[usize], n: i64) -> bool {
         .iter()
         .any(|&i| plan.jobs[i].scene.box_.lateral == Lateral::Periodic);
     n >= 0 && (!periodic || n % 2 == 0)
+}
+
+/// Every chain step's evidence from `state(leg, R)`: a single roll or two, with that |Phi|
+/// (each checked against the classifier).
+fn chains_world(
+    plan: &Plan,
+    state: impl Fn(Leg, f64) -> (Class, f64),
+) -> Result<BTreeMap<String, JobEvidence>, String> {
+    let mut out = BTreeMap::new();
+    for ch in &plan.chains {
+        let param: Vec<f64> = ch
+            .jobs
+            .iter()
+            .map(|&i| claims::coordinate(&plan.jobs[i], &ch.parameter).unwrap())
+            .collect();
+        let turn = sweep::reproduce::measure::chain::turning_point(&param);
+        for (k, &i) in ch.jobs.iter().enumerate() {
+            let leg = if k <= turn { Leg::Out } else { Leg::Back };
+            let (class, phi) = state(leg, plan.jobs[i].numbers.big_r);
+            let rolls = if class == Class::TwoRolls { 2 } else { 1 };
+            let mut job = class_evidence(class, Transition::TwoRolls)?;
+            job.phi = Some(phi);
+            job.phi_err = Some(0.01 * phi.max(1.0));
+            job.rolls = Some(rolls);
+            for w in &mut job.subwindows {
+                w.phi = phi;
+            }
+            if class_of(&job, Transition::TwoRolls) != Some(class) {
+                return Err(format!("|Phi| = {phi} with {rolls} roll(s) is not {}", class.name()));
+            }
+            out.insert(plan.jobs[i].key.clone(), job);
+        }
+    }
+    Ok(out)
 }
 
 fn rolls_evidence(n: i64) -> JobEvidence {
@@ -237,6 +274,7 @@ fn bracket(r: &Refinement, i: usize) -> (f64, f64) {
 fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Result<World, String> {
     let mut w = World {
         job: JobEvidence::default(),
+        by_key: BTreeMap::new(),
         boundaries: BTreeMap::new(),
     };
     let lx = plan.jobs[0].scene.box_.lx;
@@ -246,8 +284,8 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
         _ => -1.0,
     };
     match (&c.measure, &c.expect) {
-        (Measure::Rolls { point }, e) => {
-            let jobs = claims::point_jobs(plan, point, None).map_err(|e| e.1)?;
+        (Measure::Rolls(m), e) => {
+            let jobs = claims::point_jobs(plan, &m.point, None).map_err(|e| e.1)?;
             let candidates: Vec<i64> = (0..12).filter(|&n| countable(plan, &jobs, n)).collect();
             let fits = |n: i64| match e {
                 Expect::Equals(Expected::Count(m)) => n == *m,
@@ -267,11 +305,12 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 })?;
             w.job = rolls_evidence(n);
         }
-        (Measure::Class { transition, .. }, Expect::Equals(Expected::Class(k))) => {
-            let class = if agree { *k } else { other(*k, *transition) };
-            w.job = class_evidence(class, *transition)?;
+        (Measure::Class(m), Expect::Equals(Expected::Class(k))) => {
+            let class = if agree { *k } else { other(*k, m.transition) };
+            w.job = class_evidence(class, m.transition)?;
         }
-        (Measure::Transient { from, until, .. }, Expect::Above(z)) => {
+        (Measure::Transient(m), Expect::Above(z)) => {
+            let (from, until) = (&m.from, &m.until);
             let t_end = plan.jobs[0].scene.run.t_end;
             let mut subwindows = Vec::new();
             let mut t = 0.0;
@@ -299,23 +338,19 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 ..JobEvidence::default()
             };
         }
-        (
-            Measure::Correlation {
-                fields: f, below, ..
-            },
-            Expect::Sign(s),
-        ) => {
+        (Measure::Correlation(m), Expect::Sign(s)) => {
+            let (f, below) = (&m.fields, &m.below);
             if f[0] == f[1] {
                 return Err("a field's correlation with itself cannot be negative".into());
             }
             let coefs = [(f[0], 1.0), (f[1], sign_of(s))];
             w.job.fields = Some(fields(lx, lz, &coefs, *below, None));
         }
-        (Measure::DensityRatio { below, .. }, Expect::Sign(s)) => {
+        (Measure::DensityRatio(m), Expect::Sign(s)) => {
             let gamma = 1.0 + 0.2 * sign_of(s);
-            w.job.fields = Some(fields(lx, lz, &[], None, Some((*below, gamma))));
+            w.job.fields = Some(fields(lx, lz, &[], None, Some((m.below, gamma))));
         }
-        (Measure::SpeciesHeight { .. }, Expect::Within([a, b])) => {
+        (Measure::SpeciesHeight(_), Expect::Within([a, b])) => {
             // Even mixing gives 0; species 1 in the lower rows and 2 in the upper gives -1/2.
             let mut f = fields(lx, lz, &[], None, None);
             if !agree {
@@ -332,26 +367,19 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             }
             w.job.fields = Some(f);
         }
-        (Measure::Boundary { refine, edge, at }, e) => {
-            let r = refinement(plan, refines, refine);
-            let i = claims::boundary_index(r, edge, at)?;
+        (Measure::Boundary(m), e) => {
+            let r = refinement(plan, refines, &m.refine);
+            let i = claims::boundary_index(r, &m.edge, &m.at)?;
             let (lo, hi) = bracket(r, i);
             let ci = boundary_interval(lo, hi, e, agree)?;
             w.boundaries.insert((r.path.clone(), i), ensemble(ci));
         }
-        (
-            Measure::BoundaryGap {
-                refine,
-                lower,
-                upper,
-            },
-            Expect::Sign(s),
-        ) => {
-            let r = refinement(plan, refines, refine);
+        (Measure::BoundaryGap(m), Expect::Sign(s)) => {
+            let r = refinement(plan, refines, &m.refine);
             let none = BTreeMap::new();
             let (il, iu) = (
-                claims::boundary_index(r, lower, &none)?,
-                claims::boundary_index(r, upper, &none)?,
+                claims::boundary_index(r, &m.lower, &none)?,
+                claims::boundary_index(r, &m.upper, &none)?,
             );
             let (ll, lh) = bracket(r, il);
             let (ul, uh) = bracket(r, iu);
@@ -366,15 +394,9 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             w.boundaries
                 .insert((r.path.clone(), iu), ensemble(at(ul, uh, fu.0, fu.1)));
         }
-        (
-            Measure::BoundaryTrend {
-                refine,
-                edge,
-                along,
-            },
-            Expect::Trend(t),
-        ) => {
-            let r = refinement(plan, refines, refine);
+        (Measure::BoundaryTrend(m), Expect::Trend(t)) => {
+            let (edge, along) = (&m.edge, &m.along);
+            let r = refinement(plan, refines, &m.refine);
             let mut idx: Vec<(f64, usize)> = r
                 .boundaries
                 .iter()
@@ -401,6 +423,41 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                     ensemble(at(lo, hi, f, f + width.min(0.2))),
                 );
             }
+        }
+        (Measure::ChainGap(m), Expect::Sign(s)) => {
+            // The window: one roll turns to two at R_up going out, two to one at R_lo coming
+            // back; agreeing with a positive gap puts R_lo below R_up.
+            let (up, lo) = if sign_of(s) > 0.0 { (84.0, 44.0) } else { (44.0, 120.0) };
+            if (m.upper.leg, m.lower.leg) != (Leg::Out, Leg::Back) {
+                return Err("a window other than out-leg over back-leg: extend this test".into());
+            }
+            w.by_key = chains_world(plan, |leg, r| {
+                let edge = if leg == Leg::Out { up } else { lo };
+                if r < edge {
+                    (Class::OneRoll, 10.0)
+                } else {
+                    (Class::TwoRolls, 0.0)
+                }
+            })?;
+        }
+        (Measure::RollStrength(m), e) => {
+            // Single rolls of |Phi| = 10 below R = 84, two rolls above; the step the measure
+            // reads gets |Phi| 2 (weak) or 9 (strong).
+            let (weak, strong) = (2.0, 9.0);
+            let wanted_weak = matches!(e, Expect::Below(_)) == agree;
+            let read = if wanted_weak { weak } else { strong };
+            let leg_read = m.leg;
+            let end = m.end;
+            w.by_key = chains_world(plan, move |leg, r| {
+                if r >= 84.0 {
+                    return (Class::TwoRolls, 0.0);
+                }
+                let at_end = match end {
+                    RollEnd::EndOfLeg => r < 10.0,
+                    RollEnd::BeforeTwoRolls => (76.0..84.0).contains(&r),
+                };
+                (Class::OneRoll, if leg == leg_read && at_end { read } else { 10.0 })
+            })?;
         }
         (m, e) => {
             return Err(format!(

@@ -1,0 +1,96 @@
+//! `boundary-trend`: the boundaries of a refine file along its `across` axis `along`, for one
+//! edge, and the shape of that sequence.
+
+use serde::{Deserialize, Serialize};
+
+use super::{mismatch, Context, Evaluated, Kind, KeyError};
+use crate::db::DbError;
+use crate::plan::Plan;
+use crate::reproduce::claims::{read_refine, Expect};
+use crate::reproduce::evidence::BoundaryInterval;
+use crate::reproduce::verdict::{self, Verdict};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundaryTrend {
+    pub refine: String,
+    pub edge: String,
+    pub along: String,
+}
+
+impl Kind for BoundaryTrend {
+    fn name(&self) -> &'static str {
+        "boundary-trend"
+    }
+    fn accepts(&self, expect: &Expect) -> bool {
+        matches!(expect, Expect::Trend(_))
+    }
+    fn takes(&self) -> &'static str {
+        "trend"
+    }
+    fn refine(&self) -> Option<&str> {
+        Some(&self.refine)
+    }
+    fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
+        let r = read_refine(plan, &self.refine)?;
+        let n = r
+            .boundaries
+            .iter()
+            .filter(|b| b.edge.name() == self.edge && b.fixed.iter().any(|(k, _)| *k == self.along))
+            .count();
+        if n < 3 {
+            return Err((
+                "measure.along".into(),
+                format!(
+                    "\"{}\": `{}` has {n} boundaries of edge \"{}\" across it; a trend needs 3 \
+                     or more",
+                    self.along,
+                    r.path.display(),
+                    self.edge
+                ),
+            ));
+        }
+        Ok(())
+    }
+    fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
+        let Expect::Trend(t) = expect else {
+            return Ok((mismatch(), true));
+        };
+        let r = match cx.refinement(&self.refine) {
+            Ok(r) => r,
+            Err(not_run) => return Ok(not_run),
+        };
+        let mut seq = Vec::new();
+        let mut bracket_only = false;
+        let mut evaluated = true;
+        for (i, b) in r.boundaries.iter().enumerate() {
+            if b.edge.name() != self.edge {
+                continue;
+            }
+            let Some(x) = b.fixed.iter().find(|(k, _)| *k == self.along).map(|p| p.1) else {
+                continue;
+            };
+            let ev = cx.records.boundary(r, i)?;
+            evaluated &= ev.settled();
+            let iv = match ev.interval {
+                BoundaryInterval::Ensemble { ci, .. } => [Some(ci[0]), Some(ci[1])],
+                // The open side unbounded: a trend rests on the closed side alone.
+                BoundaryInterval::Bound { ci, .. } => ci,
+                BoundaryInterval::Bracket([lo, hi]) => {
+                    bracket_only = true;
+                    [Some(lo), Some(hi)]
+                }
+                BoundaryInterval::None => [None, None],
+            };
+            seq.push((x, iv));
+        }
+        seq.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let what = format!("threshold against {}", self.along);
+        let mut o = verdict::trend_outcome(&seq, *t, &what);
+        if bracket_only {
+            o.verdict = Verdict::Undecided;
+            o.note = Some("bracket only".into());
+        }
+        Ok((o, evaluated))
+    }
+}

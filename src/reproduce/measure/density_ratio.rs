@@ -1,0 +1,38 @@
+//! `density-ratio`: gamma - 1, gamma = n_2 / n_1 the ratio of the species' numbers in the rows
+//! whose centre lies below `below` (the paper's density ratio near the base), the mean over
+//! seeds.
+
+use serde::{Deserialize, Serialize};
+
+use super::{check_point, done, finish, Context, Evaluated, Kind, KeyError};
+use crate::db::DbError;
+use crate::plan::Plan;
+use crate::reproduce::claims::{Expect, PointSel};
+use crate::reproduce::verdict;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityRatio {
+    pub point: PointSel,
+    pub below: f64,
+}
+
+impl Kind for DensityRatio {
+    fn name(&self) -> &'static str {
+        "density-ratio"
+    }
+    fn accepts(&self, expect: &Expect) -> bool {
+        matches!(expect, Expect::Sign(_) | Expect::Within(_))
+    }
+    fn takes(&self) -> &'static str {
+        "sign or within"
+    }
+    fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
+        check_point(plan, &self.point)
+    }
+    fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
+        let jobs = cx.point(&self.point, true)?;
+        let o = verdict::density_ratio(&done(&jobs), self.below, expect);
+        Ok(finish(o, &jobs))
+    }
+}

@@ -1,0 +1,34 @@
+//! `phi`: the circulation Phi at a point, the mean over its seeds with its standard error.
+
+use serde::{Deserialize, Serialize};
+
+use super::{check_point, done, finish, Context, Evaluated, Kind, KeyError};
+use crate::db::DbError;
+use crate::plan::Plan;
+use crate::reproduce::claims::{Expect, PointSel};
+use crate::reproduce::verdict;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Phi {
+    pub point: PointSel,
+}
+
+impl Kind for Phi {
+    fn name(&self) -> &'static str {
+        "phi"
+    }
+    fn accepts(&self, expect: &Expect) -> bool {
+        matches!(expect, Expect::Sign(_) | Expect::Within(_))
+    }
+    fn takes(&self) -> &'static str {
+        "sign or within"
+    }
+    fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
+        check_point(plan, &self.point)
+    }
+    fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
+        let jobs = cx.point(&self.point, false)?;
+        Ok(finish(verdict::phi(&done(&jobs), expect), &jobs))
+    }
+}

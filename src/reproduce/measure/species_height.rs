@@ -1,0 +1,35 @@
+//! `species-height`: (mean height of species 1 - that of species 2) / L_z, from the number
+//! densities, the mean over seeds.
+
+use serde::{Deserialize, Serialize};
+
+use super::{check_point, done, finish, Context, Evaluated, Kind, KeyError};
+use crate::db::DbError;
+use crate::plan::Plan;
+use crate::reproduce::claims::{Expect, PointSel};
+use crate::reproduce::verdict;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeciesHeight {
+    pub point: PointSel,
+}
+
+impl Kind for SpeciesHeight {
+    fn name(&self) -> &'static str {
+        "species-height"
+    }
+    fn accepts(&self, expect: &Expect) -> bool {
+        matches!(expect, Expect::Sign(_) | Expect::Within(_))
+    }
+    fn takes(&self) -> &'static str {
+        "sign or within"
+    }
+    fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
+        check_point(plan, &self.point)
+    }
+    fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
+        let jobs = cx.point(&self.point, true)?;
+        Ok(finish(verdict::height_difference(&done(&jobs), expect), &jobs))
+    }
+}

@@ -818,6 +818,9 @@ fn chain_x(parameter: &str) -> (&'static str, &'static str, fn(&JobRow) -> f64) 
     }
 }
 
+/// From this many chains of one parameter on, the hysteresis figure draws their ensemble.
+pub const ENSEMBLE_CHAINS: usize = 3;
+
 fn hysteresis_figure(jobs: &[JobRow], origin: &str, s: &str) -> Result<Vec<Drawn>, FigureError> {
     let mut chains: BTreeMap<i64, Vec<&JobRow>> = BTreeMap::new();
     for j in jobs.iter().filter(|j| j.chain_id.is_some()) {
@@ -835,17 +838,32 @@ fn hysteresis_figure(jobs: &[JobRow], origin: &str, s: &str) -> Result<Vec<Drawn
     // A chain that never moves its parameter (a refinement's continuations of one probe) holds
     // no hysteresis.
     chains.retain(|_, c| c.iter().any(|j| get(j) != get(c[0])));
+    let style = |increasing: bool| {
+        if increasing {
+            (LineStyle::Dashed, Marker::OpenCircle, "increasing")
+        } else {
+            (LineStyle::Solid, Marker::Circle, "decreasing")
+        }
+    };
+    // Several chains: each leg's mean |Phi| over the chains at each value (a roll turns either
+    // way, so the signed Phi of different chains would cancel), +-1 s.e. of that mean.
+    let ensemble = chains.len() >= ENSEMBLE_CHAINS;
+    let mut by_leg: BTreeMap<(bool, u64), (f64, Vec<f64>)> = BTreeMap::new();
     let mut series = Vec::new();
     for (id, chain) in &mut chains {
         chain.sort_by_key(|j| j.chain_pos);
         let done: Vec<&JobRow> = chain.iter().copied().filter(|j| j.phi.is_some()).collect();
         for leg in monotone_legs(&done, get) {
             let increasing = leg.len() >= 2 && get(leg[leg.len() - 1]) > get(leg[0]);
-            let (line, marker, arrow) = if increasing {
-                (LineStyle::Dashed, Marker::OpenCircle, "increasing")
-            } else {
-                (LineStyle::Solid, Marker::Circle, "decreasing")
-            };
+            if ensemble {
+                for j in &leg {
+                    let e = by_leg.entry((increasing, get(j).to_bits())).or_default();
+                    e.0 = get(j);
+                    e.1.push(j.phi.unwrap().abs());
+                }
+                continue;
+            }
+            let (line, marker, arrow) = style(increasing);
             let pts = leg
                 .iter()
                 .map(|j| Point::with_err(get(j), j.phi.unwrap(), j.phi_err.unwrap_or(0.0)))
@@ -854,6 +872,30 @@ fn hysteresis_figure(jobs: &[JobRow], origin: &str, s: &str) -> Result<Vec<Drawn
             series.push(Series::new(name, pts).with_line(line).with_marker(marker));
         }
     }
+    for increasing in [true, false] {
+        let mut pts: Vec<Point> = by_leg
+            .iter()
+            .filter(|((inc, _), _)| *inc == increasing)
+            .map(|(_, (x, v))| {
+                let n = v.len() as f64;
+                let mean = v.iter().sum::<f64>() / n;
+                let var = v.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+                Point::with_err(*x, mean, (var / n).sqrt())
+            })
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        pts.sort_by(|a, b| a.x.total_cmp(&b.x));
+        let (line, marker, arrow) = style(increasing);
+        let name = format!("{x_key} {arrow}: mean |Φ| over {} chains", chains.len());
+        series.push(Series::new(name, pts).with_line(line).with_marker(marker));
+    }
+    let (what, y_label) = if ensemble {
+        ("|Φ|", "|Φ|, window average, mean over chains (σ²/τ)")
+    } else {
+        ("Φ", "Φ, window average (σ²/τ)")
+    };
     if series.iter().all(|s| s.points.is_empty()) {
         return Ok(Vec::new());
     }
@@ -864,11 +906,11 @@ fn hysteresis_figure(jobs: &[JobRow], origin: &str, s: &str) -> Result<Vec<Drawn
         .with_reference_line(0.0, "")
         .map_err(plot_err(&s))?
         .with_title(format!(
-            "Hysteresis: Φ along chains in {parameter}, {origin}\neach run starts from the previous final state; ±1 s.e.\n{}",
+            "Hysteresis: {what} along chains in {parameter}, {origin}\neach run starts from the previous final state; ±1 s.e.\n{}",
             common_line(&all, x_key)
         ))
         .with_x_label(x_label)
-        .with_y_label("Φ, window average (σ²/τ)");
+        .with_y_label(y_label);
     Ok(vec![Drawn {
         kind: Kind::Hysteresis,
         stem: s,

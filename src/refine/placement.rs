@@ -92,10 +92,11 @@ fn marginal_entropy(w: &[f64]) -> (f64, f64) {
 /// Which seeds a new realisation may take.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SeedUse {
-    /// A seed once per value: fresh runs, where every (value, seed) is its own realisation.
+    /// A seed once per value: a design that reuses seeds across values (the synthetic tests
+    /// compare it with `Once`).
     PerValue,
-    /// A seed once in all: chain steps, where a seed's end state starts one realisation only
-    /// (two steps from one state would share its history).
+    /// A seed once in all: fresh runs (a seed's initial state and noise would repeat at another
+    /// value) and chain steps (a seed's end state starts one realisation only).
     Once,
 }
 

@@ -21,7 +21,7 @@
 //!   It is then `located`, unless the ensemble fit measures a transition band wider than the
 //!   bracket: one realisation's bracket inside the band is `within-band`, not a location.
 //! - `Goal::Interval(ci)` (placement by information, `placement`): every (value, seed) is one
-//!   realisation; `k` new ones go where they shrink the threshold's posterior most, until the
+//!   realisation, each seed used once in all (no seed at two values); `k` new ones go where they shrink the threshold's posterior most, until the
 //!   ensemble fit's 95 % interval is narrower than `ci` (relative to the estimate, or absolute).
 //!   For a chain edge (`ProbeStart::FromLo`, `FromHi`) a realisation is one seed's own end state
 //!   carried to one value: each seed runs the end, an end decided in the end's class starts one
@@ -803,8 +803,10 @@ fn place(
     a.note = notes.join("; ");
 }
 
-/// Fresh runs: the undecided realisations continued, else `k` new (value, seed) pairs, a seed
-/// once per value.
+/// Fresh runs: the undecided realisations continued, else `k` new (value, seed) pairs, each seed
+/// once in all: a run's initial state and noise come from its seed alone, so a seed reused at
+/// another value would repeat its realisation's luck there, and the fit would count one
+/// realisation's tendency twice. Every realisation is independent by construction.
 fn fresh_realisations(s: &Search, probes: &[Probe], trials: &[Trial], k: usize) -> Vec<Need> {
     let mut next: Vec<Need> = continuations(s, probes)
         .into_iter()
@@ -812,7 +814,7 @@ fn fresh_realisations(s: &Search, probes: &[Probe], trials: &[Trial], k: usize) 
         .collect();
     if next.is_empty() {
         let used: Vec<(f64, u64)> = probes.iter().map(|p| (p.value, p.seed)).collect();
-        next = placement::next_probes(&s.scale(), trials, &s.seeds, &used, SeedUse::PerValue, k)
+        next = placement::next_probes(&s.scale(), trials, &s.seeds, &used, SeedUse::Once, k)
             .into_iter()
             .map(|(value, seed)| Need::interior(value, seed, 0, None))
             .collect();

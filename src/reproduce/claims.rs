@@ -173,12 +173,11 @@ pub struct ClaimError {
 pub fn refine_paths(plan: &Plan, claims: &[ClaimSpec]) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = Vec::new();
     for c in claims {
-        let Some(rel) = c.measure.kind().refine() else {
-            continue;
-        };
-        let p = relative_to(&plan.path, rel);
-        if !out.contains(&p) {
-            out.push(p);
+        for rel in c.measure.kind().refines() {
+            let p = relative_to(&plan.path, rel);
+            if !out.contains(&p) {
+                out.push(p);
+            }
         }
     }
     out

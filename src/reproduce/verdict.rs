@@ -96,7 +96,7 @@ pub fn majority<T: PartialEq + Copy>(votes: &[Option<T>]) -> Option<T> {
 }
 
 /// The verdict on a majority value against the expected one.
-fn on_majority<T: PartialEq + Copy>(votes: &[Option<T>], expected: T, measured: String) -> Outcome {
+pub fn on_majority<T: PartialEq + Copy>(votes: &[Option<T>], expected: T, measured: String) -> Outcome {
     let n = votes.len();
     if n < MIN_SEEDS {
         return Outcome::new(Verdict::Undecided, measured, n).noted(format!(
@@ -717,11 +717,27 @@ pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Ou
         .map(|(x, i)| format!("{}: {}", format_significant(*x, 3), show(i)))
         .collect();
     let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
-    Outcome::new(
-        trend(&intervals, expected),
-        format!("{what}: {}", shown.join("; ")),
-        seq.len(),
-    )
+    let verdict = trend(&intervals, expected);
+    let mut o = Outcome::new(verdict, format!("{what}: {}", shown.join("; ")), seq.len());
+    if verdict == Verdict::Undecided {
+        // Why: the neighbours whose intervals overlap, so that neither lies above the other.
+        let overlapping: Vec<String> = (1..seq.len())
+            .filter(|&i| {
+                !above(&intervals[i], &intervals[i - 1]) && !above(&intervals[i - 1], &intervals[i])
+            })
+            .map(|i| {
+                format!(
+                    "{} and {}",
+                    format_significant(seq[i - 1].0, 3),
+                    format_significant(seq[i].0, 3)
+                )
+            })
+            .collect();
+        if !overlapping.is_empty() {
+            o.note = Some(format!("the intervals at {} overlap", overlapping.join(", ")));
+        }
+    }
+    o
 }
 
 /// A boundary's threshold against `within` or `contains`: on its 95 % interval; a bracket

@@ -17,7 +17,6 @@ use sweep::refine::Refinement;
 use sweep::reproduce::claims::{
     self, ClaimSpec, Expect, Expected, FieldName, Leg, Measure, Parity, Sign, Trend,
 };
-use sweep::reproduce::measure::roll_strength::End as RollEnd;
 use sweep::reproduce::evidence::{BoundaryEvidence, BoundaryInterval, JobEvidence};
 use sweep::reproduce::verdict::{class_of, Verdict};
 use sweep::reproduce::{evaluate, ClaimedPlan, Records, Refinements};
@@ -441,23 +440,64 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             })?;
         }
         (Measure::RollStrength(m), e) => {
-            // Single rolls of |Phi| = 10 below R = 84, two rolls above; the step the measure
-            // reads gets |Phi| 2 (weak) or 9 (strong).
-            let (weak, strong) = (2.0, 9.0);
+            // Single rolls of |Phi| = 10 below R = 84, two rolls above; the leg's last step
+            // (R = 7.97 coming back) gets |Phi| 2 (weak) or 9 (strong).
             let wanted_weak = matches!(e, Expect::Below(_)) == agree;
-            let read = if wanted_weak { weak } else { strong };
+            let read = if wanted_weak { 2.0 } else { 9.0 };
             let leg_read = m.leg;
-            let end = m.end;
             w.by_key = chains_world(plan, move |leg, r| {
                 if r >= 84.0 {
                     return (Class::TwoRolls, 0.0);
                 }
-                let at_end = match end {
-                    RollEnd::EndOfLeg => r < 10.0,
-                    RollEnd::BeforeTwoRolls => (76.0..84.0).contains(&r),
-                };
-                (Class::OneRoll, if leg == leg_read && at_end { read } else { 10.0 })
+                let end = leg == leg_read && r < 10.0;
+                (Class::OneRoll, if end { read } else { 10.0 })
             })?;
+        }
+        (Measure::Switch(m), e) => {
+            // One roll of |Phi| = 10 up to the edge at R = 84, two rolls above it. An abrupt
+            // world jumps from 10 to 0 there; a gradual one has the roll fade over the steps
+            // below the edge (by 2 a step) and leaves no more than that at the edge.
+            let abrupt = matches!(e, Expect::Above(_)) == agree;
+            if m.leg != Leg::Out {
+                return Err("a switch on the back leg: extend this test".into());
+            }
+            w.by_key = chains_world(plan, move |_, r| {
+                if r >= 84.0 {
+                    (Class::TwoRolls, 0.0)
+                } else if abrupt {
+                    (Class::OneRoll, 10.0)
+                } else {
+                    (Class::OneRoll, (10.0 - 2.0 * ((r - 40.0) / 8.0).max(0.0)).max(1.0))
+                }
+            })?;
+        }
+        (Measure::RollChange(m), Expect::Equals(Expected::Count(change))) => {
+            // The reference point counts 4 rolls; this point 4 + change, or 4 + change + 2 to
+            // disagree (an even step, as a periodic counter would take).
+            w.job = rolls_evidence(4);
+            let ours = 4 + change + if agree { 0 } else { 2 };
+            for i in claims::point_jobs(plan, &m.point, None).map_err(|e| e.1)? {
+                w.by_key.insert(plan.jobs[i].key.clone(), rolls_evidence(ours));
+            }
+        }
+        (Measure::EffectiveOnset(m), Expect::Contains(one)) => {
+            // The pure gas's R_c interval made to hold (or miss) the R_eff that the mixture's
+            // interval spans, times `one`.
+            let mr = refinement(plan, refines, &m.mixture.refine);
+            let pr = refinement(plan, refines, &m.pure.refine);
+            for (i, b) in mr.boundaries.iter().enumerate() {
+                let (lo, hi) = bracket(mr, i);
+                let chi = at(lo, hi, 0.4, 0.6);
+                let r_eff = chi.map(|x| {
+                    mr.plan_probe(&b.fixed, x, None, &[]).unwrap().jobs.last().unwrap().numbers.big_r_eff
+                });
+                let fixed: BTreeMap<String, f64> = b.fixed.iter().cloned().collect();
+                let j = claims::boundary_index(pr, &m.pure.edge, &fixed)?;
+                let mid = 0.5 * (r_eff[0] + r_eff[1]) / one;
+                let rc = if agree { [0.9 * mid, 1.1 * mid] } else { [3.0 * mid, 3.3 * mid] };
+                w.boundaries.insert((mr.path.clone(), i), ensemble(chi));
+                w.boundaries.insert((pr.path.clone(), j), ensemble(rc));
+            }
         }
         (m, e) => {
             return Err(format!(

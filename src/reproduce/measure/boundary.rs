@@ -30,8 +30,8 @@ impl Kind for Boundary {
     fn takes(&self) -> &'static str {
         "contains or within"
     }
-    fn refine(&self) -> Option<&str> {
-        Some(&self.refine)
+    fn refines(&self) -> Vec<&str> {
+        vec![&self.refine]
     }
     fn check(&self, plan: &Plan, expect: &Expect) -> Result<(), KeyError> {
         let r = read_refine(plan, &self.refine)?;

@@ -28,8 +28,8 @@ impl Kind for BoundaryTrend {
     fn takes(&self) -> &'static str {
         "trend"
     }
-    fn refine(&self) -> Option<&str> {
-        Some(&self.refine)
+    fn refines(&self) -> Vec<&str> {
+        vec![&self.refine]
     }
     fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
         let r = read_refine(plan, &self.refine)?;

@@ -15,11 +15,14 @@ pub mod chain_gap;
 pub mod class;
 pub mod correlation;
 pub mod density_ratio;
+pub mod effective_onset;
 pub mod onset_trend;
 pub mod phi;
+pub mod roll_change;
 pub mod roll_strength;
 pub mod rolls;
 pub mod species_height;
+pub mod switch;
 pub mod transient;
 pub mod window;
 
@@ -57,9 +60,9 @@ pub trait Kind {
     fn takes(&self) -> &'static str;
     /// What it needs of the plan (and of `expect` against it), before anything runs.
     fn check(&self, plan: &Plan, expect: &Expect) -> Result<(), KeyError>;
-    /// The refine file it reads (relative to the claim's sweep file), if any.
-    fn refine(&self) -> Option<&str> {
-        None
+    /// The refine files it reads (relative to the claim's sweep file).
+    fn refines(&self) -> Vec<&str> {
+        Vec::new()
     }
     /// The outcome from the evidence.
     fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError>;
@@ -81,9 +84,12 @@ pub enum Measure {
     ChainEdge(chain_edge::ChainEdge),
     ChainGap(chain_gap::ChainGap),
     RollStrength(roll_strength::RollStrength),
+    RollChange(roll_change::RollChange),
+    Switch(switch::Switch),
     Boundary(boundary::Boundary),
     BoundaryGap(boundary_gap::BoundaryGap),
     BoundaryTrend(boundary_trend::BoundaryTrend),
+    EffectiveOnset(effective_onset::EffectiveOnset),
 }
 
 impl Measure {
@@ -102,9 +108,12 @@ impl Measure {
             Measure::ChainEdge(m) => m,
             Measure::ChainGap(m) => m,
             Measure::RollStrength(m) => m,
+            Measure::RollChange(m) => m,
+            Measure::Switch(m) => m,
             Measure::Boundary(m) => m,
             Measure::BoundaryGap(m) => m,
             Measure::BoundaryTrend(m) => m,
+            Measure::EffectiveOnset(m) => m,
         }
     }
 }

@@ -1,17 +1,15 @@
-//! `roll-strength`: how strong a single roll is where it ends along one leg of every chain
-//! (one per seed). In each chain, |Phi| at the leg's `end` step divided by the largest |Phi| of
-//! a single roll on that leg (`observe::classify` for the two-rolls transition decides what a
-//! single roll is); the ensemble's mean with its standard error over chains.
+//! `roll-strength`: how strong the single roll is where a leg of every chain (one per seed)
+//! ends. In each chain, |Phi| at the leg's last step divided by the largest |Phi| of a single
+//! roll on that leg (`observe::classify` for the two-rolls transition decides what a single roll
+//! is); the ensemble's mean with its standard error over chains, decided at 2 standard errors.
 //!
-//! A continuous onset has a roll that fades as the onset nears: at the leg's step nearest the
-//! onset the roll is weak (`end = "end-of-leg"`, with `below`). A discontinuous transition has
-//! a roll that ends at strength: the last single-roll step before two rolls still carries most
-//! of the roll (`end = "before-two-rolls"`, with `above`). Both are decided at 2 standard
-//! errors.
+//! A continuous onset has a roll that fades as the onset nears: on a leg that ends next to the
+//! onset, the last roll is weak (`below`); a roll that ends at strength (`above`) would be a
+//! jump.
 
 use serde::{Deserialize, Serialize};
 
-use super::chain::{self, Leg, LegSteps};
+use super::chain::{self, Leg, LegSteps, Step};
 use super::{finish, Context, Evaluated, Kind, KeyError};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
@@ -19,30 +17,10 @@ use crate::plan::Plan;
 use crate::reproduce::claims::Expect;
 use crate::reproduce::verdict::{self, Outcome, Verdict, MIN_SEEDS, Z_DECIDE};
 
-/// Which step of the leg the strength is read at.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum End {
-    /// The leg's last step (it must hold a single roll).
-    EndOfLeg,
-    /// The last single-roll step before the leg's first two-roll step.
-    BeforeTwoRolls,
-}
-
-impl End {
-    fn name(self) -> &'static str {
-        match self {
-            End::EndOfLeg => "the leg's last step",
-            End::BeforeTwoRolls => "the last single roll before two rolls",
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RollStrength {
     pub leg: Leg,
-    pub end: End,
 }
 
 impl Kind for RollStrength {
@@ -63,7 +41,7 @@ impl Kind for RollStrength {
         let mut values = Vec::new();
         let mut shown = Vec::new();
         for l in &legs {
-            match strength(l, self.end) {
+            match strength(l) {
                 Ok((s, e, q)) => {
                     shown.push(format!("{s:.2} at R = {q:.1} (seed {})", l.seed));
                     values.push((s, e));
@@ -72,8 +50,7 @@ impl Kind for RollStrength {
             }
         }
         let what = format!(
-            "|Phi| at {} over the leg's strongest single roll, {} leg",
-            self.end.name(),
+            "|Phi| at the last step over the strongest single roll, {} leg",
             self.leg.name()
         );
         let o = decide(&values, legs.len(), expect, &what, &shown);
@@ -81,40 +58,38 @@ impl Kind for RollStrength {
     }
 }
 
-/// One chain's strength at `end`: (ratio, its error, R of the step), or why there is none.
-pub fn strength(l: &LegSteps, end: End) -> Result<(f64, f64, f64), &'static str> {
-    let one = |k: usize| l.steps[k].class(Transition::TwoRolls) == Some(Class::OneRoll);
-    let k = match end {
-        End::EndOfLeg => {
-            let k = l.steps.len().checked_sub(1).ok_or("an empty leg")?;
-            if !one(k) {
-                return Err("the leg's last step is not a single roll");
-            }
-            k
-        }
-        End::BeforeTwoRolls => {
-            let first_two = (0..l.steps.len())
-                .find(|&k| l.steps[k].class(Transition::TwoRolls) == Some(Class::TwoRolls))
-                .ok_or("no two-roll step")?;
-            (0..first_two)
-                .rev()
-                .find(|&k| one(k))
-                .ok_or("no single roll before two rolls")?
-        }
-    };
-    let peak = (0..l.steps.len())
-        .filter(|&k| one(k))
-        .filter_map(|k| l.steps[k].job.phi.map(f64::abs))
-        .fold(0.0, f64::max);
+/// One chain's strength at the leg's last step: (ratio, its error, R of the step), or why
+/// there is none.
+pub fn strength(l: &LegSteps) -> Result<(f64, f64, f64), &'static str> {
+    let k = l.steps.len().checked_sub(1).ok_or("an empty leg")?;
+    if !is_one_roll(&l.steps[k]) {
+        return Err("the leg's last step is not a single roll");
+    }
+    let peak = peak(l).ok_or("no single roll on the leg")?;
     let job = &l.steps[k].job;
     match (job.phi, job.phi_err) {
-        (Some(p), Some(e)) if peak > 0.0 => Ok((p.abs() / peak, e / peak, l.steps[k].q)),
+        (Some(p), Some(e)) => Ok((p.abs() / peak, e / peak, l.steps[k].q)),
         _ => Err("no Phi"),
     }
 }
 
+/// Whether a step holds a single roll.
+pub fn is_one_roll(s: &Step) -> bool {
+    s.class(Transition::TwoRolls) == Some(Class::OneRoll)
+}
+
+/// The largest |Phi| of a single roll on the leg (None: no single roll with a Phi).
+pub fn peak(l: &LegSteps) -> Option<f64> {
+    l.steps
+        .iter()
+        .filter(|s| is_one_roll(s))
+        .filter_map(|s| s.job.phi.map(f64::abs))
+        .filter(|p| *p > 0.0)
+        .reduce(f64::max)
+}
+
 /// The ensemble mean against `above` or `below`, at 2 standard errors.
-fn decide(
+pub fn decide(
     values: &[(f64, f64)],
     chains: usize,
     expect: &Expect,

@@ -241,6 +241,10 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
             b.cpu_s
         );
         let _ = writeln!(s, "    {}", ensemble_line(&r.section.parameter, a));
+        if let (Some(sens), Some(lo), Some(hi)) = (&a.sensitivity, a.lo_class, a.hi_class) {
+            let line = sens.describe(&r.section.parameter, lo.name(), hi.name());
+            let _ = writeln!(s, "    {line}");
+        }
         match &b.amplitude {
             Some(Ok(f)) => {
                 let _ = writeln!(s, "    {}", f.describe(&r.section.parameter));

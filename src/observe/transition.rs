@@ -29,6 +29,14 @@ impl Transition {
         }
     }
 
+    /// The class on the transition's lower side (still; one roll).
+    pub fn lower(self) -> Class {
+        match self {
+            Transition::Onset => Class::Still,
+            Transition::TwoRolls => Class::OneRoll,
+        }
+    }
+
     /// The transition called `name` (as `name` spells it).
     pub fn from_name(name: &str) -> Option<Transition> {
         [Transition::Onset, Transition::TwoRolls]

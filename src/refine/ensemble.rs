@@ -12,15 +12,16 @@
 //! without bound as s -> infinity, and m is only known to lie in the gap. Firth's penalty,
 //! 1/2 ln det I(theta) (the Jeffreys prior, I the Fisher information of the logistic model), keeps
 //! the estimate finite and its profile-likelihood interval well calibrated in small samples (the
-//! coverage test in tests/suite/ensemble.rs). A fit of separated classes says so (`separated`):
-//! its slope comes from the penalty, not from observed mixing, so its band is only an upper
-//! bound of the transition's width (the data exclude a wide band, not a narrow one).
+//! coverage tests in tests/suite/ensemble.rs and tests/suite/coverage.rs). A fit of separated
+//! classes says so (`separated`): its slope comes from the penalty, not from observed mixing, so
+//! its band is the penalty's and bounds the transition's width neither way. Where the data do
+//! bound the slope, `narrowest_band` gives the narrowest band they allow at 95 %.
 //!
 //! The interval: every m whose profile penalised log-likelihood max_s L(m, s) lies within
 //! chi^2_1(0.95) / 2 = 1.92 of the maximum. It is sought inside the bracket the boundary was
-//! given (the classes of its ends differ, so the threshold lies inside); a side that does not
-//! fall by 1.92 within the bracket is reported open (a bound: the bracket's end), never
-//! extrapolated.
+//! given (that the classes of its ends differ does not put the threshold there for a noisy
+//! transition; the search's design is that the bracket holds it); a side that does not fall by
+//! 1.92 within the bracket is reported open (a bound: the bracket's end), never extrapolated.
 
 /// chi^2 with one degree of freedom at 0.95: the profile likelihood ratio's 95 % cut.
 pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
@@ -98,6 +99,8 @@ pub struct Fit {
     /// The classes do not overlap, or meet at one value only (quasi-complete separation): the
     /// slope is set by the penalty, not by observed mixing.
     pub separated: bool,
+    /// The lapse rate at the estimate (`fit_with_lapses`; 0 for `fit`).
+    pub lapse: f64,
 }
 
 impl Fit {
@@ -168,12 +171,18 @@ pub(crate) fn logistic(eta: f64) -> f64 {
     }
 }
 
-/// The trials grouped by value: positions z in the bracket, trials and upper-class counts.
+/// The trials grouped by value: positions z in the bracket, trials and upper-class counts, and
+/// the lapse rates the profile maximises over (`[0.0]`: no lapse).
 struct Data {
     z: Vec<f64>,
     n: Vec<f64>,
     k: Vec<f64>,
+    lapses: Vec<f64>,
 }
+
+/// The lapse rates `fit_with_lapses` profiles over: a realisation read in the wrong class with
+/// probability lambda, whatever its value, so that P(upper | u) = lambda + (1 - 2 lambda) F(u).
+pub const LAPSES: [f64; 7] = [0.0, 0.01, 0.02, 0.035, 0.05, 0.075, 0.1];
 
 // The slope's search range, in units of 1 / (the bracket's width in u): from a curve 100 times
 // wider than the bracket to one 1e-5 of it. Fits never reach either end in practice (the
@@ -194,6 +203,7 @@ impl Data {
             z: Vec::new(),
             n: Vec::new(),
             k: Vec::new(),
+            lapses: vec![0.0],
         };
         for (z, upper) in by_value {
             if d.z.last() != Some(&z) {
@@ -207,8 +217,11 @@ impl Data {
         d
     }
 
-    /// The penalised log-likelihood at threshold m and slope s = e^t.
-    fn objective(&self, m: f64, t: f64) -> f64 {
+    /// The penalised log-likelihood at threshold m, slope s = e^t and lapse rate `lapse`.
+    fn objective(&self, m: f64, t: f64, lapse: f64) -> f64 {
+        if lapse > 0.0 {
+            return self.objective_lapsing(m, t, lapse);
+        }
         let s = t.exp();
         let (mut ll, mut w0, mut w1, mut w2) = (0.0, 0.0, 0.0, 0.0);
         for ((&z, &n), &k) in self.z.iter().zip(&self.n).zip(&self.k) {
@@ -237,11 +250,108 @@ impl Data {
         ll + 0.5 * det.ln()
     }
 
-    /// max over the slope at threshold m: (the value, the maximising ln s).
-    fn profile(&self, m: f64) -> (f64, f64) {
-        let f = |t: f64| self.objective(m, t);
-        maximise(f, LN_S_MIN, LN_S_MAX, S_GRID)
+    /// `objective` with a lapse rate: P = lambda + (1 - 2 lambda) F, and the penalty from the
+    /// Fisher information of (intercept, slope) at that lambda, whose weight per trial is
+    /// (dP / d eta)^2 / (P (1 - P)) with dP / d eta = (1 - 2 lambda) F (1 - F).
+    fn objective_lapsing(&self, m: f64, t: f64, lapse: f64) -> f64 {
+        let s = t.exp();
+        let (mut ll, mut w0, mut w1, mut w2) = (0.0, 0.0, 0.0, 0.0);
+        let gain = 1.0 - 2.0 * lapse;
+        for ((&z, &n), &k) in self.z.iter().zip(&self.n).zip(&self.k) {
+            let f = logistic(s * (z - m));
+            let p = lapse + gain * f;
+            ll += k * p.ln() + (n - k) * (1.0 - p).ln();
+            let d = gain * f * (1.0 - f);
+            let w = n * d * d / (p * (1.0 - p));
+            w0 += w;
+            w1 += w * z;
+            w2 += w * z * z;
+        }
+        let det = w0 * w2 - w1 * w1;
+        if det <= 0.0 {
+            return f64::NEG_INFINITY;
+        }
+        ll + 0.5 * det.ln()
     }
+
+    /// max over the slope (and the lapse rates) at threshold m: (the value, the maximising ln s).
+    fn profile(&self, m: f64) -> (f64, f64) {
+        self.profile_lapse(m).0
+    }
+
+    /// `profile` with the maximising lapse rate.
+    fn profile_lapse(&self, m: f64) -> ((f64, f64), f64) {
+        let at = |lapse: f64| {
+            let f = |t: f64| self.objective(m, t, lapse);
+            (maximise(f, LN_S_MIN, LN_S_MAX, S_GRID), lapse)
+        };
+        let mut best = at(self.lapses[0]);
+        for &lapse in &self.lapses[1..] {
+            let here = at(lapse);
+            if here.0 .0 > best.0 .0 {
+                best = here;
+            }
+        }
+        best
+    }
+
+    /// The plain (unpenalised) log-likelihood at threshold m and slope s = e^t.
+    fn log_likelihood(&self, m: f64, t: f64) -> f64 {
+        let s = t.exp();
+        let mut ll = 0.0;
+        for ((&z, &n), &k) in self.z.iter().zip(&self.n).zip(&self.k) {
+            let eta = s * (z - m);
+            let l1p = (-eta.abs()).exp().ln_1p();
+            let (ln_p, ln_q) = if eta >= 0.0 {
+                (-l1p, -eta - l1p)
+            } else {
+                (eta - l1p, -l1p)
+            };
+            ll += k * ln_p + (n - k) * ln_q;
+        }
+        ll
+    }
+
+    /// max over the threshold (inside the bracket) of the plain log-likelihood at slope e^t.
+    fn slope_profile(&self, t: f64) -> f64 {
+        maximise(|m| self.log_likelihood(m, t), -0.5, 0.5, M_GRID).0
+    }
+}
+
+/// The narrowest transition band the decided realisations allow at 95 %: the band [P = 0.1,
+/// P = 0.9] about `fit`'s estimate at the slope where the plain likelihood's profile over the
+/// threshold falls by chi^2_1(0.95) / 2 below its value at the fit, in the parameter's units.
+/// None when the data do not bound the slope (separated classes, complete or quasi-complete,
+/// or too little mixing: the likelihood does not fall by 1.92 up to a curve 1e-5 of the
+/// bracket wide): the band is then the penalty's, and nothing bounds the transition's width
+/// from below.
+///
+/// The reference is the likelihood at the penalised fit, which lies at or below the plain
+/// maximum: the cut is therefore lower than the exact one, and the slope limit found at or
+/// above the exact one. Both errors make the band narrower, so that a bracket compared with it
+/// is called narrower than the band less often, never more.
+pub fn narrowest_band(trials: &[Trial], scale: &Scale, fit: &Fit) -> Option<(f64, f64)> {
+    if fit.separated {
+        return None;
+    }
+    let data = Data::of(trials, scale);
+    let m_hat = scale.position(fit.estimate);
+    let t_hat = fit.slope.ln();
+    let cut = data.log_likelihood(m_hat, t_hat) - 0.5 * CHI2_1_95;
+    if data.slope_profile(LN_S_MAX) >= cut {
+        return None;
+    }
+    let (mut inside, mut outside) = (t_hat, LN_S_MAX);
+    for _ in 0..30 {
+        let mid = 0.5 * (inside + outside);
+        if data.slope_profile(mid) < cut {
+            outside = mid;
+        } else {
+            inside = mid;
+        }
+    }
+    let s_up = outside.exp();
+    Some((scale.at(m_hat - LN_9 / s_up), scale.at(m_hat + LN_9 / s_up)))
 }
 
 /// The maximum of `f` on [a, b]: the best of `n + 1` grid points, then golden-section search
@@ -298,9 +408,23 @@ fn refine_maximum(
 
 /// Fits the curve to `trials` (their `x` inside `scale`'s bracket).
 pub fn fit(trials: &[Trial], scale: &Scale) -> Result<Fit, NoFit> {
-    let data = Data::of(trials, scale);
+    fit_data(Data::of(trials, scale), trials.len(), scale)
+}
+
+/// Fits the curve with a lapse rate as a nuisance parameter: P(upper | u) = lambda + (1 - 2
+/// lambda) F(u), the profile maximised over lambda in `LAPSES` as well as over the slope (the
+/// interval is then the threshold's profile over both). The threshold is F's, where P = 1/2
+/// whatever lambda; the band is F's too, the spread of the realisations that are read right.
+pub fn fit_with_lapses(trials: &[Trial], scale: &Scale) -> Result<Fit, NoFit> {
+    let mut data = Data::of(trials, scale);
+    data.lapses = LAPSES.to_vec();
+    fit_data(data, trials.len(), scale)
+}
+
+fn fit_data(data: Data, runs: usize, scale: &Scale) -> Result<Fit, NoFit> {
+    let trials_len = runs;
     let upper: f64 = data.k.iter().sum();
-    if upper == 0.0 || upper == trials.len() as f64 || data.z.len() < 2 {
+    if upper == 0.0 || upper == trials_len as f64 || data.z.len() < 2 {
         return Err(NoFit::OneClass);
     }
     let highest_lower = (0..data.z.len())
@@ -325,7 +449,7 @@ pub fn fit(trials: &[Trial], scale: &Scale) -> Result<Fit, NoFit> {
         })
         .collect();
     let (best, m_hat) = refine_maximum(|m| data.profile(m).0, &grid, h, a, b);
-    let (_, t_hat) = data.profile(m_hat);
+    let ((_, t_hat), lapse) = data.profile_lapse(m_hat);
     let cut = best - 0.5 * CHI2_1_95;
     // The interval's ends: the first grid point on each side below the cut, then bisection in
     // that cell.
@@ -361,9 +485,77 @@ pub fn fit(trials: &[Trial], scale: &Scale) -> Result<Fit, NoFit> {
         band_lo: scale.at(m_hat - LN_9 / s),
         band_hi: scale.at(m_hat + LN_9 / s),
         slope: s,
-        runs: trials.len(),
+        runs,
         separated,
+        lapse,
     })
+}
+
+/// How the estimate moves with the undecided realisations: the fit with every undecided
+/// realisation counted in the lower class, and with every one counted in the upper. The fit
+/// proper leaves them out, which is unbiased only if a run's chance of coming out undecided
+/// does not depend on the class it would have had; the two readings are the extremes of that
+/// dependence, and their intervals' union (`envelope`) holds every threshold some reading of
+/// the undecided allows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sensitivity {
+    /// Realisations left undecided.
+    pub undecided: usize,
+    /// The fit with the undecided counted in the lower class (None: one class only).
+    pub as_lower: Option<Fit>,
+    /// The fit with the undecided counted in the upper class.
+    pub as_upper: Option<Fit>,
+}
+
+/// The sensitivity of the fit of `trials` to the realisations left undecided at `undecided`
+/// (their values); None when there are none.
+pub fn sensitivity(trials: &[Trial], undecided: &[f64], scale: &Scale) -> Option<Sensitivity> {
+    if undecided.is_empty() {
+        return None;
+    }
+    let read_as = |upper: bool| {
+        let mut t = trials.to_vec();
+        t.extend(undecided.iter().map(|&x| Trial { x, upper }));
+        fit(&t, scale).ok()
+    };
+    Some(Sensitivity {
+        undecided: undecided.len(),
+        as_lower: read_as(false),
+        as_upper: read_as(true),
+    })
+}
+
+impl Sensitivity {
+    /// `undecided (3) as still: R = 7.62 [6.9, 8.3]; as convecting: R = 7.31 [6.7, 7.9]`.
+    pub fn describe(&self, parameter: &str, lower: &str, upper: &str) -> String {
+        let one = |f: &Option<Fit>| match f {
+            Some(f) => format!(
+                "{parameter} = {:.5} [{:.5}{}, {:.5}{}]",
+                f.estimate,
+                f.ci_lo,
+                if f.open_lo { " (open)" } else { "" },
+                f.ci_hi,
+                if f.open_hi { " (open)" } else { "" },
+            ),
+            None => "no fit (one class)".to_string(),
+        };
+        format!(
+            "undecided ({}) as {lower}: {}; as {upper}: {}",
+            self.undecided,
+            one(&self.as_lower),
+            one(&self.as_upper)
+        )
+    }
+
+    /// The union of `fit`'s interval and the two readings' intervals.
+    pub fn envelope(&self, fit: &Fit) -> (f64, f64) {
+        [&self.as_lower, &self.as_upper]
+            .into_iter()
+            .flatten()
+            .fold((fit.ci_lo, fit.ci_hi), |(lo, hi), f| {
+                (lo.min(f.ci_lo), hi.max(f.ci_hi))
+            })
+    }
 }
 
 #[cfg(test)]
@@ -507,6 +699,32 @@ mod tests {
         let f = fit(&t, &LINEAR).unwrap();
         assert!(f.open_lo && f.ci_lo == 0.0, "{f:?}");
         assert_eq!(f.width(true), f64::INFINITY);
+    }
+
+    /// The narrowest band the data allow: none for separated classes (complete or
+    /// quasi-complete: the penalty sets their band); for the known curve of `many_trials_at_known_probabilities_recover_the_curve`
+    /// (band [5, 7]) a band inside the fitted one and close to it (8400 trials).
+    #[test]
+    fn the_narrowest_band_is_given_only_where_the_data_bound_the_slope() {
+        for pairs in [
+            vec![(0.0, false), (4.0, false), (5.0, true), (10.0, true)],
+            vec![(0.0, false), (4.0, false), (4.0, true), (10.0, true)],
+        ] {
+            let t = trials(&pairs);
+            let f = fit(&t, &LINEAR).unwrap();
+            assert_eq!(narrowest_band(&t, &LINEAR, &f), None, "{pairs:?}: {f:?}");
+        }
+        let (m, s) = (6.0, LN_9);
+        let mut t = Vec::new();
+        for i in 0..=20 {
+            let x = 2.0 + 0.4 * i as f64;
+            let k = (400.0 * logistic(s * (x - m))).round() as usize;
+            t.extend((0..400).map(|j| Trial { x, upper: j < k }));
+        }
+        let f = fit(&t, &LINEAR).unwrap();
+        let (lo, hi) = narrowest_band(&t, &LINEAR, &f).expect("the slope is bounded");
+        assert!(f.band_lo < lo && hi < f.band_hi, "{f:?}: [{lo}, {hi}]");
+        assert!(hi - lo > 0.9 * (f.band_hi - f.band_lo), "{f:?}: [{lo}, {hi}]");
     }
 
     #[test]

@@ -193,6 +193,8 @@ pub struct Assessment {
     pub fit: Option<Fit>,
     /// Realisations whose latest segment is undecided (never classed, not in the fit).
     pub undecided: usize,
+    /// The fit with the undecided counted in each class (None without undecided).
+    pub sensitivity: Option<ensemble::Sensitivity>,
 }
 
 /// How one point stands.
@@ -455,6 +457,7 @@ fn assess_bracket(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assess
         waiting: probes.iter().any(|p| p.outcome == Outcome::Unfinished),
         fit: None,
         undecided: 0,
+        sensitivity: None,
     };
     let ends = assess_ends(s, probes, &mut a);
     // The fit from every decided realisation, once the ends give the two classes (also while a
@@ -463,10 +466,11 @@ fn assess_bracket(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assess
         (Some(c_lo), Some(c_hi)) if c_lo != c_hi => {
             realisations(probes, c_hi, s.start == ProbeStart::Fresh)
         }
-        _ => (Vec::new(), 0),
+        _ => (Vec::new(), Vec::new()),
     };
     a.fit = ensemble::fit(&trials, &s.scale()).ok();
-    a.undecided = undecided;
+    a.undecided = undecided.len();
+    a.sensitivity = ensemble::sensitivity(&trials, &undecided, &s.scale());
     let Some((lo_end, hi_end)) = ends else {
         return a;
     };
@@ -488,6 +492,7 @@ fn assess_bracket(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assess
         Goal::Bracket(tolerance) => bisect(
             s,
             probes,
+            &trials,
             &seeds,
             from,
             classes,
@@ -567,10 +572,10 @@ fn at(probes: &[Probe], v: f64, end: bool) -> Vec<&Probe> {
 }
 
 /// Every realisation (value, seed) by its latest finished segment: the decided ones as trials
-/// (`upper`: of class `upper`), and the number of undecided ones. A failed job is neither.
+/// (`upper`: of class `upper`), and the values of the undecided ones. A failed job is neither.
 /// Without `with_ends` only the interior probes count: a chain edge's realisations are its chain
 /// steps (its ends are fresh runs, another protocol).
-fn realisations(probes: &[Probe], upper: Class, with_ends: bool) -> (Vec<Trial>, usize) {
+fn realisations(probes: &[Probe], upper: Class, with_ends: bool) -> (Vec<Trial>, Vec<f64>) {
     let mut latest: Vec<&Probe> = Vec::new();
     for p in probes.iter().filter(|p| with_ends || !p.end) {
         match latest
@@ -583,14 +588,14 @@ fn realisations(probes: &[Probe], upper: Class, with_ends: bool) -> (Vec<Trial>,
         }
     }
     let mut trials = Vec::new();
-    let mut undecided = 0;
+    let mut undecided = Vec::new();
     for p in latest {
         match &p.outcome {
             Outcome::Done(Verdict::Class(c)) => trials.push(Trial {
                 x: p.value,
                 upper: *c == upper,
             }),
-            Outcome::Done(Verdict::Undecided(_)) => undecided += 1,
+            Outcome::Done(Verdict::Undecided(_)) => undecided.push(p.value),
             Outcome::Failed(_) | Outcome::Unfinished => {}
         }
     }
@@ -648,6 +653,7 @@ fn tightest_bracket(
 fn bisect(
     s: &Search,
     probes: &[Probe],
+    trials: &[Trial],
     seeds: &[u64],
     from: Option<(f64, usize)>,
     classes: (Class, Class),
@@ -700,7 +706,7 @@ fn bisect(
         (Status::Budget, Vec::new())
     } else if is_located(lo, hi, tolerance, s.absolute) {
         (
-            bracket_status(lo, hi, a.fit.as_ref(), &mut notes),
+            bracket_status(lo, hi, a.fit.as_ref(), trials, &s.scale(), &mut notes),
             Vec::new(),
         )
     } else {
@@ -727,14 +733,27 @@ fn bisect(
     a.note = notes.join("; ");
 }
 
-/// A bracket at its tolerance: `located`, or `within-band` when the fit measured (the classes
-/// overlap) a transition band wider than it.
-fn bracket_status(lo: f64, hi: f64, fit: Option<&Fit>, notes: &mut Vec<String>) -> Status {
-    match fit {
-        Some(f) if !f.separated && hi - lo < f.band_hi - f.band_lo => {
+/// A bracket at its tolerance: `located`, or `within-band` when the decided realisations show,
+/// at 95 %, a transition band wider than it (`ensemble::narrowest_band`: the classes overlap
+/// and the likelihood bounds the slope). A band the penalty set (separated classes, or too
+/// little mixing to bound the slope) never makes a bracket `within-band`.
+fn bracket_status(
+    lo: f64,
+    hi: f64,
+    fit: Option<&Fit>,
+    trials: &[Trial],
+    scale: &Scale,
+    notes: &mut Vec<String>,
+) -> Status {
+    let Some(f) = fit else {
+        return Status::Located;
+    };
+    match ensemble::narrowest_band(trials, scale, f) {
+        Some((b_lo, b_hi)) if hi - lo < b_hi - b_lo => {
             notes.push(format!(
-                "the bracket is narrower than the transition band [{:.4}, {:.4}]: one \
-                 realisation's crossing; the ensemble threshold is {:.4} [{:.4}, {:.4}]",
+                "the bracket is narrower than the transition band [{:.4}, {:.4}] (at least \
+                 [{b_lo:.4}, {b_hi:.4}] at 95 %): one realisation's crossing; the ensemble \
+                 threshold is {:.4} [{:.4}, {:.4}]",
                 f.band_lo, f.band_hi, f.estimate, f.ci_lo, f.ci_hi
             ));
             Status::WithinBand

@@ -23,7 +23,7 @@ pub fn table(jobs: &[SweepJob], r: &Refinement) -> String {
     );
     let column = COLUMNS.iter().position(|p| *p == r.section.parameter);
     let scale = r.scale();
-    let (mut trials, mut undecided) = (Vec::new(), 0);
+    let (mut trials, mut undecided) = (Vec::new(), Vec::new());
     let mut realisations: Vec<Realisation> = Vec::new();
     for job in jobs {
         let (ev, strength) = (&job.evidence, job.strength);
@@ -59,7 +59,7 @@ pub fn table(jobs: &[SweepJob], r: &Refinement) -> String {
                 x,
                 upper: c == transition.upper(),
             }),
-            Verdict::Undecided(_) => undecided += 1,
+            Verdict::Undecided(_) => undecided.push(x),
         }
     }
     let parameter = &r.section.parameter;
@@ -70,11 +70,22 @@ pub fn table(jobs: &[SweepJob], r: &Refinement) -> String {
         ),
         (Some(_), Err(_)) => writeln!(
             out,
-            "ensemble: no fit ({} decided jobs in the bracket, both classes needed; {undecided} \
+            "ensemble: no fit ({} decided jobs in the bracket, both classes needed; {} \
              undecided)",
-            trials.len()
+            trials.len(),
+            undecided.len()
         ),
-        (Some(_), Ok(f)) => writeln!(out, "{}", f.describe(parameter, undecided)),
+        (Some(_), Ok(f)) => {
+            let _ = writeln!(out, "{}", f.describe(parameter, undecided.len()));
+            match ensemble::sensitivity(&trials, &undecided, &scale) {
+                Some(sens) => writeln!(
+                    out,
+                    "{}",
+                    sens.describe(parameter, transition.lower().name(), transition.upper().name())
+                ),
+                None => Ok(()),
+            }
+        }
     };
     if column.is_some() && transition == Transition::Onset {
         let _ = match amplitude::onset(&realisations) {

@@ -3,6 +3,7 @@
 
 mod amplitude;
 mod claims;
+mod coverage;
 mod db;
 mod engine;
 mod ensemble;

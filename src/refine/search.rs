@@ -193,7 +193,8 @@ pub struct Assessment {
     pub fit: Option<Fit>,
     /// Realisations whose latest segment is undecided (never classed, not in the fit).
     pub undecided: usize,
-    /// The fit with the undecided counted in each class (None without undecided).
+    /// The fit with the undecided counted in each class, once the search has stopped (None
+    /// while it runs, and without undecided).
     pub sensitivity: Option<ensemble::Sensitivity>,
 }
 
@@ -470,7 +471,6 @@ fn assess_bracket(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assess
     };
     a.fit = ensemble::fit(&trials, &s.scale()).ok();
     a.undecided = undecided.len();
-    a.sensitivity = ensemble::sensitivity(&trials, &undecided, &s.scale());
     let Some((lo_end, hi_end)) = ends else {
         return a;
     };
@@ -502,6 +502,10 @@ fn assess_bracket(s: &Search, probes: &[Probe], jobs: usize, k: usize) -> Assess
             &mut a,
         ),
         Goal::Interval(ci) => place(s, probes, &trials, chain_start, ci, budget_left, k, &mut a),
+    }
+    // Once the search stops (the sensitivity costs two more fits, and only the report reads it).
+    if a.status != Status::Running && a.fit.is_some() {
+        a.sensitivity = ensemble::sensitivity(&trials, &undecided, &s.scale());
     }
     a
 }

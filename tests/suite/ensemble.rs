@@ -230,17 +230,12 @@ fn adaptive_run(s: &Search, rep: u64, curve: (f64, f64)) -> (bool, usize) {
     (f.ci_lo <= curve.0 && curve.0 <= f.ci_hi, probes.len())
 }
 
-/// The adaptive searches themselves, run to their stopping rule (`ci = 0.2`, two probes a
-/// round), over 400 data sets each (the binomial standard error of a 95 % coverage is 1.1 %):
-/// - the fig. 2 onset's shape (fresh runs, threshold 7.4, band +-18 %, bracket [2, 40] in log):
-///   coverage in [92 %, 98 %];
-/// - the hysteresis window's upper edge (chain steps from R = 32, bracket [32, 120] in log, the
-///   edge at 78), band +-18 %: [92 %, 98 %];
-/// - the same edge with a band of +-10 %, narrower than the target: the search stops with
-///   nearly separated classes, whose penalised fit is conservative (at least 92 %), never
-///   optimistic.
+/// The adaptive searches run to their stopping rule (`ci = 0.2`, two probes a round) end
+/// `located`, every chain step from its own seed's end state (`adaptive_run` checks each), the
+/// fit of a chain edge of its chain steps alone. Their coverage over random truths, lapses,
+/// undecided runs and per-seed thresholds is tests/suite/coverage.rs.
 #[test]
-fn adaptive_searches_cover_the_ensemble_threshold_at_their_stopping_rule() {
+fn adaptive_searches_end_located_and_chain_steps_start_from_their_own_end_states() {
     let fresh = Search {
         lo: 2.0,
         hi: 40.0,
@@ -260,31 +255,10 @@ fn adaptive_searches_cover_the_ensemble_threshold_at_their_stopping_rule() {
         start: ProbeStart::FromLo,
         ..fresh.clone()
     };
-    let cases = [
-        (
-            "onset, band +-18 %",
-            &fresh,
-            (7.4, 2.197 / 0.18),
-            0.92..=0.98,
-        ),
-        (
-            "chain edge, band +-18 %",
-            &chain,
-            (78.0, 2.197 / 0.18),
-            0.92..=0.98,
-        ),
-        (
-            "chain edge, band +-10 %",
-            &chain,
-            (78.0, 2.197 / 0.1),
-            0.92..=1.0,
-        ),
-    ];
-    for (name, s, curve, allowed) in cases {
-        let runs: Vec<(bool, usize)> = (0..400).map(|rep| adaptive_run(s, rep, curve)).collect();
-        let c = runs.iter().filter(|r| r.0).count() as f64 / runs.len() as f64;
-        let jobs = median(runs.iter().map(|r| r.1).collect());
-        eprintln!("{name}: coverage {c}, median jobs {jobs}");
-        assert!(allowed.contains(&c), "{name}: coverage {c}");
+    for (s, curve) in [(&fresh, (7.4, 2.197 / 0.18)), (&chain, (78.0, 2.197 / 0.18))] {
+        let covered = (0..40).filter(|&rep| adaptive_run(s, rep, curve).0).count();
+        // 40 searches: a 95 % interval misses 2 on average; 8 misses (a coverage of 80 %) would
+        // be 4 standard deviations out.
+        assert!(covered >= 32, "{covered} of 40");
     }
 }

@@ -348,7 +348,6 @@ const CHAINED: World = World {
     chained: true,
     ..PLAIN
 };
-const PER_SEED: World = World { rho: 1.0, ..PLAIN };
 
 #[test]
 fn fresh_onsets_cover_the_threshold() {
@@ -394,21 +393,18 @@ fn chain_edges_cover_the_threshold() {
     check("chain edge", &chain(0.3), &CHAINED, REPS, Reading::Plain, 0.0);
 }
 
-/// Per-seed thresholds: a seed crosses at its own threshold at every value, and the fresh
-/// search gives seeds 1, 2, ... to every value, so most realisations share a few seeds' fates
-/// and the fit, which counts them as independent, is too narrow. Fails under the present seed
-/// assignment (docs/REFINE.md gives the measured coverage).
+/// Per-seed thresholds: a seed crosses at its own threshold at every value (share `rho` of
+/// its runs), and the fresh search gives seeds 1, 2, ... to every value, so most realisations
+/// share a few seeds' fates and the fit, which counts them as independent, is too narrow.
+/// Fails under the present seed assignment at rho = 1 (docs/REFINE.md gives the coverage).
 #[test]
 #[ignore = "fails: the fresh search reuses seeds 1, 2, ... at every value, so per-seed thresholds make its realisations dependent (docs/REFINE.md)"]
 fn fresh_onsets_with_per_seed_thresholds_cover_the_threshold() {
-    check(
-        "fresh onset, per-seed thresholds",
-        &fresh(0.3),
-        &PER_SEED,
-        REPS,
-        Reading::Plain,
-        0.0,
-    );
+    for rho in [0.5, 1.0] {
+        let w = World { rho, ..PLAIN };
+        let name = format!("fresh onset, per-seed share {rho}");
+        check(&name, &fresh(0.3), &w, REPS, Reading::Plain, 0.0);
+    }
 }
 
 /// The long variants: the shipped files' `ci = 0.2`, 10^4 searches a design (the binomial
@@ -465,11 +461,11 @@ mod long {
         check(name, &chain(0.2), &w, reps(), Reading::PlainAndLapse, 0.09);
     }
 
-    /// The default designs' fresh onset with lapses, at the default's `ci = 0.3`.
+    /// The fresh onset with lapses at the default's `ci = 0.3`, 10^3 searches each.
     #[test]
-    #[ignore = "long: 10^3 searches of 2 and 5 % lapses"]
+    #[ignore = "long: 3 x 10^3 searches of 2, 3 and 5 % lapses"]
     fn long_fresh_onsets_with_lapses_at_ci_0_3() {
-        for lapse in [0.02, 0.05] {
+        for lapse in [0.02, 0.03, 0.05] {
             let w = World { lapse, ..PLAIN };
             let name = format!("fresh onset, ci 0.3, {:.0} % lapses", lapse * 100.0);
             check(&name, &fresh(0.3), &w, REPS, Reading::PlainAndLapse, 3.0 * lapse);

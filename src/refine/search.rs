@@ -18,8 +18,9 @@
 //! - `Goal::Bracket(tolerance)` (bisection): `k` points equally spaced (in log when `log`)
 //!   inside the tightest bracket of decided points; the bracket is narrow enough when
 //!   `hi - lo <= tolerance * (hi + lo) / 2` (relative) or `hi - lo <= tolerance` (absolute).
-//!   It is then `located`, unless the ensemble fit measures a transition band wider than the
-//!   bracket: one realisation's bracket inside the band is `within-band`, not a location.
+//!   It is then `located`, unless the decided realisations show (at 95 %) a transition band
+//!   wider than the bracket (`ensemble::narrowest_band`): one realisation's bracket inside the
+//!   band is `within-band`, not a location. A band the penalty set never shows that.
 //! - `Goal::Interval(ci)` (placement by information, `placement`): every (value, seed) is one
 //!   realisation; `k` new ones go where they shrink the threshold's posterior most, until the
 //!   ensemble fit's 95 % interval is narrower than `ci` (relative to the estimate, or absolute).

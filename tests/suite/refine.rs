@@ -847,9 +847,21 @@ fn verdicts_read_a_sweeps_jobs_with_the_refinements_rule() {
     ];
     let text = refine::verdicts::table(&jobs, &r);
     let lines: Vec<&str> = text.lines().collect();
-    // The header, one line a job, the fit, and the amplitude onset (none: no strengths).
-    assert_eq!(lines.len(), 1 + jobs.len() + 2, "{text}");
-    assert!(lines[9].starts_with("amplitude: no onset"), "{text}");
+    // The header, one line a job, the fit, the fit with the undecided read as either class,
+    // and the amplitude onset (none: no strengths).
+    assert_eq!(lines.len(), 1 + jobs.len() + 3, "{text}");
+    assert!(lines[10].starts_with("amplitude: no onset"), "{text}");
+    // The undecided run at 15 read as still makes the classes overlap; read as convecting, it
+    // leaves them separated between 10 and 12.
+    let sens = lines[9];
+    assert!(sens.starts_with("undecided (1) as still: R = "), "{sens}");
+    let as_convecting: f64 = sens.split("as convecting: R = ").nth(1).unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((10.0..12.0).contains(&as_convecting), "{sens}");
     for (line, verdict) in lines[1..8].iter().zip([
         "still",
         "still",

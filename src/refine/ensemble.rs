@@ -724,7 +724,10 @@ mod tests {
         let f = fit(&t, &LINEAR).unwrap();
         let (lo, hi) = narrowest_band(&t, &LINEAR, &f).expect("the slope is bounded");
         assert!(f.band_lo < lo && hi < f.band_hi, "{f:?}: [{lo}, {hi}]");
-        assert!(hi - lo > 0.9 * (f.band_hi - f.band_lo), "{f:?}: [{lo}, {hi}]");
+        assert!(
+            hi - lo > 0.9 * (f.band_hi - f.band_lo),
+            "{f:?}: [{lo}, {hi}]"
+        );
     }
 
     #[test]

@@ -81,7 +81,11 @@ pub fn table(jobs: &[SweepJob], r: &Refinement) -> String {
                 Some(sens) => writeln!(
                     out,
                     "{}",
-                    sens.describe(parameter, transition.lower().name(), transition.upper().name())
+                    sens.describe(
+                        parameter,
+                        transition.lower().name(),
+                        transition.upper().name()
+                    )
                 ),
                 None => Ok(()),
             }

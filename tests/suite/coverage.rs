@@ -166,7 +166,10 @@ fn run(s: &Search, w: &World, rep: u64) -> Run {
                 truth,
             };
         }
-        assert!(!a.next.is_empty(), "rep {rep}: a running search asks for nothing");
+        assert!(
+            !a.next.is_empty(),
+            "rep {rep}: a running search asks for nothing"
+        );
         for n in a.next {
             let v = verdict(w, truth, s, rep, n.value, n.seed, n.end);
             probes.push(Probe {
@@ -351,7 +354,14 @@ const CHAINED: World = World {
 
 #[test]
 fn fresh_onsets_cover_the_threshold() {
-    check("fresh onset", &fresh(0.3), &PLAIN, REPS, Reading::Plain, 0.0);
+    check(
+        "fresh onset",
+        &fresh(0.3),
+        &PLAIN,
+        REPS,
+        Reading::Plain,
+        0.0,
+    );
 }
 
 /// 3 % of the chain steps read in the wrong class, at every value (and 3 % of the lower end's
@@ -390,7 +400,14 @@ fn fresh_onsets_with_undecided_runs_near_the_threshold_are_covered_by_the_sensit
 
 #[test]
 fn chain_edges_cover_the_threshold() {
-    check("chain edge", &chain(0.3), &CHAINED, REPS, Reading::Plain, 0.0);
+    check(
+        "chain edge",
+        &chain(0.3),
+        &CHAINED,
+        REPS,
+        Reading::Plain,
+        0.0,
+    );
 }
 
 /// Per-seed thresholds: a seed crosses at its own threshold at every value (share `rho` of
@@ -423,7 +440,14 @@ mod long {
     #[test]
     #[ignore = "long: 10^4 searches"]
     fn long_fresh_onsets() {
-        check("fresh onset, ci 0.2", &fresh(0.2), &PLAIN, reps(), Reading::Plain, 0.0);
+        check(
+            "fresh onset, ci 0.2",
+            &fresh(0.2),
+            &PLAIN,
+            reps(),
+            Reading::Plain,
+            0.0,
+        );
     }
 
     #[test]
@@ -432,7 +456,14 @@ mod long {
         for lapse in [0.02, 0.05] {
             let w = World { lapse, ..PLAIN };
             let name = format!("fresh onset, ci 0.2, {:.0} % lapses", lapse * 100.0);
-            check(&name, &fresh(0.2), &w, reps(), Reading::PlainAndLapse, 3.0 * lapse);
+            check(
+                &name,
+                &fresh(0.2),
+                &w,
+                reps(),
+                Reading::PlainAndLapse,
+                3.0 * lapse,
+            );
         }
     }
 
@@ -452,7 +483,14 @@ mod long {
     #[test]
     #[ignore = "long: 10^4 searches"]
     fn long_chain_edges() {
-        check("chain edge, ci 0.2", &chain(0.2), &CHAINED, reps(), Reading::Plain, 0.0);
+        check(
+            "chain edge, ci 0.2",
+            &chain(0.2),
+            &CHAINED,
+            reps(),
+            Reading::Plain,
+            0.0,
+        );
         let w = World {
             lapse: 0.03,
             ..CHAINED
@@ -468,7 +506,14 @@ mod long {
         for lapse in [0.02, 0.03, 0.05] {
             let w = World { lapse, ..PLAIN };
             let name = format!("fresh onset, ci 0.3, {:.0} % lapses", lapse * 100.0);
-            check(&name, &fresh(0.3), &w, REPS, Reading::PlainAndLapse, 3.0 * lapse);
+            check(
+                &name,
+                &fresh(0.3),
+                &w,
+                REPS,
+                Reading::PlainAndLapse,
+                3.0 * lapse,
+            );
         }
     }
 

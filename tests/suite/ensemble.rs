@@ -255,7 +255,10 @@ fn adaptive_searches_end_located_and_chain_steps_start_from_their_own_end_states
         start: ProbeStart::FromLo,
         ..fresh.clone()
     };
-    for (s, curve) in [(&fresh, (7.4, 2.197 / 0.18)), (&chain, (78.0, 2.197 / 0.18))] {
+    for (s, curve) in [
+        (&fresh, (7.4, 2.197 / 0.18)),
+        (&chain, (78.0, 2.197 / 0.18)),
+    ] {
         let covered = (0..40).filter(|&rep| adaptive_run(s, rep, curve).0).count();
         // 40 searches: a 95 % interval misses 2 on average; 8 misses (a coverage of 80 %) would
         // be 4 standard deviations out.

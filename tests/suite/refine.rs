@@ -855,7 +855,10 @@ fn verdicts_read_a_sweeps_jobs_with_the_refinements_rule() {
     // leaves them separated between 10 and 12.
     let sens = lines[9];
     assert!(sens.starts_with("undecided (1) as still: R = "), "{sens}");
-    let as_convecting: f64 = sens.split("as convecting: R = ").nth(1).unwrap()
+    let as_convecting: f64 = sens
+        .split("as convecting: R = ")
+        .nth(1)
+        .unwrap()
         .split(' ')
         .next()
         .unwrap()

@@ -411,11 +411,10 @@ fn chain_edges_cover_the_threshold() {
 }
 
 /// Per-seed thresholds: a seed crosses at its own threshold at every value (share `rho` of
-/// its runs), and the fresh search gives seeds 1, 2, ... to every value, so most realisations
-/// share a few seeds' fates and the fit, which counts them as independent, is too narrow.
-/// Fails under the present seed assignment at rho = 1 (docs/REFINE.md gives the coverage).
+/// its runs). A search that gave seeds 1, 2, ... to every value failed here (89.6 % at rho = 1:
+/// most realisations shared a few seeds' fates); the search uses each seed once in all, so
+/// its realisations are independent whatever a seed carries.
 #[test]
-#[ignore = "fails: the fresh search reuses seeds 1, 2, ... at every value, so per-seed thresholds make its realisations dependent (docs/REFINE.md)"]
 fn fresh_onsets_with_per_seed_thresholds_cover_the_threshold() {
     for rho in [0.5, 1.0] {
         let w = World { rho, ..PLAIN };

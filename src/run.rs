@@ -90,13 +90,21 @@ impl Checkpoint {
         if stored != computed {
             return Err(StateError::Checksum { stored, computed });
         }
-        let len = u64::from_le_bytes(body[4..12].try_into().unwrap()) as usize;
-        let state_bytes = body
-            .get(12..12 + len)
-            .ok_or_else(|| StateError::Malformed("checkpoint truncated".into()))?;
-        let state = State::from_bytes(state_bytes)?;
+        let len = u64::from_le_bytes(body[4..12].try_into().unwrap());
+        let end = usize::try_from(len)
+            .ok()
+            .and_then(|l| l.checked_add(12))
+            .filter(|&e| e <= body.len())
+            .ok_or_else(|| {
+                StateError::Malformed(format!(
+                    "checkpoint truncated: its state of {len} bytes is longer than the {} bytes \
+                     that follow",
+                    body.len() - 12
+                ))
+            })?;
+        let state = State::from_bytes(&body[12..end])?;
         let (ledger, measurement): (Ledger, Option<Measurement>) =
-            serde_json::from_slice(&body[12 + len..])
+            serde_json::from_slice(&body[end..])
                 .map_err(|e| StateError::Malformed(format!("checkpoint bookkeeping: {e}")))?;
         Ok(Checkpoint {
             state,
@@ -250,6 +258,102 @@ fn total_energy(e: &dyn Dynamics) -> f64 {
     en.kinetic + en.potential
 }
 
+/// The fastest disk a start state may hold, in units of the scene's speed scale
+/// `1 + sqrt(g L_z) + |A omega|`: a real run's disks stay far below it, and a faster one (a
+/// damaged state) would need more events per epoch than the engine's budget.
+pub const MAX_START_SPEED: f64 = 1e6;
+
+/// What a state from outside the run (a previous chain step's final state, a checkpoint) must
+/// be before the engine sees it: at a finite time >= 0 and base phase in [0, 2 pi], every disk
+/// inside the box with a finite velocity below `MAX_START_SPEED` scales, every last collision
+/// in the past. (The engine checks the disks' number and species.) Refusals name the disk.
+pub fn check_start(scene: &Scene, state: &State) -> Result<(), StateError> {
+    let unfit = |m: String| Err(StateError::Unfit(m));
+    if !(state.time.is_finite() && state.time >= 0.0) {
+        return unfit(format!("its time {} is not a finite time >= 0", state.time));
+    }
+    // NOTE: inclusive of 2 pi: `rem_euclid` of a tiny negative phase rounds to it.
+    if !(state.phase.is_finite() && (0.0..=std::f64::consts::TAU).contains(&state.phase)) {
+        return unfit(format!("its base phase {} is not in [0, 2 pi]", state.phase));
+    }
+    let (amplitude, omega) = match &scene.vertical {
+        engine::Vertical::Walled {
+            floor: engine::Floor::Vibrating {
+                amplitude, omega, ..
+            },
+        } => (amplitude.abs(), omega.abs()),
+        _ => (0.0, 0.0),
+    };
+    let z_min = match scene.vertical {
+        engine::Vertical::Periodic => 0.0,
+        engine::Vertical::Walled { .. } => -amplitude,
+    };
+    let scale = 1.0 + (scene.gravity.abs() * scene.lz).sqrt() + amplitude * omega;
+    let v_max = MAX_START_SPEED * scale;
+    for i in 0..state.n() {
+        let (x, z, vx, vz) = (state.x[i], state.z[i], state.vx[i], state.vz[i]);
+        if !(0.0..=scene.lx).contains(&x) || !(z_min..=scene.lz).contains(&z) {
+            return unfit(format!(
+                "disk {i} at (x, z) = ({x}, {z}) is outside the box [0, {}] x [{z_min}, {}]",
+                scene.lx,
+                scene.lz
+            ));
+        }
+        if !(vx.hypot(vz) <= v_max) {
+            return unfit(format!(
+                "disk {i} has velocity ({vx}, {vz}), not finite or faster than {v_max:e} \
+                 ({MAX_START_SPEED:e} times the scene's speed scale)"
+            ));
+        }
+        let last = state.last_collision[i];
+        if !(last <= 0.0) {
+            return unfit(format!("disk {i}'s last collision {last} is not in the past (<= 0)"));
+        }
+    }
+    Ok(())
+}
+
+/// A checkpoint's measurement is one the run's scene would make, with accumulators of its shapes.
+fn check_measurement(config: &RunConfig, m: &Option<Measurement>) -> Result<(), StateError> {
+    let unfit = |m: String| StateError::Unfit(format!("its measurement: {m}"));
+    match (m, &config.observe) {
+        (None, None) => Ok(()),
+        (Some(m), Some(spec)) => {
+            let fresh = Measurement::new(
+                spec,
+                BoxGeometry::of_scene(&config.scene),
+                &config.scene.species,
+                0.0,
+            )
+            .map_err(|e| unfit(e.to_string()))?;
+            m.check_resumable(&fresh).map_err(unfit)
+        }
+        (Some(_), None) => Err(unfit("the scene observes nothing".into())),
+        (None, Some(_)) => Err(unfit("missing, and the scene observes".into())),
+    }
+}
+
+/// A checkpoint's bookkeeping holds finite, non-negative sums.
+fn check_ledger(l: &Ledger) -> Result<(), StateError> {
+    for (what, v) in [
+        ("wall_before", l.wall_before),
+        ("overlap_before", l.overlap_before),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(StateError::Unfit(format!(
+                "the checkpoint's `{what}` = {v} is not a finite number >= 0"
+            )));
+        }
+    }
+    if !l.energy0.is_finite() {
+        return Err(StateError::Unfit(format!(
+            "the checkpoint's `energy0` = {} is not finite",
+            l.energy0
+        )));
+    }
+    Ok(())
+}
+
 /// Runs `config` from `start` until its end, the stopping rule, or cancellation.
 pub fn run(
     config: &RunConfig,
@@ -264,9 +368,18 @@ pub fn run(
         }
         Start::FromState(mut s) => {
             s.restart_clock();
+            check_start(&config.scene, &s).with_context(|| {
+                format!("the previous chain step's final state of `{}`", config.name)
+            })?;
             (s, None, None)
         }
-        Start::Resume(c) => (c.state, Some(c.ledger), c.measurement),
+        Start::Resume(c) => {
+            check_start(&config.scene, &c.state)
+                .and_then(|()| check_ledger(&c.ledger))
+                .and_then(|()| check_measurement(config, &c.measurement))
+                .with_context(|| format!("the checkpoint of `{}`", config.name))?;
+            (c.state, Some(c.ledger), c.measurement)
+        }
     };
     let mut engine = engine::build(&config.scene, state, engine_options(config))?;
     if let Some(l) = &ledger {

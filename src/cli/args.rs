@@ -16,7 +16,7 @@ pub struct DbArgs {
     #[arg(long, value_name = "PATH", default_value = "sweep.db")]
     pub db: PathBuf,
     /// Seconds to wait for another process's lock before giving up.
-    #[arg(long, value_name = "SECS", default_value_t = 10.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 10.0, value_parser = seconds)]
     pub busy_timeout: f64,
 }
 
@@ -41,10 +41,10 @@ pub struct ExecArgs {
     #[arg(short, long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Wall-clock seconds between checkpoints of a running job (0: never).
-    #[arg(long, value_name = "SECS", default_value_t = 300.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 300.0, value_parser = seconds)]
     pub checkpoint_every: f64,
     /// Seconds a job stays ours without a heartbeat; another `sweep resume` may take it after.
-    #[arg(long, value_name = "SECS", default_value_t = 120.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 120.0, value_parser = seconds)]
     pub lease: f64,
     /// Run failed jobs again (they keep their error message until they succeed).
     #[arg(long)]
@@ -74,4 +74,20 @@ impl ExecArgs {
             ..RunOptions::default()
         }
     }
+}
+
+/// The longest wall-clock interval a flag may give: a year, in seconds.
+pub const MAX_SECONDS: f64 = 3.2e7;
+
+/// A flag's number of wall-clock seconds: finite, in 0..=`MAX_SECONDS` (a `Duration` cannot hold
+/// an infinite or negative one).
+pub fn seconds(s: &str) -> Result<f64, String> {
+    let x: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if !(x.is_finite() && (0.0..=MAX_SECONDS).contains(&x)) {
+        return Err(format!("`{s}` is not a number of seconds in 0..={MAX_SECONDS}"));
+    }
+    Ok(x)
 }

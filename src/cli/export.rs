@@ -123,7 +123,8 @@ pub struct SlurmExportArgs {
         value_name = "SECS",
         default_value_t = 600.0,
         requires = "slurm",
-        help_heading = "Slurm"
+        help_heading = "Slurm",
+        value_parser = super::args::seconds
     )]
     pub checkpoint_every: f64,
     /// An extra `#SBATCH` line (repeatable), e.g. `--sbatch '--account=proj42'`.

@@ -29,7 +29,7 @@ pub struct WorkerArgs {
     #[arg(long, value_name = "N")]
     pub task: usize,
     /// Wall-clock seconds between checkpoints [default: the manifest's].
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = super::args::seconds)]
     pub checkpoint_every: Option<f64>,
 }
 

@@ -95,6 +95,46 @@ macro_rules! result_columns {
                 }
             }
 
+            /// Checks a row read from outside (a Slurm result file) against itself: its
+            /// `summary_json` is a run's `Summary`, every column is the one that summary gives,
+            /// and the measurement's JSON texts read as their types. The error names the key
+            /// and both values.
+            pub fn check(&self) -> Result<(), String> {
+                let de = &mut serde_json::Deserializer::from_str(&self.summary_json);
+                let $s: crate::run::Summary = serde_path_to_error::deserialize(de).map_err(|e| {
+                    format!("key `result.summary_json` is not a run summary: key `{}`: {}", e.path(), e.inner())
+                })?;
+                $(
+                    let derived: $ty = $from;
+                    if self.$col != derived {
+                        return Err(format!(
+                            "key `result.{}` = {:?} disagrees with the value {:?} of its `summary_json`",
+                            stringify!($col), self.$col, derived
+                        ));
+                    }
+                )*
+                fn typed<T: serde::de::DeserializeOwned>(key: &str, text: &Option<String>) -> Result<(), String> {
+                    let Some(text) = text else { return Ok(()) };
+                    let de = &mut serde_json::Deserializer::from_str(text);
+                    serde_path_to_error::deserialize::<_, T>(de).map(|_| ()).map_err(|e| {
+                        format!("key `result.{key}` is not what a run measures: key `{}`: {}", e.path(), e.inner())
+                    })
+                }
+                typed::<crate::observe::Fields>("fields_json", &self.fields_json)?;
+                typed::<Vec<crate::observe::SubWindow>>("phi_series_json", &self.phi_series_json)?;
+                typed::<crate::observe::Series>("series_json", &self.series_json)?;
+                Ok(())
+            }
+
+            /// The keys of a row as JSON (a result file's `result`), each of which must be
+            /// present: a missing one would be read as its default.
+            pub fn keys() -> Vec<String> {
+                match serde_json::to_value(ResultFields::default()) {
+                    Ok(serde_json::Value::Object(o)) => o.keys().cloned().collect(),
+                    _ => Vec::new(),
+                }
+            }
+
             fn summary_values(&self) -> Vec<&dyn rusqlite::ToSql> {
                 vec![$(&self.$col),*]
             }

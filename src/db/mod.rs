@@ -35,6 +35,11 @@ pub enum DbError {
     #[error("database `{path}` is read-only: cannot write to it")]
     ReadOnly { path: PathBuf },
     #[error(
+        "database `{path}` is in a read-only folder `{folder}`: SQLite cannot create its \
+         write-ahead log and lock files there; nothing was written"
+    )]
+    ReadOnlyFolder { path: PathBuf, folder: PathBuf },
+    #[error(
         "database `{path}` is locked by another process: still busy after waiting {waited_ms} ms \
          (the busy timeout); nothing was written"
     )]
@@ -174,9 +179,32 @@ impl Db {
     /// database. Commands that create databases (`plan`, `run` with sweep files) treat an empty
     /// file as new, since it holds nothing to lose (an interrupted creation leaves one).
     pub fn open_with(path: &Path, create: bool, busy: Duration) -> Result<Db, DbError> {
+        Self::open_vfs(path, create, busy, None)
+    }
+
+    /// As `open_with`, through the SQLite VFS registered as `vfs` (None: the default one). For
+    /// tests that put a VFS which fails on demand between SQLite and the file.
+    pub fn open_vfs(
+        path: &Path,
+        create: bool,
+        busy: Duration,
+        vfs: Option<&str>,
+    ) -> Result<Db, DbError> {
         if !create {
             refuse_missing_or_empty(path)?;
         }
+        Self::open_writable(path, create, busy, vfs).map_err(|e| match e {
+            DbError::Sqlite { .. } | DbError::ReadOnly { .. } => read_only_folder(path).unwrap_or(e),
+            e => e,
+        })
+    }
+
+    fn open_writable(
+        path: &Path,
+        create: bool,
+        busy: Duration,
+        vfs: Option<&str>,
+    ) -> Result<Db, DbError> {
         let mut flags = OpenFlags::SQLITE_OPEN_READ_WRITE
             | OpenFlags::SQLITE_OPEN_NO_MUTEX
             | OpenFlags::SQLITE_OPEN_URI;
@@ -184,7 +212,11 @@ impl Db {
             flags |= OpenFlags::SQLITE_OPEN_CREATE;
         }
         let err = |e| wal_short_read(path, e).unwrap_or_else(|e| DbError::classify(path, e, busy));
-        let mut conn = Connection::open_with_flags(path, flags).map_err(err)?;
+        let mut conn = match vfs {
+            None => Connection::open_with_flags(path, flags),
+            Some(vfs) => Connection::open_with_flags_and_vfs(path, flags, vfs),
+        }
+        .map_err(err)?;
         if conn
             .is_readonly(rusqlite::DatabaseName::Main)
             .map_err(err)?
@@ -368,6 +400,26 @@ fn wal_short_read(path: &Path, e: rusqlite::Error) -> Result<DbError, rusqlite::
             })
         }
         _ => Err(e),
+    }
+}
+
+/// `ReadOnlyFolder` when the folder of `path` takes no new file (SQLite needs to create its
+/// `-wal` and `-shm` files beside the database), tried by creating and removing one.
+fn read_only_folder(path: &Path) -> Option<DbError> {
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let probe = folder.join(format!(".sweep-probe.{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            None
+        }
+        Err(_) => Some(DbError::ReadOnlyFolder {
+            path: path.into(),
+            folder,
+        }),
     }
 }
 

@@ -76,4 +76,7 @@ pub enum StateError {
     Checksum { stored: u32, computed: u32 },
     #[error("state is truncated or malformed: {0}")]
     Malformed(String),
+    /// Decoded, but not a state its scene can start from (`run::check_start`).
+    #[error("state cannot start this scene: {0}")]
+    Unfit(String),
 }

@@ -183,14 +183,19 @@ impl State {
             return Err(StateError::Checksum { stored, computed });
         }
         let mut r = Reader { b: body, at: 6 };
-        let n = r.u64()? as usize;
-        let expected = 6 + 8 + 16 + 32 + 8 + 16 + 40 + 56 + n * 41;
-        if body.len() != expected {
+        let n = r.u64()?;
+        // Checked: a damaged count must not overflow the size it implies.
+        let expected = n
+            .checked_mul(41)
+            .and_then(|b| b.checked_add(6 + 8 + 16 + 32 + 8 + 16 + 40 + 56));
+        if expected != Some(body.len() as u64) {
+            let expected = expected.map_or("more than 2^64".to_string(), |e| e.to_string());
             return Err(StateError::Malformed(format!(
                 "{} bytes for {n} disks, expected {expected}",
                 body.len()
             )));
         }
+        let n = n as usize;
         let time = r.f64()?;
         let phase = r.f64()?;
         let seed: [u8; 32] = r.take(32)?.try_into().unwrap();
@@ -245,7 +250,7 @@ impl<'a> Reader<'a> {
     fn take(&mut self, k: usize) -> Result<&'a [u8], StateError> {
         let s = self
             .b
-            .get(self.at..self.at + k)
+            .get(self.at..self.at.saturating_add(k))
             .ok_or_else(|| StateError::Malformed("truncated".into()))?;
         self.at += k;
         Ok(s)

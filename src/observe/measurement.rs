@@ -127,6 +127,53 @@ pub struct Measurement {
 }
 
 impl Measurement {
+    /// Whether `self`, read from a checkpoint, can go on where it stopped: a measurement of the
+    /// same observables, box, species, grid, paths and window as `fresh` (the one the run would
+    /// start with), its accumulators of the shapes those give and its counts within them.
+    pub fn check_resumable(&self, fresh: &Measurement) -> Result<(), String> {
+        if self.spec != fresh.spec {
+            return Err("its observables are not the scene's".into());
+        }
+        if self.geometry != fresh.geometry
+            || self.species != fresh.species
+            || self.grid != fresh.grid
+            || self.paths != fresh.paths
+        {
+            return Err("its box, species, grid or circulation paths are not the scene's".into());
+        }
+        let window = |m: &Measurement| (m.t_first, m.t_last, m.nominal, m.max_samples);
+        if window(self).0.to_bits() != window(fresh).0.to_bits()
+            || window(self).1.to_bits() != window(fresh).1.to_bits()
+            || (self.nominal, self.max_samples) != (fresh.nominal, fresh.max_samples)
+        {
+            return Err(format!(
+                "its window (t from {} to {}, {} snapshots, at most {}) is not the scene's ({} to {}, {}, {})",
+                self.t_first, self.t_last, self.nominal, self.max_samples,
+                fresh.t_first, fresh.t_last, fresh.nominal, fresh.max_samples
+            ));
+        }
+        if self.taken > self.max_samples {
+            return Err(format!(
+                "it has taken {} snapshots, more than the {} allowed",
+                self.taken, self.max_samples
+            ));
+        }
+        match (&self.moments, &fresh.moments) {
+            (None, None) => {}
+            (Some(m), Some(f)) => m.check_shape(f)?,
+            _ => return Err("it measures fields where the scene does not, or the reverse".into()),
+        }
+        match (&self.series, &fresh.series) {
+            (None, None) => {}
+            (Some(s), Some(_)) => s.check_shape(self.species.len())?,
+            _ => return Err("it records series where the scene does not, or the reverse".into()),
+        }
+        if !(self.clock.elapsed.is_finite() && self.clock.elapsed >= 0.0) {
+            return Err(format!("its wall clock {} is not a time >= 0", self.clock.elapsed));
+        }
+        Ok(())
+    }
+
     /// A measurement of `spec` in `geometry` for disks of `species` (indexed by
     /// `Snapshot::species`), the run having started at global time `t_start`.
     pub fn new(

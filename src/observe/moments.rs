@@ -52,6 +52,35 @@ impl MomentBlocks {
         }
     }
 
+    /// Whether `self` (read from a checkpoint) has the shape of `fresh`, the blocks its
+    /// measurement would start with: the same cells, species and block budget, every block as
+    /// wide, a power-of-two block length, so that adding disks stays inside them.
+    pub fn check_shape(&self, fresh: &MomentBlocks) -> Result<(), String> {
+        let width = fresh.partial.len();
+        if (self.cells, self.species, self.max_blocks) != (fresh.cells, fresh.species, fresh.max_blocks)
+        {
+            return Err(format!(
+                "its field sums are for {} cells, {} species and {} blocks, the scene's for {}, {} and {}",
+                self.cells, self.species, self.max_blocks, fresh.cells, fresh.species, fresh.max_blocks
+            ));
+        }
+        if self.partial.len() != width || self.full.iter().any(|b| b.len() != width) {
+            return Err(format!("its field sums are not all {width} values wide"));
+        }
+        if !self.block_len.is_power_of_two()
+            || self.partial_samples >= self.block_len
+            || self.full.len() > self.max_blocks
+        {
+            return Err(format!(
+                "its field sums have {} blocks of {} samples and {} samples in the current one",
+                self.full.len(),
+                self.block_len,
+                self.partial_samples
+            ));
+        }
+        Ok(())
+    }
+
     /// Flat index of sum `q` of species `s` in cell `c`.
     #[inline]
     pub fn index(&self, c: usize, s: usize, q: usize) -> usize {

@@ -66,6 +66,19 @@ impl SeriesAccumulator {
         }
     }
 
+    /// Whether `self` (read from a checkpoint) holds a series for each of `species` species.
+    pub fn check_shape(&self, species: usize) -> Result<(), String> {
+        let s = &self.series;
+        if s.kinetic.len() != species || s.temperature.len() != species {
+            return Err(format!(
+                "its series are for {} and {} species, the scene has {species}",
+                s.kinetic.len(),
+                s.temperature.len()
+            ));
+        }
+        Ok(())
+    }
+
     /// Adds one snapshot; `masses[s]` is the mass of species `s`.
     pub fn sample(&mut self, snap: &Snapshot<'_>, masses: &[f64]) {
         let ns = masses.len();

@@ -8,7 +8,9 @@ use anyhow::Context as _;
 use rusqlite::{params, OptionalExtension, TransactionBehavior};
 
 use super::results;
+use crate::config::SceneFile;
 use crate::db::{Db, DbError, JobStatus};
+use crate::engine::State;
 use crate::orchestrate::short;
 
 /// What `ingest` did.
@@ -44,7 +46,9 @@ pub fn ingest(db: &Db, dir: &Path) -> anyhow::Result<IngestReport> {
                 continue;
             }
         };
-        let state = match results::read_result_state(dir, &rec) {
+        let state = match results::read_result_state(dir, &rec)
+            .and_then(|s| check_state(db, dir, &rec, &s).map(|()| s))
+        {
             Ok(s) => s,
             Err(e) => {
                 report.damaged.push(format!("{e:#}"));
@@ -79,6 +83,53 @@ pub fn ingest(db: &Db, dir: &Path) -> anyhow::Result<IngestReport> {
         }
     }
     Ok(report)
+}
+
+/// A result's final state decodes, is at the record's `final_time`, and has the disks of its
+/// job's scene (the job's `config_json`; a job the database lacks is counted as unknown later).
+fn check_state(
+    db: &Db,
+    dir: &Path,
+    rec: &results::ResultRecord,
+    bytes: &[u8],
+) -> anyhow::Result<()> {
+    let p = super::result_state_path(dir, &rec.job_key);
+    let state = State::from_bytes(bytes)
+        .with_context(|| format!("`{}` is not a final state", p.display()))?;
+    if state.time().to_bits() != rec.final_time.to_bits() {
+        anyhow::bail!(
+            "`{}`: key `final_time` = {} is not the time {} of its final state `{}`",
+            super::result_path(dir, &rec.job_key).display(),
+            rec.final_time,
+            state.time(),
+            p.display()
+        );
+    }
+    let config: Option<String> = db
+        .conn()
+        .query_row(
+            "SELECT config_json FROM jobs WHERE job_key = ?1",
+            [&rec.job_key],
+            |r| r.get(0),
+        )
+        .optional()
+        .map_err(|e| DbError::from_sqlite(db.path(), e))?;
+    let Some(config) = config else {
+        return Ok(());
+    };
+    let scene = serde_json::from_str::<SceneFile>(&config)
+        .map_err(anyhow::Error::from)
+        .and_then(|s| s.scene().map_err(anyhow::Error::from))
+        .with_context(|| format!("job `{}` has an unreadable `config_json`", rec.job_key))?;
+    let want = [scene.counts[0], scene.counts.get(1).copied().unwrap_or(0)];
+    if state.species_counts() != want {
+        anyhow::bail!(
+            "`{}` has {:?} disks of each species, its job's scene {want:?}",
+            p.display(),
+            state.species_counts()
+        );
+    }
+    Ok(())
 }
 
 enum Stored {

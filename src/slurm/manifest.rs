@@ -12,12 +12,15 @@ use std::path::{Path, PathBuf};
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
-use super::files::write_atomically;
+use super::files::{parse_json, read_limited, write_atomically, MAX_RECORD_BYTES};
 use crate::db::{Db, JobStatus};
 
 /// `format` of a manifest.
 pub const MANIFEST_FORMAT: &str = "sweep-slurm-manifest";
 pub const MANIFEST_VERSION: u32 = 1;
+
+/// The longest interval between checkpoints a manifest may ask for (a year).
+pub const MAX_CHECKPOINT_EVERY: f64 = 3.2e7;
 
 /// Slurm's default `MaxArraySize` is 1001: indices 0..=1000.
 pub const DEFAULT_MAX_TASKS: usize = 1000;
@@ -69,20 +72,83 @@ pub struct StateRef {
 }
 
 impl Manifest {
+    /// Reads and checks a manifest: its format and version this code's, every key a job key
+    /// (so that every file a worker writes is inside the folder), every earlier state a file of
+    /// `DIR/states/`, task numbers distinct. A refusal names the file, the key and the value.
     pub fn read(path: &Path) -> anyhow::Result<Manifest> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read the manifest `{}`", path.display()))?;
-        let m: Manifest = serde_json::from_str(&text)
-            .with_context(|| format!("`{}` is not a sweep manifest", path.display()))?;
-        if m.format != MANIFEST_FORMAT || m.version != MANIFEST_VERSION {
+        let text = read_limited(path, MAX_RECORD_BYTES)?;
+        let v: serde_json::Value = parse_json(path, "a sweep manifest", &text)?;
+        let (format, version) = (v.get("format"), v.get("version"));
+        if format.and_then(|f| f.as_str()) != Some(MANIFEST_FORMAT)
+            || version.and_then(|f| f.as_u64()) != Some(MANIFEST_VERSION as u64)
+        {
+            let show =
+                |x: Option<&serde_json::Value>| x.map_or("missing".to_string(), |x| x.to_string());
             anyhow::bail!(
-                "`{}` has format `{}` version {}; this `sweep` reads `{MANIFEST_FORMAT}` version {MANIFEST_VERSION}",
+                "`{}` has key `format` = {} and `version` = {}; this `sweep` reads `{MANIFEST_FORMAT}` version {MANIFEST_VERSION}",
                 path.display(),
-                m.format,
-                m.version
+                show(format),
+                show(version)
             );
         }
+        let m: Manifest = parse_json(path, "a sweep manifest", &text)?;
+        m.check()
+            .map_err(|e| anyhow::anyhow!("`{}`: {e}", path.display()))?;
         Ok(m)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if let Some(s) = self.checkpoint_every {
+            if !(s.is_finite() && (0.0..=MAX_CHECKPOINT_EVERY).contains(&s)) {
+                return Err(format!(
+                    "key `checkpoint_every` = {s} is not a number of seconds in 0..={MAX_CHECKPOINT_EVERY}"
+                ));
+            }
+        }
+        let mut tasks = HashSet::new();
+        for (i, t) in self.tasks.iter().enumerate() {
+            if !tasks.insert(t.task) {
+                return Err(format!("key `tasks[{i}].task` = {}: a second task of that number", t.task));
+            }
+            for (j, job) in t.jobs.iter().enumerate() {
+                let at = format!("tasks[{i}].jobs[{j}]");
+                let key = |k: &str, v: &str| {
+                    if super::files::is_job_key(v) {
+                        Ok(())
+                    } else {
+                        Err(format!(
+                            "key `{at}.{k}` = `{}` is not a job key (64 hex digits)",
+                            v.escape_debug()
+                        ))
+                    }
+                };
+                key("key", &job.key)?;
+                if let Some(p) = &job.prev {
+                    key("prev", p)?;
+                }
+                if let Some(s) = &job.prev_state {
+                    let file = s
+                        .path
+                        .strip_prefix(super::STATES)
+                        .and_then(|r| r.strip_prefix('/'))
+                        .and_then(|r| r.strip_suffix(".state"));
+                    if !file.is_some_and(super::files::is_job_key) {
+                        return Err(format!(
+                            "key `{at}.prev_state.path` = `{}` is not a state file `{}/KEY.state` of the folder",
+                            s.path.escape_debug(),
+                            super::STATES
+                        ));
+                    }
+                    if !super::files::is_sha256(&s.sha256) {
+                        return Err(format!(
+                            "key `{at}.prev_state.sha256` = `{}` is not 64 hex digits",
+                            s.sha256.escape_debug()
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Every job key in the manifest.
@@ -152,6 +218,14 @@ pub fn export(db: &Db, dir: &Path, opts: &ExportOptions) -> anyhow::Result<Expor
             "`--signal-lead` {} s is not shorter than `--time` `{}` ({time_s} s): a task would be signalled before it starts",
             opts.signal_lead,
             opts.time
+        );
+    }
+    if !(opts.checkpoint_every.is_finite()
+        && (0.0..=MAX_CHECKPOINT_EVERY).contains(&opts.checkpoint_every))
+    {
+        anyhow::bail!(
+            "`--checkpoint-every` {} is not a number of seconds in 0..={MAX_CHECKPOINT_EVERY}",
+            opts.checkpoint_every
         );
     }
     if opts.max_tasks == 0 || opts.max_tasks > 1_000_000 {

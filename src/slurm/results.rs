@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
 
-use super::files::{read_checked, write_atomically};
+use super::files::{parse_json, read_checked, read_limited, write_atomically, MAX_RECORD_BYTES};
 use crate::db::{Finished, ResultFields};
 
 /// `format` of a result record.
@@ -118,29 +118,68 @@ pub fn write_failure(
     write_atomically(&super::failure_path(dir, key), text.as_bytes())
 }
 
-/// Reads `DIR/results/KEY.json`, checking its format and key.
+/// Reads `DIR/results/KEY.json`: every key present and of its type, its format and version
+/// this code's, its key `KEY`, and its columns those of its summary. A refusal names the file,
+/// the key and the value.
 pub fn read_result(dir: &Path, key: &str) -> anyhow::Result<ResultRecord> {
     let p = super::result_path(dir, key);
-    let text =
-        std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
-    let rec: ResultRecord = serde_json::from_str(&text)
-        .with_context(|| format!("`{}` is not a result record", p.display()))?;
-    if rec.format != RESULT_FORMAT || rec.version != RECORD_VERSION {
+    let text = read_limited(&p, MAX_RECORD_BYTES)?;
+    let v: serde_json::Value = parse_json(&p, "a result record", &text)?;
+    check_header(&p, &v, RESULT_FORMAT)?;
+    // `ResultFields` reads a missing column as its default; a record must have them all.
+    if let Some(missing) = ResultFields::keys()
+        .into_iter()
+        .find(|k| v.get("result").and_then(|r| r.get(k)).is_none())
+    {
         anyhow::bail!(
-            "`{}` has format `{}` version {}, expected `{RESULT_FORMAT}` version {RECORD_VERSION}",
-            p.display(),
-            rec.format,
-            rec.version
+            "`{}` is not a result record: key `result.{missing}` is missing",
+            p.display()
         );
     }
-    if rec.job_key != key {
+    let rec: ResultRecord = parse_json(&p, "a result record", &text)?;
+    check_key(&p, &rec.job_key, key)?;
+    if !(rec.final_time.is_finite() && rec.final_time >= 0.0) {
         anyhow::bail!(
-            "`{}` holds the result of job `{}`, not of `{key}`",
+            "`{}`: key `final_time` = {} is not a time >= 0",
             p.display(),
-            rec.job_key
+            rec.final_time
         );
     }
+    rec.result
+        .check()
+        .map_err(|e| anyhow::anyhow!("`{}`: {e}", p.display()))?;
     Ok(rec)
+}
+
+/// The `format` and `version` of a record are this code's (checked before its other keys, so
+/// that a record of another version of `sweep` is named as such).
+fn check_header(p: &Path, v: &serde_json::Value, format: &str) -> anyhow::Result<()> {
+    let found = (v.get("format"), v.get("version"));
+    if found.0.and_then(|f| f.as_str()) != Some(format)
+        || found.1.and_then(|f| f.as_u64()) != Some(RECORD_VERSION as u64)
+    {
+        let show = |x: Option<&serde_json::Value>| x.map_or("missing".to_string(), |x| x.to_string());
+        anyhow::bail!(
+            "`{}` has key `format` = {} and `version` = {}: this `sweep` reads `{format}` version \
+             {RECORD_VERSION} (a record written by another version of `sweep`: run its job again \
+             with this one)",
+            p.display(),
+            show(found.0),
+            show(found.1)
+        );
+    }
+    Ok(())
+}
+
+fn check_key(p: &Path, found: &str, key: &str) -> anyhow::Result<()> {
+    if found != key {
+        anyhow::bail!(
+            "`{}`: key `job_key` = `{}` is not `{key}`, the job its name says",
+            p.display(),
+            found.escape_debug()
+        );
+    }
+    Ok(())
 }
 
 /// Reads a result's final state, checking it against the record's hash.
@@ -151,15 +190,13 @@ pub fn read_result_state(dir: &Path, rec: &ResultRecord) -> anyhow::Result<Vec<u
     )
 }
 
-/// Reads `DIR/failed/KEY.json`.
+/// Reads `DIR/failed/KEY.json`, checked as `read_result` checks a result record.
 pub fn read_failure(dir: &Path, key: &str) -> anyhow::Result<FailureRecord> {
     let p = super::failure_path(dir, key);
-    let text =
-        std::fs::read_to_string(&p).with_context(|| format!("cannot read `{}`", p.display()))?;
-    let rec: FailureRecord = serde_json::from_str(&text)
-        .with_context(|| format!("`{}` is not a failure record", p.display()))?;
-    if rec.format != FAILURE_FORMAT || rec.job_key != key {
-        anyhow::bail!("`{}` is not the failure record of job `{key}`", p.display());
-    }
+    let text = read_limited(&p, MAX_RECORD_BYTES)?;
+    let v: serde_json::Value = parse_json(&p, "a failure record", &text)?;
+    check_header(&p, &v, FAILURE_FORMAT)?;
+    let rec: FailureRecord = parse_json(&p, "a failure record", &text)?;
+    check_key(&p, &rec.job_key, key)?;
     Ok(rec)
 }

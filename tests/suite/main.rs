@@ -7,8 +7,11 @@ mod db;
 mod engine;
 mod ensemble;
 mod extreme;
+mod faults;
 mod figures;
+mod files;
 mod fuzz;
+mod fuzz_files;
 mod input;
 mod observables;
 mod orchestrate;
@@ -21,6 +24,7 @@ mod reproduce;
 mod slurm;
 mod theory;
 mod validate;
+mod vfs;
 
 /// The `sweep` binary under test, without the caller's `RUST_LOG` (so its stderr is the
 /// default one the tests read).

@@ -445,3 +445,147 @@ fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run(
         t0.elapsed().as_secs_f64()
     );
 }
+
+/// `scontrol`, bounded.
+fn scontrol(args: &[&str]) -> String {
+    let mut c = Command::new("scontrol");
+    c.args(args);
+    ok(c)
+}
+
+fn node_name() -> String {
+    let mut c = Command::new("sinfo");
+    c.args(["-h", "-N", "-o", "%N"]);
+    ok(c).lines().next().unwrap().trim().to_string()
+}
+
+/// Resumes the node on drop, so a failing test leaves the cluster usable.
+struct Drained(String);
+impl Drop for Drained {
+    fn drop(&mut self) {
+        let _ = Command::new("scontrol")
+            .args(["update", &format!("nodename={}", self.0), "state=resume"])
+            .output();
+    }
+}
+
+/// The keys of the newest manifest in `dir`, sorted.
+fn newest_manifest_keys(dir: &Path) -> Vec<String> {
+    let newest = sweep::slurm::manifests_in(dir).unwrap().pop().unwrap();
+    let m = sweep::slurm::Manifest::read(&newest).unwrap();
+    let mut keys: Vec<String> = m.keys().map(str::to_string).collect();
+    keys.sort();
+    keys
+}
+
+/// A drained node under a submitted array, then the array requeued after it ran, so that every
+/// task runs twice: while drained nothing runs and `export --missing` exports every job again;
+/// after the node is back and the requeued tasks ran again (skipping the jobs with a result),
+/// `ingest` takes each job's result exactly once and nothing is left to export.
+#[test]
+fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
+    if !cluster_ready() {
+        return;
+    }
+    let t0 = Instant::now();
+    let tmp = tempfile::tempdir().unwrap();
+    let db = tmp.path().join("sweep.db");
+    let mut c = sweep();
+    c.arg("plan").arg("--db").arg(&db);
+    for (i, text) in crate::files::sweep_texts().iter().enumerate() {
+        let p = tmp.path().join(format!("tiny-{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        c.arg(p);
+    }
+    ok(c);
+    let dir = tmp.path().join("slurm");
+    let dir_s = dir.to_str().unwrap();
+    let exported = |out: &str| {
+        assert!(out.contains("sbatch"), "{out}");
+    };
+    exported(&sweep_ok(
+        &["export", "--slurm", dir_s, "--time", "00:05:00", "--signal-lead", "10"],
+        &db,
+    ));
+    let all = newest_manifest_keys(&dir);
+
+    // Drained before the tasks start: they wait, nothing runs.
+    let node = node_name();
+    scontrol(&["update", &format!("nodename={node}"), "state=drain", "reason=sweep-test"]);
+    let drained = Drained(node.clone());
+    let job = sbatch(&dir.join("sweep-001.sbatch"));
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(
+        !dir.join(sweep::slurm::RESULTS).exists()
+            || std::fs::read_dir(dir.join(sweep::slurm::RESULTS)).unwrap().count() == 0,
+        "nothing ran on a drained node\nlogs:\n{}",
+        logs(&dir)
+    );
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(out.contains("0 results added"), "{out}");
+    // Everything is still missing; `--missing` exports it all again (into manifest-002).
+    sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
+    assert_eq!(newest_manifest_keys(&dir), all);
+
+    // The node back: the first array runs.
+    drop(drained);
+    wait_gone(&job, Duration::from_secs(120), &dir);
+    let results = || {
+        std::fs::read_dir(dir.join(sweep::slurm::RESULTS))
+            .map(|rd| {
+                rd.flatten()
+                    .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    assert_eq!(results(), all.len(), "logs:\n{}", logs(&dir));
+    let first: Vec<_> = all
+        .iter()
+        .map(|k| std::fs::read(sweep::slurm::result_path(&dir, k)).unwrap())
+        .collect();
+
+    // Requeued after it ran: every task runs a second time, and finds its results.
+    scontrol(&["requeue", &job.0]);
+    std::thread::sleep(Duration::from_millis(500));
+    wait_gone(&job, Duration::from_secs(120), &dir);
+    let again: Vec<_> = all
+        .iter()
+        .map(|k| std::fs::read(sweep::slurm::result_path(&dir, k)).unwrap())
+        .collect();
+    assert_eq!(first, again, "the second run skipped the jobs with a result");
+    // Each task's log (appended to) has its second run: nothing done, its jobs already done.
+    let second_runs = std::fs::read_dir(dir.join(sweep::slurm::LOGS))
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            std::fs::read_to_string(e.path()).unwrap_or_default().lines().any(|l| {
+                l.contains(": 0 done, ") && l.contains(" already done") && !l.contains(", 0 already done")
+            })
+        })
+        .count();
+    let tasks = sweep::slurm::Manifest::read(&dir.join("manifest-001.json")).unwrap().tasks.len();
+    assert_eq!(second_runs, tasks, "every requeued task ran again and skipped:\n{}", logs(&dir));
+
+    // Each result once: the ingest adds them all, a second adds none, nothing is missing.
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!("{} results added, 0 already", all.len())),
+        "{out}"
+    );
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!("0 results added, {} already", all.len())),
+        "{out}"
+    );
+    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
+    assert!(out.contains("nothing to export"), "{out}");
+    let d = sweep::db::Db::open(&db).unwrap();
+    crate::files::assert_consistent(&d);
+    let n: i64 = d
+        .conn()
+        .query_row("SELECT count(*) FROM results", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(n as usize, all.len());
+    eprintln!("drain and requeue: {:.1} s", t0.elapsed().as_secs_f64());
+}

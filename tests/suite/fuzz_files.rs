@@ -9,7 +9,7 @@
 //! Every input must end without a panic within `INPUT_LIMIT`; every refusal names the file;
 //! a refused result leaves the database as it was (a digest of every row and blob), an accepted
 //! one leaves it consistent. The cases per target are `CASES` (10^4 together, a few seconds);
-//! `SWEEP_FUZZ_CASES=N cargo test --release -- --ignored fuzz_files::long` runs N per target.
+//! `cargo test --release -- --ignored fuzz_files::long` runs 100 times as many (10^6).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -31,14 +31,14 @@ use crate::files::{self, fixture, Fixture};
 /// No input may take longer (a hang is caught by the watchdog, which fails the test).
 const INPUT_LIMIT: Duration = Duration::from_secs(5);
 
-/// Cases per target in `cargo test`: results 4000, failures 1000, manifests 1000, states 2000,
-/// checkpoints 2000.
+/// Cases per target in `cargo test`, 10^4 in all, fewer where an input costs more (an ingest
+/// about 1 ms, a manifest's tasks 3 ms, a state or checkpoint 0.1 ms).
 const CASES: [(&str, u32); 5] = [
-    ("result", 4000),
+    ("result", 2000),
     ("failure", 1000),
-    ("manifest", 1000),
-    ("state", 2000),
-    ("checkpoint", 2000),
+    ("manifest", 500),
+    ("state", 3500),
+    ("checkpoint", 3000),
 ];
 
 // ---- JSON mutations ---------------------------------------------------------------------------
@@ -903,13 +903,14 @@ fn mutated_records_manifests_states_and_checkpoints_give_no_panic_or_hang_and_re
     run_targets(|_, n| n);
 }
 
-/// The long run: `SWEEP_FUZZ_CASES` inputs per target (docs/INPUT.md has its measured time).
+/// The long run: `SWEEP_FUZZ_SCALE` times the inputs of `cargo test` (default 100: 10^6 inputs;
+/// docs/INPUT.md has its measured time).
 #[test]
 #[ignore]
 fn long() {
-    let n: u32 = std::env::var("SWEEP_FUZZ_CASES")
+    let scale: u32 = std::env::var("SWEEP_FUZZ_SCALE")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(200_000);
-    run_targets(move |_, _| n);
+        .unwrap_or(100);
+    run_targets(move |_, n| n * scale);
 }

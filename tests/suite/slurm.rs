@@ -547,7 +547,11 @@ fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
 
     // Requeued after it ran: every task runs a second time, and finds its results.
     scontrol(&["requeue", &job.0]);
+    // Slurm holds a requeued job back (reason `BeginTime`, about two minutes): start it now.
     std::thread::sleep(Duration::from_millis(500));
+    let _ = Command::new("scontrol")
+        .args(["update", &format!("jobid={}", job.0), "StartTime=now"])
+        .output();
     wait_gone(&job, Duration::from_secs(120), &dir);
     let again: Vec<_> = all
         .iter()

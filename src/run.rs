@@ -274,7 +274,10 @@ pub fn check_start(scene: &Scene, state: &State) -> Result<(), StateError> {
     }
     // NOTE: inclusive of 2 pi: `rem_euclid` of a tiny negative phase rounds to it.
     if !(state.phase.is_finite() && (0.0..=std::f64::consts::TAU).contains(&state.phase)) {
-        return unfit(format!("its base phase {} is not in [0, 2 pi]", state.phase));
+        return unfit(format!(
+            "its base phase {} is not in [0, 2 pi]",
+            state.phase
+        ));
     }
     let (amplitude, omega) = match &scene.vertical {
         engine::Vertical::Walled {
@@ -295,8 +298,7 @@ pub fn check_start(scene: &Scene, state: &State) -> Result<(), StateError> {
         if !(0.0..=scene.lx).contains(&x) || !(z_min..=scene.lz).contains(&z) {
             return unfit(format!(
                 "disk {i} at (x, z) = ({x}, {z}) is outside the box [0, {}] x [{z_min}, {}]",
-                scene.lx,
-                scene.lz
+                scene.lx, scene.lz
             ));
         }
         if !(vx.hypot(vz) <= v_max) {
@@ -307,7 +309,9 @@ pub fn check_start(scene: &Scene, state: &State) -> Result<(), StateError> {
         }
         let last = state.last_collision[i];
         if !(last <= 0.0) {
-            return unfit(format!("disk {i}'s last collision {last} is not in the past (<= 0)"));
+            return unfit(format!(
+                "disk {i}'s last collision {last} is not in the past (<= 0)"
+            ));
         }
     }
     Ok(())

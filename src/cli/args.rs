@@ -87,7 +87,9 @@ pub fn seconds(s: &str) -> Result<f64, String> {
         .parse()
         .map_err(|_| format!("`{s}` is not a number of seconds"))?;
     if !(x.is_finite() && (0.0..=MAX_SECONDS).contains(&x)) {
-        return Err(format!("`{s}` is not a number of seconds in 0..={MAX_SECONDS}"));
+        return Err(format!(
+            "`{s}` is not a number of seconds in 0..={MAX_SECONDS}"
+        ));
     }
     Ok(x)
 }

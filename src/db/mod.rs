@@ -194,7 +194,9 @@ impl Db {
             refuse_missing_or_empty(path)?;
         }
         Self::open_writable(path, create, busy, vfs).map_err(|e| match e {
-            DbError::Sqlite { .. } | DbError::ReadOnly { .. } => read_only_folder(path).unwrap_or(e),
+            DbError::Sqlite { .. } | DbError::ReadOnly { .. } => {
+                read_only_folder(path).unwrap_or(e)
+            }
             e => e,
         })
     }

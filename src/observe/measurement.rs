@@ -169,7 +169,10 @@ impl Measurement {
             _ => return Err("it records series where the scene does not, or the reverse".into()),
         }
         if !(self.clock.elapsed.is_finite() && self.clock.elapsed >= 0.0) {
-            return Err(format!("its wall clock {} is not a time >= 0", self.clock.elapsed));
+            return Err(format!(
+                "its wall clock {} is not a time >= 0",
+                self.clock.elapsed
+            ));
         }
         Ok(())
     }

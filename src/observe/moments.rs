@@ -57,7 +57,8 @@ impl MomentBlocks {
     /// wide, a power-of-two block length, so that adding disks stays inside them.
     pub fn check_shape(&self, fresh: &MomentBlocks) -> Result<(), String> {
         let width = fresh.partial.len();
-        if (self.cells, self.species, self.max_blocks) != (fresh.cells, fresh.species, fresh.max_blocks)
+        if (self.cells, self.species, self.max_blocks)
+            != (fresh.cells, fresh.species, fresh.max_blocks)
         {
             return Err(format!(
                 "its field sums are for {} cells, {} species and {} blocks, the scene's for {}, {} and {}",

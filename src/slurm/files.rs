@@ -123,5 +123,7 @@ pub(crate) fn is_job_key(key: &str) -> bool {
 
 /// 64 lowercase hex digits, as `plan::hex_sha256` writes them.
 pub(crate) fn is_sha256(s: &str) -> bool {
-    s.len() == 64 && s.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+    s.len() == 64
+        && s.bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
 }

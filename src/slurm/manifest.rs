@@ -108,7 +108,10 @@ impl Manifest {
         let mut tasks = HashSet::new();
         for (i, t) in self.tasks.iter().enumerate() {
             if !tasks.insert(t.task) {
-                return Err(format!("key `tasks[{i}].task` = {}: a second task of that number", t.task));
+                return Err(format!(
+                    "key `tasks[{i}].task` = {}: a second task of that number",
+                    t.task
+                ));
             }
             for (j, job) in t.jobs.iter().enumerate() {
                 let at = format!("tasks[{i}].jobs[{j}]");

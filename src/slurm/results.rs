@@ -158,7 +158,8 @@ fn check_header(p: &Path, v: &serde_json::Value, format: &str) -> anyhow::Result
     if found.0.and_then(|f| f.as_str()) != Some(format)
         || found.1.and_then(|f| f.as_u64()) != Some(RECORD_VERSION as u64)
     {
-        let show = |x: Option<&serde_json::Value>| x.map_or("missing".to_string(), |x| x.to_string());
+        let show =
+            |x: Option<&serde_json::Value>| x.map_or("missing".to_string(), |x| x.to_string());
         anyhow::bail!(
             "`{}` has key `format` = {} and `version` = {}: this `sweep` reads `{format}` version \
              {RECORD_VERSION} (a record written by another version of `sweep`: run its job again \

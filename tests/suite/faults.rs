@@ -131,7 +131,11 @@ fn an_io_error_at_any_write_of_an_ingest_loses_nothing_and_half_writes_nothing()
             assert_states_are_the_records(&db, &c.dir);
             let before = count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'");
             let again = slurm::ingest(&db, &c.dir).unwrap();
-            assert_eq!(again.added as i64, all - before, "write {n}: the rest is added");
+            assert_eq!(
+                again.added as i64,
+                all - before,
+                "write {n}: the rest is added"
+            );
             assert_eq!(
                 count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'"),
                 all
@@ -141,8 +145,15 @@ fn an_io_error_at_any_write_of_an_ingest_loses_nothing_and_half_writes_nothing()
             drop(c.tmp);
         }
     }
-    assert!(failed > total, "most faults stop the ingest ({failed} of {})", 2 * total);
-    eprintln!("ingest: {} faults at {total} writes, none lost or half-written", 2 * total);
+    assert!(
+        failed > total,
+        "most faults stop the ingest ({failed} of {})",
+        2 * total
+    );
+    eprintln!(
+        "ingest: {} faults at {total} writes, none lost or half-written",
+        2 * total
+    );
 }
 
 /// The same for planning: a fault at any write leaves the plan whole or absent.
@@ -174,7 +185,10 @@ fn an_io_error_at_any_write_of_a_plan_leaves_it_whole_or_absent() {
         // Each sweep's jobs are all there or none: one transaction each.
         let have = count(&db, "SELECT count(*) FROM jobs");
         let whole = [0, jobs[0], jobs[1], jobs[0] + jobs[1]];
-        assert!(whole.contains(&have), "write {n}: {have} jobs, not a whole plan");
+        assert!(
+            whole.contains(&have),
+            "write {n}: {have} jobs, not a whole plan"
+        );
         for r in &out {
             if let Err(e) = r {
                 let msg = e.to_string();
@@ -191,7 +205,11 @@ fn an_io_error_at_any_write_of_a_plan_leaves_it_whole_or_absent() {
             failed += usize::from(!run(n, sticky).1);
         }
     }
-    assert!(failed as u64 > total, "most faults stop the plan ({failed} of {})", 2 * total);
+    assert!(
+        failed as u64 > total,
+        "most faults stop the plan ({failed} of {})",
+        2 * total
+    );
 }
 
 /// Makes a path unwritable, even for root (by the immutable attribute), for the guard's life.
@@ -267,7 +285,12 @@ fn a_database_in_a_read_only_folder_is_refused_by_name_and_left_as_it_was() {
     let files_before = listing(&home);
     let guard = Unwritable::new(&home);
     let out = crate::sweep()
-        .args(["ingest", c.dir.to_str().unwrap(), "--db", db_path.to_str().unwrap()])
+        .args([
+            "ingest",
+            c.dir.to_str().unwrap(),
+            "--db",
+            db_path.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
@@ -280,7 +303,10 @@ fn a_database_in_a_read_only_folder_is_refused_by_name_and_left_as_it_was() {
     assert_eq!(std::fs::read(&db_path).unwrap(), before, "no byte changed");
     assert_eq!(listing(&home), files_before, "no file left beside it");
     let db = Db::open(&db_path).unwrap();
-    assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'"), 0);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+        0
+    );
     // Writable again, the same ingest adds everything.
     let r = slurm::ingest(&db, &c.dir).unwrap();
     assert_eq!(r.added, result_keys(&c.dir).len());
@@ -294,7 +320,12 @@ fn a_read_only_database_file_is_refused_by_name_by_ingest() {
     let before = std::fs::read(&c.db).unwrap();
     let guard = Unwritable::new(&c.db);
     let out = crate::sweep()
-        .args(["ingest", c.dir.to_str().unwrap(), "--db", c.db.to_str().unwrap()])
+        .args([
+            "ingest",
+            c.dir.to_str().unwrap(),
+            "--db",
+            c.db.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
@@ -326,26 +357,41 @@ fn damaged_result_files_are_refused_by_name_and_exported_again_exactly() {
     let text = std::fs::read_to_string(rec(damaged[1])).unwrap();
     std::fs::write(rec(damaged[1]), format!("{text}\n{text}")).unwrap();
     let text = std::fs::read_to_string(rec(damaged[2])).unwrap();
-    std::fs::write(rec(damaged[2]), text.replace("\"version\": 1", "\"version\": 0")).unwrap();
+    std::fs::write(
+        rec(damaged[2]),
+        text.replace("\"version\": 1", "\"version\": 0"),
+    )
+    .unwrap();
     let state = slurm::result_state_path(&c.dir, damaged[3]);
     let bytes = std::fs::read(&state).unwrap();
     std::fs::write(&state, &bytes[..bytes.len() - 100]).unwrap();
 
     let ingest = || {
         crate::sweep()
-            .args(["ingest", c.dir.to_str().unwrap(), "--db", c.db.to_str().unwrap()])
+            .args([
+                "ingest",
+                c.dir.to_str().unwrap(),
+                "--db",
+                c.db.to_str().unwrap(),
+            ])
             .output()
             .unwrap()
     };
     let out = ingest();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(1), "damaged files fail the ingest: {err}");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "damaged files fail the ingest: {err}"
+    );
     let good = keys.len() - damaged.len();
     assert!(err.contains(&format!("{good} results added")), "{err}");
-    for (k, why) in damaged
-        .iter()
-        .zip(["EOF while parsing", "trailing characters", "`version` = 0", "is damaged"])
-    {
+    for (k, why) in damaged.iter().zip([
+        "EOF while parsing",
+        "trailing characters",
+        "`version` = 0",
+        "is damaged",
+    ]) {
         let file = if why == "is damaged" {
             state.clone()
         } else {
@@ -368,15 +414,28 @@ fn damaged_result_files_are_refused_by_name_and_exported_again_exactly() {
     // A second ingest adds nothing and still names them.
     let out = ingest();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(err.contains(&format!("0 results added, {good} already")), "{err}");
+    assert!(
+        err.contains(&format!("0 results added, {good} already")),
+        "{err}"
+    );
 
     // What is missing is exactly the damaged ones.
     let missing = |dir: &Path| {
         let mut c2 = crate::sweep();
-        c2.args(["export", "--slurm", dir.to_str().unwrap(), "--missing", "--db"])
-            .arg(&c.db);
+        c2.args([
+            "export",
+            "--slurm",
+            dir.to_str().unwrap(),
+            "--missing",
+            "--db",
+        ])
+        .arg(&c.db);
         let out = c2.output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let newest = slurm::manifests_in(dir).unwrap().pop().unwrap();
         let m = slurm::Manifest::read(&newest).unwrap();
         let mut keys: Vec<String> = m.keys().map(str::to_string).collect();
@@ -392,7 +451,10 @@ fn damaged_result_files_are_refused_by_name_and_exported_again_exactly() {
     let (exported, manifest) = missing(&c.dir);
     let mut want: Vec<String> = damaged.iter().map(|k| k.to_string()).collect();
     want.sort();
-    assert_eq!(exported, want, "exactly the damaged jobs are exported again");
+    assert_eq!(
+        exported, want,
+        "exactly the damaged jobs are exported again"
+    );
     files::run_all_tasks(&manifest);
     let out = ingest();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
@@ -403,6 +465,9 @@ fn damaged_result_files_are_refused_by_name_and_exported_again_exactly() {
     );
     let db = Db::open(&c.db).unwrap();
     files::assert_consistent(&db);
-    assert_eq!(count(&db, "SELECT count(*) FROM results"), keys.len() as i64);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM results"),
+        keys.len() as i64
+    );
     assert_states_are_the_records(&db, &c.dir);
 }

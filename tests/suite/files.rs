@@ -251,7 +251,10 @@ pub fn assert_consistent(db: &Db) {
             (*results == 1 && *finals == 1) != done || *results > 1 || *finals > 1
         })
         .collect();
-    assert!(bad.is_empty(), "jobs whose rows disagree with their status: {bad:?}");
+    assert!(
+        bad.is_empty(),
+        "jobs whose rows disagree with their status: {bad:?}"
+    );
 }
 
 /// A temporary folder in memory where Linux has one (`/dev/shm`): the worker and SQLite sync
@@ -260,7 +263,10 @@ pub fn assert_consistent(db: &Db) {
 pub fn memory_tempdir() -> tempfile::TempDir {
     let shm = Path::new("/dev/shm");
     if shm.is_dir() {
-        if let Ok(t) = tempfile::Builder::new().prefix("sweep-test").tempdir_in(shm) {
+        if let Ok(t) = tempfile::Builder::new()
+            .prefix("sweep-test")
+            .tempdir_in(shm)
+        {
             return t;
         }
     }

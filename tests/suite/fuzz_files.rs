@@ -74,8 +74,20 @@ enum JsonCase {
 
 fn value() -> impl Strategy<Value = Value> {
     let numbers = prop::sample::select(vec![
-        0.0, -0.0, -1.0, 1.0, 0.5, 2.0, 1e300, -1e300, 1e-300, 4294967296.0, 1.8446744073709552e19,
-        1e8, 1e6, 1e20,
+        0.0,
+        -0.0,
+        -1.0,
+        1.0,
+        0.5,
+        2.0,
+        1e300,
+        -1e300,
+        1e-300,
+        4294967296.0,
+        1.8446744073709552e19,
+        1e8,
+        1e6,
+        1e20,
     ]);
     let strings = prop::sample::select(vec![
         "",
@@ -648,7 +660,8 @@ fn results_target(
         std::fs::create_dir_all(rec_path.parent().unwrap()).unwrap();
         std::fs::write(&rec_path, &record).unwrap();
         std::fs::write(slurm::result_state_path(dir, &f.key), &state).unwrap();
-        let r = slurm::ingest(&ledger.db, dir).map_err(|e| TestCaseError::fail(format!("{e:#}")))?;
+        let r =
+            slurm::ingest(&ledger.db, dir).map_err(|e| TestCaseError::fail(format!("{e:#}")))?;
         if r.added == 1 {
             counts.accepted += 1;
             files::assert_consistent(&ledger.db);
@@ -690,7 +703,8 @@ fn failures_target(
         let p = slurm::failure_path(dir, &f.key);
         std::fs::create_dir_all(p.parent().unwrap()).unwrap();
         std::fs::write(&p, mutate_json(&f.failure, case)).unwrap();
-        let r = slurm::ingest(&ledger.db, dir).map_err(|e| TestCaseError::fail(format!("{e:#}")))?;
+        let r =
+            slurm::ingest(&ledger.db, dir).map_err(|e| TestCaseError::fail(format!("{e:#}")))?;
         if r.failed == 1 {
             counts.accepted += 1;
             files::assert_consistent(&ledger.db);
@@ -722,7 +736,10 @@ fn manifests_target(
     let outside = scratch.0.parent().unwrap().to_path_buf();
     let before = listing(&outside);
     let never = AtomicBool::new(false);
-    let tasks = serde_json::from_str::<slurm::Manifest>(&f.manifest).unwrap().tasks.len();
+    let tasks = serde_json::from_str::<slurm::Manifest>(&f.manifest)
+        .unwrap()
+        .tasks
+        .len();
     let counts = fuzz("manifest", cases, json_case(), watch, |case, counts| {
         let dir = scratch.fresh();
         let p = dir.join("manifest-001.json");
@@ -770,7 +787,10 @@ fn prop_assert_eq_outside(before: &[PathBuf], after: &[PathBuf]) {
         .iter()
         .filter(|p| !before.contains(p) && !p.to_string_lossy().contains("scratch"))
         .collect();
-    assert!(stray.is_empty(), "workers wrote outside their folder: {stray:?}");
+    assert!(
+        stray.is_empty(),
+        "workers wrote outside their folder: {stray:?}"
+    );
 }
 
 fn listing(dir: &Path) -> Vec<PathBuf> {
@@ -830,24 +850,30 @@ fn checkpoints_target(f: &Fixture, cases: u32, watch: &Arc<Mutex<(Instant, Strin
     // The rest of the run from the checkpoint (t = 0.25) to 0.5: one epoch, measured.
     let mut config = f.config.clone();
     config.t_end = 0.5;
-    fuzz("checkpoint", cases, checkpoint_case(), watch, |(case, fix), counts| {
-        let bytes = mutate_checkpoint(&f.checkpoint, case, *fix);
-        match Checkpoint::from_bytes(&bytes) {
-            Err(e) => {
-                counts.refused += 1;
-                prop_assert!(e.to_string().len() > 10, "refused without a reason: {e}");
-            }
-            Ok(c) => match run_briefly(&config, Start::Resume(c)) {
-                Ok(()) => counts.accepted += 1,
+    fuzz(
+        "checkpoint",
+        cases,
+        checkpoint_case(),
+        watch,
+        |(case, fix), counts| {
+            let bytes = mutate_checkpoint(&f.checkpoint, case, *fix);
+            match Checkpoint::from_bytes(&bytes) {
                 Err(e) => {
                     counts.refused += 1;
-                    let msg = format!("{e:#}");
-                    prop_assert!(msg.len() > 10, "refused without a reason: {}", msg);
+                    prop_assert!(e.to_string().len() > 10, "refused without a reason: {e}");
                 }
-            },
-        }
-        Ok(())
-    })
+                Ok(c) => match run_briefly(&config, Start::Resume(c)) {
+                    Ok(()) => counts.accepted += 1,
+                    Err(e) => {
+                        counts.refused += 1;
+                        let msg = format!("{e:#}");
+                        prop_assert!(msg.len() > 10, "refused without a reason: {}", msg);
+                    }
+                },
+            }
+            Ok(())
+        },
+    )
 }
 
 /// A copy of the fixture's planned database (nothing ingested), at `to`.

@@ -504,20 +504,36 @@ fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
         assert!(out.contains("sbatch"), "{out}");
     };
     exported(&sweep_ok(
-        &["export", "--slurm", dir_s, "--time", "00:05:00", "--signal-lead", "10"],
+        &[
+            "export",
+            "--slurm",
+            dir_s,
+            "--time",
+            "00:05:00",
+            "--signal-lead",
+            "10",
+        ],
         &db,
     ));
     let all = newest_manifest_keys(&dir);
 
     // Drained before the tasks start: they wait, nothing runs.
     let node = node_name();
-    scontrol(&["update", &format!("nodename={node}"), "state=drain", "reason=sweep-test"]);
+    scontrol(&[
+        "update",
+        &format!("nodename={node}"),
+        "state=drain",
+        "reason=sweep-test",
+    ]);
     let drained = Drained(node.clone());
     let job = sbatch(&dir.join("sweep-001.sbatch"));
     std::thread::sleep(Duration::from_secs(2));
     assert!(
         !dir.join(sweep::slurm::RESULTS).exists()
-            || std::fs::read_dir(dir.join(sweep::slurm::RESULTS)).unwrap().count() == 0,
+            || std::fs::read_dir(dir.join(sweep::slurm::RESULTS))
+                .unwrap()
+                .count()
+                == 0,
         "nothing ran on a drained node\nlogs:\n{}",
         logs(&dir)
     );
@@ -557,19 +573,35 @@ fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
         .iter()
         .map(|k| std::fs::read(sweep::slurm::result_path(&dir, k)).unwrap())
         .collect();
-    assert_eq!(first, again, "the second run skipped the jobs with a result");
+    assert_eq!(
+        first, again,
+        "the second run skipped the jobs with a result"
+    );
     // Each task's log (appended to) has its second run: nothing done, its jobs already done.
     let second_runs = std::fs::read_dir(dir.join(sweep::slurm::LOGS))
         .unwrap()
         .flatten()
         .filter(|e| {
-            std::fs::read_to_string(e.path()).unwrap_or_default().lines().any(|l| {
-                l.contains(": 0 done, ") && l.contains(" already done") && !l.contains(", 0 already done")
-            })
+            std::fs::read_to_string(e.path())
+                .unwrap_or_default()
+                .lines()
+                .any(|l| {
+                    l.contains(": 0 done, ")
+                        && l.contains(" already done")
+                        && !l.contains(", 0 already done")
+                })
         })
         .count();
-    let tasks = sweep::slurm::Manifest::read(&dir.join("manifest-001.json")).unwrap().tasks.len();
-    assert_eq!(second_runs, tasks, "every requeued task ran again and skipped:\n{}", logs(&dir));
+    let tasks = sweep::slurm::Manifest::read(&dir.join("manifest-001.json"))
+        .unwrap()
+        .tasks
+        .len();
+    assert_eq!(
+        second_runs,
+        tasks,
+        "every requeued task ran again and skipped:\n{}",
+        logs(&dir)
+    );
 
     // Each result once: the ingest adds them all, a second adds none, nothing is missing.
     let out = sweep_ok(&["ingest", dir_s], &db);

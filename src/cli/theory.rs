@@ -573,7 +573,13 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
                 t.base_model,
                 t.transport,
                 t.t_floor,
-                opt(t.r_c.map(|r| format!("{r:.4}"))),
+                t.r_c.map_or_else(
+                    || match t.r_limit {
+                        Some(l) => format!("none up to R = {l:.4} (base state out of reach above)"),
+                        None => format!("none up to R = {}", opts.r_max),
+                    },
+                    |r| format!("{r:.4}")
+                ),
                 opt(t.mode.map(|m| m.to_string())),
                 opt(t.rolls.map(|m| m.to_string())),
                 t.method,
@@ -583,9 +589,11 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
                         format!("no ({r:.4} at N = {})", t.n_check.unwrap_or(0)),
                     (Some(false), None) => "no (no onset at the finer grid)".to_string(),
                     (None, _) => "-".to_string(),
-                } + &t.r_limit.map_or(String::new(), |l| format!(
-                    " (base state out of reach from R = {l:.4})"
-                ))
+                } + &match (t.r_c, t.r_limit) {
+                    (Some(_), Some(l)) =>
+                        format!(" (a mode's base state out of reach from R = {l:.4})"),
+                    _ => String::new(),
+                }
             ));
         }
         s

@@ -15,7 +15,7 @@ use super::closure_base;
 use super::grid::Resolution;
 use super::plate::Plate;
 use super::transport::Transport;
-use super::TheoryError;
+use super::{FloorFailure, TheoryError};
 
 /// The solved floor: tau = T_b / T_ref and the base state scaled by T_b.
 #[derive(Clone, Debug)]
@@ -78,20 +78,21 @@ impl FluxProblem {
 
     /// Solves the balance for tau, to 1e-12 in ln tau.
     pub fn solve(&self, res: Resolution) -> Result<Floor, TheoryError> {
-        let fail = |tau: f64| TheoryError::NoFloorBalance {
+        let fail = |tau: f64, cause| TheoryError::NoFloorBalance {
             froude: self.froude_ref,
             dissipation: self.dissipation,
             tau,
+            cause,
         };
         if self.dissipation == 0.0 && self.plate.loss == 0.0 {
-            return Err(fail(f64::INFINITY));
+            return Err(fail(f64::INFINITY, FloorFailure::Unbounded));
         }
         // G(x) = x - ln tau_implied(e^x); its root is the balance.
         let g = |x: f64| -> Result<(f64, BaseState), TheoryError> {
             let s = self.state(x.exp(), res)?;
             let t = self.implied(&s);
             if !(t > 0.0 && t.is_finite()) {
-                return Err(fail(x.exp()));
+                return Err(fail(x.exp(), FloorFailure::NoImpliedFloor));
             }
             Ok((x - t.ln(), s))
         };
@@ -123,7 +124,7 @@ impl FluxProblem {
             (x1, g1, s1) = (x2, g2, s2);
         }
         let _ = s0;
-        Err(fail(x1.exp()))
+        Err(fail(x1.exp(), FloorFailure::Unsettled))
     }
 }
 
@@ -201,9 +202,17 @@ mod tests {
             dissipation: 0.0,
             ..problem(Transport::Dilute)
         };
-        assert!(matches!(
-            p.solve(Resolution::default()),
-            Err(TheoryError::NoFloorBalance { .. })
-        ));
+        let e = p.solve(Resolution::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TheoryError::NoFloorBalance {
+                    cause: FloorFailure::Unbounded,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("heats without bound"), "{e}");
     }
 }

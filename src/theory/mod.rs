@@ -62,14 +62,60 @@ pub enum TheoryError {
     UnstableElastic { froude: f64, knudsen: f64, k: f64 },
     #[error("the stability eigenproblem failed: {0}")]
     Eigen(&'static str),
-    #[error("the vibrating base's energy balance has no solution at F_r = {froude}, R = {dissipation} (reached T_b / (m (A omega)^2 / 2) = {tau}; an elastic gas on an elastic plate heats without bound)")]
+    #[error("the vibrating base's energy balance has no solution at F_r = {froude}, R = {dissipation} (reached T_b / (m (A omega)^2 / 2) = {tau}): {cause}")]
     NoFloorBalance {
         froude: f64,
         dissipation: f64,
         tau: f64,
+        cause: FloorFailure,
     },
     #[error("the flux base needs a vibrating base (`base.kind = \"vibrating\"`); this scene's floor is thermal")]
     FluxNeedsPlate,
+}
+
+/// Why the vibrating base's energy balance (`flux`) has no solution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FloorFailure {
+    /// No loss in the gas and none at the plate: nothing balances the injection.
+    Unbounded,
+    /// The floor temperature the balance implies is not positive and finite.
+    NoImpliedFloor,
+    /// The secant search did not settle: the residual jumps across zero, as it does where a
+    /// cold, collapsing layer is cut at a grid node that moves with T_b.
+    Unsettled,
+}
+
+impl std::fmt::Display for FloorFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FloorFailure::Unbounded => {
+                "an elastic gas on an elastic plate heats without bound"
+            }
+            FloorFailure::NoImpliedFloor => {
+                "the floor temperature the balance implies is not positive and finite"
+            }
+            FloorFailure::Unsettled => {
+                "the search for the floor temperature did not settle in 60 secant steps (the layer is too cold and dense for the model here)"
+            }
+        })
+    }
+}
+
+impl TheoryError {
+    /// For the errors that mean "out of reach", not "wrong input": the R at which the base
+    /// state was sought and the largest R its solve reached (its Newton continuation, or the
+    /// plate's energy balance, failed in between).
+    pub fn out_of_reach_at(&self) -> Option<(f64, f64)> {
+        match *self {
+            TheoryError::BaseNotConverged {
+                dissipation,
+                reached,
+                ..
+            } => Some((dissipation, reached)),
+            TheoryError::NoFloorBalance { dissipation, .. } => Some((dissipation, dissipation)),
+            _ => None,
+        }
+    }
 }
 
 /// The energy source at z = 0, as the theory sees it.

@@ -116,27 +116,32 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
                 k,
             })
         };
-        // A base state out of reach at the guess itself: start lower (twice, by 4).
+        // A base state out of reach (its solve or the plate's balance failed) at the guess
+        // itself: start lower (twice, by 4).
         let mut start = guess;
         let mut found = search(start);
         for lower in [guess / 4.0, guess / 16.0] {
-            match found {
-                Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation <= start => {
+            match found.as_ref().map_err(TheoryError::out_of_reach_at) {
+                Err(Some((r, _))) if r <= start => {
                     start = lower;
                     found = search(start);
                 }
                 _ => break,
             }
         }
-        match found {
+        let out_of_reach = |r: f64| {
+            limit.set(Some(limit.get().map_or(r, |l: f64| l.min(r))));
+            Ok(None)
+        };
+        match found.as_ref().map_err(TheoryError::out_of_reach_at) {
             // Out of reach above the start (where the mode was still stable): no onset found
             // below the R reached.
-            Err(TheoryError::BaseNotConverged { dissipation, .. }) if dissipation > start => {
-                let l = limit.get().map_or(dissipation, |l: f64| l.min(dissipation));
-                limit.set(Some(l));
-                Ok(None)
-            }
-            other => other,
+            Err(Some((r, _))) if r > start => out_of_reach(r),
+            // Out of reach even at the lowest start: no onset found, and the base state only
+            // reaches the R its continuation got to (0 where no base state exists at all, e.g.
+            // an Enskog floor past close packing).
+            Err(Some((_, reached))) => out_of_reach(reached),
+            _ => found,
         }
     };
     for mode in 1..=opts.max_mode {

@@ -413,3 +413,45 @@ fn base_names_its_model_and_refuses_bad_combinations() {
         assert!(!ok && err.contains(expected), "{args:?}: {err}");
     }
 }
+
+/// Regression: a flux-base Enskog search at r11 = 0.96 stopped at F_r = 0.1 with "the vibrating
+/// base's energy balance has no solution ... (an elastic gas on an elastic plate heats without
+/// bound)": above R ~ 51 the cold layer's balance does not settle, and that error was not read
+/// as "out of reach". Now every F_r of 0.1-100 ends with a threshold or none up to a named R,
+/// for the flux and the thermal base with Enskog transport (the theory in process, no MD).
+#[test]
+fn threshold_search_ends_where_the_plate_balance_fails() {
+    use sweep::config::SceneFile;
+    use sweep::theory::{threshold, BaseModel, Layer, Lid, Options, TransportModel};
+    let text = std::fs::read_to_string("sweeps/scenes/no-roll.toml")
+        .unwrap()
+        .replace("r11 = 0.9992", "r11 = 0.96");
+    let scene = SceneFile::parse(&text).unwrap().into_run().unwrap().scene;
+    // F_r = 2 g L_z / (A omega)^2 with A omega = 25, L_z = 113: g = F_r 625 / 226.
+    let at = |froude: f64, base| {
+        let scene = sweep::engine::Scene {
+            gravity: froude * 625.0 / 226.0,
+            ..scene.clone()
+        };
+        let layer = Layer::of(&scene, base, TransportModel::Enskog, Lid::Elastic).unwrap();
+        threshold::threshold(&layer, Options::default())
+    };
+    // The flux base where its balance fails (0.1) and at the ends; the thermal base where its
+    // Enskog floor passes close packing (13.9 and up: no base state at any R).
+    let cases = [0.1, 1.9, 100.0].map(|f| (f, BaseModel::Flux));
+    let thermal = [13.9, 100.0].map(|f| (f, BaseModel::Thermal));
+    for (froude, base) in cases.into_iter().chain(thermal) {
+        {
+            let t = at(froude, base).unwrap_or_else(|e| panic!("F_r = {froude}, {base:?}: {e}"));
+            assert!(
+                t.r_c.is_some() || t.r_limit.is_some() || t.modes.iter().all(|m| m.r.is_none()),
+                "F_r = {froude}, {base:?}: {t:?}"
+            );
+            if froude == 0.1 && base == BaseModel::Flux {
+                // The case of the report: an onset, and the balance out of reach above it.
+                let (r_c, limit) = (t.r_c.unwrap(), t.r_limit.unwrap());
+                assert!(r_c > 5.0 && r_c < 30.0 && limit > r_c, "{t:?}");
+            }
+        }
+    }
+}

@@ -268,18 +268,6 @@ pub fn run(
         }
         Start::Resume(c) => (c.state, Some(c.ledger), c.measurement),
     };
-    let mut engine = engine::build(&config.scene, state, engine_options(config))?;
-    if let Some(l) = &ledger {
-        // Snapshots (and so the measurement) see the events of the whole run, not of this leg.
-        engine.continue_event_count(l.events_before);
-    }
-    let ledger = ledger.unwrap_or_else(|| Ledger {
-        accounts0: engine.accounts().clone(),
-        energy0: total_energy(engine.as_ref()),
-        events_before: 0,
-        wall_before: 0.0,
-        overlap_before: 0.0,
-    });
     let mut measurement = match (measurement, &config.observe) {
         (Some(m), _) => Some(m),
         (None, Some(spec)) => Some(
@@ -293,6 +281,24 @@ pub fn run(
         ),
         (None, None) => None,
     };
+    let options = EngineOptions {
+        energy_rows: measurement
+            .as_mut()
+            .and_then(|m| m.energy_rows(config.scene.gravity)),
+        ..engine_options(config)
+    };
+    let mut engine = engine::build(&config.scene, state, options)?;
+    if let Some(l) = &ledger {
+        // Snapshots (and so the measurement) see the events of the whole run, not of this leg.
+        engine.continue_event_count(l.events_before);
+    }
+    let ledger = ledger.unwrap_or_else(|| Ledger {
+        accounts0: engine.accounts().clone(),
+        energy0: total_energy(engine.as_ref()),
+        events_before: 0,
+        wall_before: 0.0,
+        overlap_before: 0.0,
+    });
     let t_end = match &config.observe {
         Some(spec) => spec.t_max.unwrap_or(config.t_end).max(config.t_end),
         None => config.t_end,

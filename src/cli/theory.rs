@@ -119,6 +119,13 @@ pub struct BaseArgs {
     /// lowest grid row (the same as `--base measured`).
     #[arg(long, requires = "compare", conflicts_with = "floor_temperature")]
     pub measured_floor: bool,
+    /// With `--compare`: the energy budget term by term instead (the report's run needs
+    /// `observe.energy_budget`): per row the measured collisional loss beside the model's at
+    /// the row's measured n and T, per interior edge the measured heat flux (kinetic plus
+    /// collisional) beside the model's from the rows' n, T and their gradients, and the
+    /// plate's injection beside the model's at the lowest row (`--transport` picks the model).
+    #[arg(long, requires = "compare")]
+    pub terms: bool,
     #[command(flatten)]
     pub model: ModelArgs,
 }
@@ -331,6 +338,106 @@ impl<'a, Row: Serialize> BaseJson<'a, Row> {
     }
 }
 
+/// The report's energy budget (`observe.energy_budget`).
+fn report_budget(path: &Path) -> anyhow::Result<crate::observe::EnergyBudgetReport> {
+    #[derive(serde::Deserialize)]
+    struct Report {
+        energy_budget: Option<crate::observe::EnergyBudgetReport>,
+    }
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the report `{}`", path.display()))?;
+    let report: Report = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "`{}` is not a report of `sweep simulate --report-out`",
+            path.display()
+        )
+    })?;
+    report.energy_budget.with_context(|| {
+        format!(
+            "the report `{}` has no `energy_budget` (its scene needs `energy_budget = true` in `[observe]`)",
+            path.display()
+        )
+    })
+}
+
+/// `theory base --compare REPORT --terms`: the budget's terms, measured and modelled.
+fn print_terms(
+    scene: &SceneFile,
+    path: &Path,
+    report: &Path,
+    md: &[RowAverage],
+    enskog: bool,
+    format: Format,
+) -> anyhow::Result<ExitCode> {
+    use crate::engine::{Floor, Vertical};
+    use crate::theory::budget::{compare, Gas};
+    let run = scene
+        .clone()
+        .into_run()
+        .with_context(|| format!("in `{}`", path.display()))?;
+    let sc = &run.scene;
+    let Vertical::Walled {
+        floor: Floor::Vibrating {
+            amplitude,
+            omega,
+            restitution,
+            ..
+        },
+    } = sc.vertical
+    else {
+        bail!("`--terms` needs a vibrating base (`base.kind = \"vibrating\"`) in `{}`", path.display());
+    };
+    let gas = Gas {
+        diameter: sc.species[0].diameter,
+        mass: sc.species[0].mass,
+        restitution: sc.restitution[0],
+        a_omega: amplitude * omega,
+        plate: crate::theory::Plate::new(restitution),
+        enskog,
+    };
+    let budget = report_budget(report)?;
+    let c = compare(&gas, md, &budget);
+    let out = match format {
+        Format::Json => serde_json::to_string_pretty(&c)? + "\n",
+        Format::Csv => {
+            let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6e}"));
+            let mut s = format!(
+                "# injection per width: md {:.6e} +- {:.2e}, model {}\n",
+                c.injection_md,
+                c.injection_md_err,
+                opt(c.injection_model)
+            );
+            s.push_str("row,z,density,temperature,loss_md,loss_md_err,loss_model\n");
+            for (i, r) in c.rows.iter().enumerate() {
+                s.push_str(&format!(
+                    "{i},{},{},{},{:.6e},{:.2e},{}\n",
+                    r.z,
+                    r.density,
+                    opt(r.temperature),
+                    r.loss_md,
+                    r.loss_md_err,
+                    opt(r.loss_model)
+                ));
+            }
+            s.push_str("edge,z,kinetic_md,collisional_md,flux_md,flux_md_err,flux_model\n");
+            for (i, e) in c.edges.iter().enumerate() {
+                s.push_str(&format!(
+                    "{},{},{:.6e},{:.6e},{:.6e},{:.2e},{}\n",
+                    i + 1,
+                    e.z,
+                    e.kinetic_md,
+                    e.collisional_md,
+                    e.flux_md,
+                    e.flux_md_err,
+                    opt(e.flux_model)
+                ));
+            }
+            s
+        }
+    };
+    print_data_ok(&out)
+}
+
 fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
     let scene = super::simulate::load_scene(&args.scene)?;
     let md = args.compare.as_deref().map(report_rows).transpose()?;
@@ -343,6 +450,10 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
     let models = model_args.models(report)?;
     if models.len() != 1 {
         bail!("`theory base` computes one model: give one `--base` and one `--transport`");
+    }
+    if let (true, Some(report), Some(md)) = (args.terms, args.compare.as_deref(), md.as_deref()) {
+        let enskog = models[0].1 == TransportModel::Enskog;
+        return print_terms(&scene, &args.scene, report, md, enskog, args.format);
     }
     let layer = layer_of(&scene, &args.scene, models[0], args.model.lid())?;
     let opts = args.model.options(1e4)?;

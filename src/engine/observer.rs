@@ -4,6 +4,7 @@
 //! separate buffer, so a run's trajectory is the same bits whether or not anything is measured.
 
 use super::accounts::Accounts;
+use super::pair_energy::PairEnergy;
 
 /// All disks at one instant `time` (global simulated time).
 pub struct Snapshot<'a> {
@@ -30,6 +31,10 @@ pub trait Observer {
     fn next_sample(&self) -> f64;
     /// Called with the disks at exactly `next_sample()`.
     fn sample(&mut self, snapshot: &Snapshot<'_>);
+    /// With `EngineOptions::energy_rows`: the pair collisions' energy by rows since the last
+    /// call, handed over just before each snapshot and at each epoch boundary (so a run resumed
+    /// at a boundary hands over the same totals as the uninterrupted one).
+    fn pair_energy(&mut self, _totals: &PairEnergy) {}
 }
 
 /// Measures nothing: the event loop compiled with it pays nothing for measurement.

@@ -38,6 +38,7 @@ use super::base::VibratingBase;
 use super::cells::CellGrid;
 use super::error::{EngineError, SceneError};
 use super::observer::{Observer, Snapshot};
+use super::pair_energy::{EnergyRows, PairEnergy};
 use super::queue::{EventQueue, TournamentTree};
 use super::restitution::Restitution;
 use super::scene::{Floor, Lateral, Scene, Vertical};
@@ -77,6 +78,10 @@ pub struct EngineOptions {
     // which made N = 1e4 about 1.3x slower and 3e4 a few per cent; 1e5 gained 1.1-1.3x, 3e5
     // 1.2-1.3x and 1e6 1.3-1.4x.
     pub prefetch_from: usize,
+    /// Record where pair collisions dissipate and move energy, by these rows
+    /// (`pair_energy::PairEnergy`, handed to the observer at each snapshot and epoch boundary).
+    /// None: nothing is recorded and the pair collision pays one predictable branch.
+    pub energy_rows: Option<EnergyRows>,
 }
 
 impl Default for EngineOptions {
@@ -91,6 +96,7 @@ impl Default for EngineOptions {
             cell_width: None,
             branch_free_below: 200_000,
             prefetch_from: 100_000,
+            energy_rows: None,
         }
     }
 }
@@ -216,6 +222,9 @@ pub struct Engine<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool 
     accounts: Accounts,
     /// Events by kind since the engine was built (diagnostics; not in the state).
     tally: EventTally,
+    /// Pair collisions' energy by rows, since last handed to the observer (with
+    /// `EngineOptions::energy_rows`). Never read by the dynamics.
+    pair_energy: Option<PairEnergy>,
     /// Global time at the start of the current epoch.
     time: f64,
     /// Clock relative to the start of the epoch.
@@ -421,6 +430,7 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
             rng: state.rng.restore(),
             accounts: state.accounts.clone(),
             tally: EventTally::default(),
+            pair_energy: options.energy_rows.map(PairEnergy::new),
             time: state.time,
             now: 0.0,
             lookahead: n >= options.prefetch_from,
@@ -517,6 +527,12 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Dynamics
                 .max(self.time + self.now);
             self.run_events(stop - self.time)?;
             self.now = stop - self.time;
+            if let Some(p) = &mut self.pair_energy {
+                if sample <= stop || stop >= epoch_end {
+                    observer.pair_energy(p);
+                    p.clear();
+                }
+            }
             if sample <= stop {
                 self.fill_snapshot();
                 let floor_z = self.floor_height(self.now);

@@ -37,6 +37,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::blocking::block_average;
+use super::budget::EnergyBudget;
 use super::circulation::{CirclePaths, CirculationWeights};
 use super::classify::{classify, Evidence, Verdict};
 use super::fields::{mixture_velocity, Fields};
@@ -47,7 +48,7 @@ use super::rolls::{count_rolls, height_integrated_stream_function, RollProfile, 
 use super::series::SeriesAccumulator;
 use super::temperature::box_temperatures;
 use super::{validate_spec, ObservablesSpec, ObserveError};
-use crate::engine::{Lateral, Observer, Scene, Snapshot, Species};
+use crate::engine::{EnergyRows, Lateral, Observer, PairEnergy, Scene, Snapshot, Species};
 
 /// The box as the measurement sees it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -119,6 +120,9 @@ pub struct Measurement {
     taken: u64,
     moments: Option<MomentBlocks>,
     series: Option<SeriesAccumulator>,
+    /// With `energy_budget`, made by [`Measurement::energy_rows`] (it needs gravity).
+    #[serde(default)]
+    budget: Option<EnergyBudget>,
     convergence: Vec<ConvergenceRow>,
     outside: u64,
     last_events: u64,
@@ -180,6 +184,7 @@ impl Measurement {
             paths: CirclePaths::new(lx, lz, spec.radii, spec.paths, spec.points_per_circle),
             moments: needs_moments.then(|| MomentBlocks::new(grid.cells(), species.len())),
             series: spec.series.then(|| SeriesAccumulator::new(species.len())),
+            budget: None,
             grid,
             spec: spec.clone(),
             geometry,
@@ -417,6 +422,7 @@ impl Measurement {
             rolls: None,
             roll_profile: None,
             fields: None,
+            energy_budget: None,
             temperature: None,
             temperature_ratio: None,
             series: None,
@@ -462,11 +468,29 @@ impl Measurement {
                 report.temperature_ratio = ratio;
             }
         }
+        if let Some(b) = &self.budget {
+            report.energy_budget = b.report(report.fields.as_ref());
+        }
         if let Some(series) = &self.series {
             report.series = Some(series.series().clone());
             report.series_summary = Some(series.summary());
         }
         report
+    }
+
+    /// The rows the engine should record pair-collision energy by (`EngineOptions::energy_rows`),
+    /// with `energy_budget`; sets the budget up at `gravity` on first call.
+    pub fn energy_rows(&mut self, gravity: f64) -> Option<EnergyRows> {
+        if !self.spec.energy_budget {
+            return None;
+        }
+        let lx = self.grid.dx * self.grid.nx as f64;
+        let grid = &self.grid;
+        Some(
+            self.budget
+                .get_or_insert_with(|| EnergyBudget::new(grid, lx, gravity))
+                .rows(),
+        )
     }
 
     /// The final report.
@@ -483,8 +507,17 @@ impl Observer for Measurement {
         (self.t_first + self.taken as f64 * self.spec.dt_sample).min(self.t_last)
     }
 
+    fn pair_energy(&mut self, totals: &PairEnergy) {
+        if let Some(b) = &mut self.budget {
+            b.add_pairs(totals);
+        }
+    }
+
     fn sample(&mut self, snap: &Snapshot<'_>) {
         let mut block_done = false;
+        if let Some(b) = &mut self.budget {
+            b.sample(snap);
+        }
         if let Some(moments) = &mut self.moments {
             let ns = self.species.len();
             for i in 0..snap.x.len() {

@@ -14,6 +14,7 @@
 //! - `report`: [`MeasurementReport`] and its parts.
 
 mod blocking;
+mod budget;
 mod circulation;
 mod classify;
 mod correlated;
@@ -30,6 +31,7 @@ mod temperature;
 mod transition;
 
 pub use blocking::{block_average, block_levels, BlockAverage, BlockLevel, MIN_PLATEAU_BLOCKS};
+pub use budget::{BudgetEdge, BudgetRow, EnergyBudget, EnergyBudgetReport};
 pub use circulation::{circulation, CirclePaths, CirculationWeights};
 pub use classify::{
     classify, classify_strength, is_weak, Class, Evidence, Strength, Transition, Verdict,

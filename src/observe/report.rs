@@ -164,6 +164,9 @@ pub struct MeasurementReport {
     pub roll_profile: Option<RollProfile>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fields: Option<Fields>,
+    /// Every term of the energy balance per grid row (`observe.energy_budget`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy_budget: Option<super::budget::EnergyBudgetReport>,
     /// Box-averaged field temperature of each species (None for a species with no disk in an
     /// unmasked cell, or before two blocks of snapshots are complete).
     #[serde(skip_serializing_if = "Option::is_none")]

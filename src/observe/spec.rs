@@ -29,6 +29,10 @@ pub struct ObservablesSpec {
     /// Energy and collision series.
     #[serde(default)]
     pub series: bool,
+    /// The granular energy budget of each grid row (`observe::budget`): collisional loss,
+    /// kinetic and collisional heat flux, gravity work, storage, pressure work, injection.
+    #[serde(default)]
+    pub energy_budget: bool,
     /// Number of consecutive sub-windows for Phi(t) and for |Phi|.
     #[serde(default = "default_subwindows")]
     pub subwindows: usize,

@@ -13,6 +13,7 @@
 //! K multiplies heat conduction and collisional loss, K / 4 viscosity (docs/THEORY.md).
 
 pub mod base;
+pub mod budget;
 pub mod closure_base;
 pub mod closure_stability;
 pub mod compare;

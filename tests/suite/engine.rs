@@ -829,3 +829,114 @@ fn the_event_tally_adds_up_to_the_events_and_agrees_with_the_accounts() {
         assert_eq!(d.rebuild_predictions, 2 * sc.n() as u64);
     }
 }
+
+// ----- pair collisions' energy by rows (EngineOptions::energy_rows) -----------------------------
+
+/// Keeps every hand-over of the pair collisions' energy.
+#[derive(Default)]
+struct PairLog {
+    loss: Vec<f64>,
+    transfer: Vec<f64>,
+    collisions: u64,
+}
+
+impl Observer for PairLog {
+    fn next_sample(&self) -> f64 {
+        f64::INFINITY
+    }
+    fn sample(&mut self, _: &Snapshot<'_>) {}
+    fn pair_energy(&mut self, p: &PairEnergy) {
+        self.loss.resize(p.loss.len(), 0.0);
+        self.transfer.resize(p.transfer.len(), 0.0);
+        self.loss.iter_mut().zip(&p.loss).for_each(|(a, v)| *a += v);
+        self.transfer.iter_mut().zip(&p.transfer).for_each(|(a, v)| *a += v);
+        self.collisions += p.collisions;
+    }
+}
+
+/// A vertical head-on collision across a row edge: the recorded loss is the analytic
+/// (1 - r^2) mu V_n^2 / 2 (mu = m/2 for equal masses: (1 - r^2) m V_n^2 / 4; the reduced mass
+/// for unequal ones), placed in the midpoint's row, and the energy carried up across the edge is
+/// what the lower disk gave up (the midpoint lies above the edge).
+#[test]
+fn pair_collision_loss_is_the_analytic_loss_in_the_midpoints_row() {
+    let r = 0.8;
+    for (m1, m2) in [(1.0, 1.0), (1.0, 3.0)] {
+        let sc = Scene::builder(20.0, 20.0)
+            .gravity(0.0)
+            .species(1.0, m1, 1)
+            .species(1.0, m2, 1)
+            .restitution(r)
+            .lateral(Lateral::Fixed)
+            .vertical(fixed_floor())
+            .build();
+        // Centres at z = 4 and 7 closing at 2: contact at t = 1 at z = 5 and 6.
+        let st = State::from_disks(
+            vec![5.0, 5.0],
+            vec![4.0, 7.0],
+            vec![0.0, 0.0],
+            vec![1.0, -1.0],
+            vec![0, 1],
+            0.0,
+            1,
+        );
+        let rows = EnergyRows {
+            z_lo: 0.0,
+            dz: 5.25,
+            rows: 3,
+        };
+        let opts = EngineOptions {
+            energy_rows: Some(rows),
+            ..checked()
+        };
+        let mut e = build(&sc, st, opts).unwrap();
+        let mut log = PairLog::default();
+        // Hand-overs at epoch boundaries (1 and 2): the contact at t = 1 falls in the second.
+        e.advance_to(2.0, &mut log).unwrap();
+        assert_eq!(log.collisions, 1);
+        let mu = m1 * m2 / (m1 + m2);
+        let loss = 0.5 * (1.0 - r * r) * mu * 4.0;
+        assert!((log.loss[1] - loss).abs() < 1e-14, "{m1} {m2}: {:?}", log.loss);
+        assert_eq!((log.loss[0], log.loss[2]), (0.0, 0.0));
+        assert!((log.loss[1] - e.accounts().dissipated).abs() < 1e-14);
+        // The lower disk's velocity 1 -> 1 - (1 + r) mu V_n / m1.
+        let v_low = 1.0 - (1.0 + r) * mu * 2.0 / m1;
+        let given = 0.5 * m1 * (1.0 - v_low * v_low);
+        assert!((log.transfer[1] - given).abs() < 1e-14, "{:?}", log.transfer);
+        assert_eq!((log.transfer[0], log.transfer[2], log.transfer[3]), (0.0, 0.0, 0.0));
+    }
+}
+
+/// Recording the pair collisions' energy changes no bit of the trajectory.
+#[test]
+fn recording_pair_energy_changes_no_trajectory() {
+    let sc = Scene::builder(30.0, 30.0)
+        .gravity(1.0)
+        .disks(200)
+        .restitution(0.9)
+        .lateral(Lateral::Fixed)
+        .vertical(vibrating(0.5, 30.0, 0.0))
+        .build();
+    let st = initial_state(&sc, 7, 20.0).unwrap();
+    let run = |rows: Option<EnergyRows>| {
+        let opts = EngineOptions {
+            energy_rows: rows,
+            ..EngineOptions::default()
+        };
+        let mut e = build(&sc, st.clone(), opts).unwrap();
+        let mut log = PairLog::default();
+        e.advance_to(20.0, &mut log).unwrap();
+        (e.state(), log)
+    };
+    let (bare, _) = run(None);
+    let (recorded, log) = run(Some(EnergyRows {
+        z_lo: -0.5,
+        dz: 3.05,
+        rows: 10,
+    }));
+    assert_eq!(bare, recorded);
+    // And the record saw the run's collisions and losses.
+    assert!(log.collisions > 1000, "{}", log.collisions);
+    let lost: f64 = log.loss.iter().sum();
+    assert!(lost > 0.0);
+}

@@ -4,6 +4,7 @@
 mod amplitude;
 mod claims;
 mod db;
+mod energy_budget;
 mod engine;
 mod ensemble;
 mod extreme;

@@ -278,9 +278,21 @@ impl<const PX: bool, const PZ: bool, Q: EventQueue, const BF: bool> Engine<PX, P
         let d = &mut self.disks[j];
         d.vx -= kj * dx;
         d.vz -= kj * dz;
-        self.accounts.dissipated += 0.5 * mu * vn * vn * (1.0 - alpha * alpha);
+        let lost = 0.5 * mu * vn * vn * (1.0 - alpha * alpha);
+        self.accounts.dissipated += lost;
         self.accounts.virial += dist * impulse;
         let (a, d) = (self.disks[i], self.disks[j]);
+        if let Some(p) = &mut self.pair_energy {
+            let energy = |m: f64, vx: f64, vz: f64| 0.5 * m * (vx * vx + vz * vz);
+            p.record(
+                di.z,
+                dj.z,
+                energy(mi, a.vx, a.vz) - energy(mi, di.vx, di.vz),
+                energy(mj, d.vx, d.vz) - energy(mj, dj.vx, dj.vz),
+                lost,
+                dist * impulse,
+            );
+        }
         if !(a.vx.is_finite() && a.vz.is_finite() && d.vx.is_finite() && d.vz.is_finite()) {
             return Err(EngineError::NonFinite {
                 site: "pair collision",

@@ -686,7 +686,9 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
                 t.t_floor,
                 t.r_c.map_or_else(
                     || match t.r_limit {
-                        Some(l) => format!("none up to R = {l:.4} (base state out of reach above)"),
+                        Some(l) if l > 0.0 =>
+                            format!("none up to R = {l:.4} (base state out of reach above)"),
+                        Some(_) => "none up to R = 0 (no base state at any R tried)".to_string(),
                         None => format!("none up to R = {}", opts.r_max),
                     },
                     |r| format!("{r:.4}")

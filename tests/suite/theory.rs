@@ -455,3 +455,48 @@ fn threshold_search_ends_where_the_plate_balance_fails() {
         }
     }
 }
+
+/// `theory base --compare REPORT --terms`: the budget's terms of a short run of the small
+/// vibrated scene beside the model's; a report without `energy_budget` is refused by name.
+#[test]
+fn base_compare_terms_puts_the_models_budget_beside_the_measured_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("small.toml");
+    let text = crate::SMALL_VIBRATED_SCENE
+        .replace("t_end = 100.0", "t_end = 30.0")
+        .replace(
+            "window = [30.0, 100.0]",
+            "window = [10.0, 30.0]\nfields = true\nenergy_budget = true",
+        );
+    std::fs::write(&scene, &text).unwrap();
+    let report = dir.path().join("report.json");
+    let out = crate::sweep()
+        .args(["simulate", scene.to_str().unwrap(), "--report-out"])
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (s, r) = (scene.to_str().unwrap(), report.to_str().unwrap());
+    let (ok, json, err) = theory(&[
+        "base", s, "--compare", r, "--terms", "--transport", "enskog", "--format", "json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["rows"].as_array().unwrap().len(), 8);
+    assert_eq!(v["edges"].as_array().unwrap().len(), 7);
+    // r = 0.9: the measured loss and the model's (at the measured n, T) are of one order.
+    let row = &v["rows"][3];
+    let ratio = row["loss_md"].as_f64().unwrap() / row["loss_model"].as_f64().unwrap();
+    assert!(ratio > 0.5 && ratio < 2.0, "{row}");
+    assert!(v["injection_md"].as_f64().unwrap() > 0.0);
+    // The same report without the budget.
+    let mut full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let removed = full.as_object_mut().unwrap().remove("energy_budget");
+    assert!(removed.is_some(), "the report keeps the budget at its top level");
+    let plain = dir.path().join("plain.json");
+    std::fs::write(&plain, full.to_string()).unwrap();
+    let (ok, _, err) = theory(&["base", s, "--compare", plain.to_str().unwrap(), "--terms"]);
+    assert!(!ok);
+    assert!(err.contains("has no `energy_budget`") && err.contains("plain.json"), "{err}");
+}

@@ -377,15 +377,19 @@ fn print_terms(
         .with_context(|| format!("in `{}`", path.display()))?;
     let sc = &run.scene;
     let Vertical::Walled {
-        floor: Floor::Vibrating {
-            amplitude,
-            omega,
-            restitution,
-            ..
-        },
+        floor:
+            Floor::Vibrating {
+                amplitude,
+                omega,
+                restitution,
+                ..
+            },
     } = sc.vertical
     else {
-        bail!("`--terms` needs a vibrating base (`base.kind = \"vibrating\"`) in `{}`", path.display());
+        bail!(
+            "`--terms` needs a vibrating base (`base.kind = \"vibrating\"`) in `{}`",
+            path.display()
+        );
     };
     let gas = Gas {
         diameter: sc.species[0].diameter,

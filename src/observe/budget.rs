@@ -118,7 +118,11 @@ fn estimate(blocks: &Blocks, f: impl Fn(&[f64]) -> f64) -> (f64, f64) {
     let per_block: Vec<f64> = blocks
         .full
         .iter()
-        .map(|b| f(&b.iter().map(|v| v / blocks.block_len as f64).collect::<Vec<_>>()))
+        .map(|b| {
+            f(&b.iter()
+                .map(|v| v / blocks.block_len as f64)
+                .collect::<Vec<_>>())
+        })
         .collect();
     let model_err = correlated_mean_error(&per_block).map_or(0.0, |c| c.std_err);
     (value, batch_err.max(model_err))
@@ -216,7 +220,10 @@ impl EnergyBudget {
         let (loss, rest) = self.pending.split_at_mut(nz);
         let (transfer, virial) = rest.split_at_mut(nz + 1);
         loss.iter_mut().zip(&p.loss).for_each(|(a, v)| *a += v);
-        transfer.iter_mut().zip(&p.transfer).for_each(|(a, v)| *a += v);
+        transfer
+            .iter_mut()
+            .zip(&p.transfer)
+            .for_each(|(a, v)| *a += v);
         virial.iter_mut().zip(&p.virial).for_each(|(a, v)| *a += v);
     }
 
@@ -279,7 +286,12 @@ impl EnergyBudget {
         let b = &self.blocks;
         let (injection, injection_err) = estimate(b, |v| v[l.injection()]);
         let flux = |v: &[f64], k: usize| {
-            v[l.collisional(k)] + if k >= 1 && k < nz { v[l.kinetic(k)] } else { 0.0 }
+            v[l.collisional(k)]
+                + if k >= 1 && k < nz {
+                    v[l.kinetic(k)]
+                } else {
+                    0.0
+                }
         };
         // Storage: the change of the row's energy between the first and the last batch, over
         // the time between their centres (the batches span the window); its error that of a
@@ -297,8 +309,7 @@ impl EnergyBudget {
             let (storage, storage_err) = if batches.len() >= 2 && span > 0.0 {
                 let e: Vec<f64> = batches.iter().map(|m| m[l.energy(r)]).collect();
                 let mean = e.iter().sum::<f64>() / e.len() as f64;
-                let sd = (e.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
-                    / (e.len() - 1) as f64)
+                let sd = (e.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (e.len() - 1) as f64)
                     .sqrt();
                 ((e[e.len() - 1] - e[0]) / span, 2f64.sqrt() * sd / span)
             } else {
@@ -379,9 +390,13 @@ fn pressure_work(f: &Fields, nz: usize) -> Vec<(f64, f64, f64)> {
             for ix in 0..nx {
                 let (xa, xb) = (ix.saturating_sub(1), (ix + 1).min(nx - 1));
                 let (za, zb) = (iz.saturating_sub(1), (iz + 1).min(nz - 1));
-                let (Some(a), Some(b2), Some(c), Some(d), Some(pc)) =
-                    (u(xa, iz), u(xb, iz), u(ix, za), u(ix, zb), p(g.index(ix, iz)))
-                else {
+                let (Some(a), Some(b2), Some(c), Some(d), Some(pc)) = (
+                    u(xa, iz),
+                    u(xb, iz),
+                    u(ix, za),
+                    u(ix, zb),
+                    p(g.index(ix, iz)),
+                ) else {
                     continue;
                 };
                 let (hx, hz) = ((xb - xa) as f64 * g.dx, (zb - za) as f64 * g.dz);

@@ -164,7 +164,7 @@ mod tests {
     #[test]
     fn dilute_terms_are_the_closed_forms() {
         let g = gas(false);
-        let (n, t) = (0.12, 9000.0);
+        let (n, t): (f64, f64) = (0.12, 9000.0);
         let pi = std::f64::consts::PI;
         let loss = 2.0 * pi.sqrt() * 0.01 * n * n * t.powf(1.5);
         assert!((g.loss(n, t) - loss).abs() < 1e-12 * loss);

@@ -48,9 +48,8 @@ fn flux_through_the_bottom_rows_balances_injection_minus_loss() {
     for k in 1..b.rows.len() {
         let r = &b.rows[k - 1];
         below -= (r.loss - r.gravity_work + r.storage) * dz;
-        below_var += (r.loss_err.powi(2) + r.gravity_work_err.powi(2) + r.storage_err.powi(2))
-            * dz
-            * dz;
+        below_var +=
+            (r.loss_err.powi(2) + r.gravity_work_err.powi(2) + r.storage_err.powi(2)) * dz * dz;
         let e = &b.edges[k];
         let up = e.kinetic_flux + e.collisional_flux;
         let err = (below_var + e.kinetic_flux_err.powi(2) + e.collisional_flux_err.powi(2)).sqrt();

@@ -849,7 +849,10 @@ impl Observer for PairLog {
         self.loss.resize(p.loss.len(), 0.0);
         self.transfer.resize(p.transfer.len(), 0.0);
         self.loss.iter_mut().zip(&p.loss).for_each(|(a, v)| *a += v);
-        self.transfer.iter_mut().zip(&p.transfer).for_each(|(a, v)| *a += v);
+        self.transfer
+            .iter_mut()
+            .zip(&p.transfer)
+            .for_each(|(a, v)| *a += v);
         self.collisions += p.collisions;
     }
 }
@@ -896,14 +899,25 @@ fn pair_collision_loss_is_the_analytic_loss_in_the_midpoints_row() {
         assert_eq!(log.collisions, 1);
         let mu = m1 * m2 / (m1 + m2);
         let loss = 0.5 * (1.0 - r * r) * mu * 4.0;
-        assert!((log.loss[1] - loss).abs() < 1e-14, "{m1} {m2}: {:?}", log.loss);
+        assert!(
+            (log.loss[1] - loss).abs() < 1e-14,
+            "{m1} {m2}: {:?}",
+            log.loss
+        );
         assert_eq!((log.loss[0], log.loss[2]), (0.0, 0.0));
         assert!((log.loss[1] - e.accounts().dissipated).abs() < 1e-14);
         // The lower disk's velocity 1 -> 1 - (1 + r) mu V_n / m1.
         let v_low = 1.0 - (1.0 + r) * mu * 2.0 / m1;
         let given = 0.5 * m1 * (1.0 - v_low * v_low);
-        assert!((log.transfer[1] - given).abs() < 1e-14, "{:?}", log.transfer);
-        assert_eq!((log.transfer[0], log.transfer[2], log.transfer[3]), (0.0, 0.0, 0.0));
+        assert!(
+            (log.transfer[1] - given).abs() < 1e-14,
+            "{:?}",
+            log.transfer
+        );
+        assert_eq!(
+            (log.transfer[0], log.transfer[2], log.transfer[3]),
+            (0.0, 0.0, 0.0)
+        );
     }
 }
 

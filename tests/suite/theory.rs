@@ -475,10 +475,22 @@ fn base_compare_terms_puts_the_models_budget_beside_the_measured_one() {
         .arg(&report)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (s, r) = (scene.to_str().unwrap(), report.to_str().unwrap());
     let (ok, json, err) = theory(&[
-        "base", s, "--compare", r, "--terms", "--transport", "enskog", "--format", "json",
+        "base",
+        s,
+        "--compare",
+        r,
+        "--terms",
+        "--transport",
+        "enskog",
+        "--format",
+        "json",
     ]);
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
@@ -493,10 +505,16 @@ fn base_compare_terms_puts_the_models_budget_beside_the_measured_one() {
     let mut full: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     let removed = full.as_object_mut().unwrap().remove("energy_budget");
-    assert!(removed.is_some(), "the report keeps the budget at its top level");
+    assert!(
+        removed.is_some(),
+        "the report keeps the budget at its top level"
+    );
     let plain = dir.path().join("plain.json");
     std::fs::write(&plain, full.to_string()).unwrap();
     let (ok, _, err) = theory(&["base", s, "--compare", plain.to_str().unwrap(), "--terms"]);
     assert!(!ok);
-    assert!(err.contains("has no `energy_budget`") && err.contains("plain.json"), "{err}");
+    assert!(
+        err.contains("has no `energy_budget`") && err.contains("plain.json"),
+        "{err}"
+    );
 }

@@ -31,7 +31,9 @@ pub struct ObservablesSpec {
     pub series: bool,
     /// The granular energy budget of each grid row (`observe::budget`): collisional loss,
     /// kinetic and collisional heat flux, gravity work, storage, pressure work, injection.
-    #[serde(default)]
+    // NOTE: not serialised when false, so that a job's identity (the hash of its complete
+    // scene) is what it was before the key existed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub energy_budget: bool,
     /// Number of consecutive sub-windows for Phi(t) and for |Phi|.
     #[serde(default = "default_subwindows")]

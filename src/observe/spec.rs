@@ -29,6 +29,12 @@ pub struct ObservablesSpec {
     /// Energy and collision series.
     #[serde(default)]
     pub series: bool,
+    /// The granular energy budget of each grid row (`observe::budget`): collisional loss,
+    /// kinetic and collisional heat flux, gravity work, storage, pressure work, injection.
+    // NOTE: not serialised when false, so that a job's identity (the hash of its complete
+    // scene) is what it was before the key existed.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub energy_budget: bool,
     /// Number of consecutive sub-windows for Phi(t) and for |Phi|.
     #[serde(default = "default_subwindows")]
     pub subwindows: usize,

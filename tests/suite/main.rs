@@ -5,6 +5,7 @@ mod amplitude;
 mod claims;
 mod coverage;
 mod db;
+mod energy_budget;
 mod engine;
 mod ensemble;
 mod extreme;

@@ -413,3 +413,108 @@ fn base_names_its_model_and_refuses_bad_combinations() {
         assert!(!ok && err.contains(expected), "{args:?}: {err}");
     }
 }
+
+/// Regression: a flux-base Enskog search at r11 = 0.96 stopped at F_r = 0.1 with "the vibrating
+/// base's energy balance has no solution ... (an elastic gas on an elastic plate heats without
+/// bound)": above R ~ 51 the cold layer's balance does not settle, and that error was not read
+/// as "out of reach". Now every F_r of 0.1-100 ends with a threshold or none up to a named R,
+/// for the flux and the thermal base with Enskog transport (the theory in process, no MD).
+#[test]
+fn threshold_search_ends_where_the_plate_balance_fails() {
+    use sweep::config::SceneFile;
+    use sweep::theory::{threshold, BaseModel, Layer, Lid, Options, TransportModel};
+    let text = std::fs::read_to_string("sweeps/scenes/no-roll.toml")
+        .unwrap()
+        .replace("r11 = 0.9992", "r11 = 0.96");
+    let scene = SceneFile::parse(&text).unwrap().into_run().unwrap().scene;
+    // F_r = 2 g L_z / (A omega)^2 with A omega = 25, L_z = 113: g = F_r 625 / 226.
+    let at = |froude: f64, base| {
+        let scene = sweep::engine::Scene {
+            gravity: froude * 625.0 / 226.0,
+            ..scene.clone()
+        };
+        let layer = Layer::of(&scene, base, TransportModel::Enskog, Lid::Elastic).unwrap();
+        threshold::threshold(&layer, Options::default())
+    };
+    // The flux base where its balance fails (0.1) and at the ends; the thermal base where its
+    // Enskog floor passes close packing (13.9 and up: no base state at any R).
+    let cases = [0.1, 1.9, 100.0].map(|f| (f, BaseModel::Flux));
+    let thermal = [13.9, 100.0].map(|f| (f, BaseModel::Thermal));
+    for (froude, base) in cases.into_iter().chain(thermal) {
+        {
+            let t = at(froude, base).unwrap_or_else(|e| panic!("F_r = {froude}, {base:?}: {e}"));
+            assert!(
+                t.r_c.is_some() || t.r_limit.is_some() || t.modes.iter().all(|m| m.r.is_none()),
+                "F_r = {froude}, {base:?}: {t:?}"
+            );
+            if froude == 0.1 && base == BaseModel::Flux {
+                // The case of the report: an onset, and the balance out of reach above it.
+                let (r_c, limit) = (t.r_c.unwrap(), t.r_limit.unwrap());
+                assert!(r_c > 5.0 && r_c < 30.0 && limit > r_c, "{t:?}");
+            }
+        }
+    }
+}
+
+/// `theory base --compare REPORT --terms`: the budget's terms of a short run of the small
+/// vibrated scene beside the model's; a report without `energy_budget` is refused by name.
+#[test]
+fn base_compare_terms_puts_the_models_budget_beside_the_measured_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("small.toml");
+    let text = crate::SMALL_VIBRATED_SCENE
+        .replace("t_end = 100.0", "t_end = 30.0")
+        .replace(
+            "window = [30.0, 100.0]",
+            "window = [10.0, 30.0]\nfields = true\nenergy_budget = true",
+        );
+    std::fs::write(&scene, &text).unwrap();
+    let report = dir.path().join("report.json");
+    let out = crate::sweep()
+        .args(["simulate", scene.to_str().unwrap(), "--report-out"])
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (s, r) = (scene.to_str().unwrap(), report.to_str().unwrap());
+    let (ok, json, err) = theory(&[
+        "base",
+        s,
+        "--compare",
+        r,
+        "--terms",
+        "--transport",
+        "enskog",
+        "--format",
+        "json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["rows"].as_array().unwrap().len(), 8);
+    assert_eq!(v["edges"].as_array().unwrap().len(), 7);
+    // r = 0.9: the measured loss and the model's (at the measured n, T) are of one order.
+    let row = &v["rows"][3];
+    let ratio = row["loss_md"].as_f64().unwrap() / row["loss_model"].as_f64().unwrap();
+    assert!(ratio > 0.5 && ratio < 2.0, "{row}");
+    assert!(v["injection_md"].as_f64().unwrap() > 0.0);
+    // The same report without the budget.
+    let mut full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let removed = full.as_object_mut().unwrap().remove("energy_budget");
+    assert!(
+        removed.is_some(),
+        "the report keeps the budget at its top level"
+    );
+    let plain = dir.path().join("plain.json");
+    std::fs::write(&plain, full.to_string()).unwrap();
+    let (ok, _, err) = theory(&["base", s, "--compare", plain.to_str().unwrap(), "--terms"]);
+    assert!(!ok);
+    assert!(
+        err.contains("has no `energy_budget`") && err.contains("plain.json"),
+        "{err}"
+    );
+}

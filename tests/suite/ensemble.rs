@@ -117,7 +117,7 @@ fn median(mut v: Vec<usize>) -> usize {
 /// The fig. 2 onset's shape again (threshold 7.4, band [6.2, 8.9], bracket [2, 40] in log),
 /// two probes per round, to the goal of +-10 % (a relative width of 0.2). Bisection
 /// with three votes (seeds 1-3, tolerance 0.1 %, so that it bisects on until the width is
-/// reached or the bracket closes) against placement by information (seeds 1-30). Over 20 data
+/// reached or the bracket closes) against placement by information (seeds 1-300, each used once). Over 20 data
 /// sets, a search that stops before the width counts as never reaching it; the placement needs
 /// fewer jobs in the median, and reaches the width in every data set.
 #[test]
@@ -137,7 +137,7 @@ fn placement_by_information_reaches_the_width_with_fewer_jobs_than_bisection_wit
     };
     let informed = Search {
         goal: Goal::Interval(0.2),
-        seeds: (1..=30).collect(),
+        seeds: (1..=300).collect(),
         votes: 1,
         ..base.clone()
     };

@@ -16,8 +16,8 @@ use crate::plan::{AxisId, Plan, PlannedJob};
 use crate::refine::{self, Refinement};
 
 pub use super::measure::chain::Leg;
-pub use super::measure::Measure;
 use super::measure::KeyError;
+pub use super::measure::Measure;
 
 /// The paper's figures, numbered as the paper numbers them (in the order of its `\label`s).
 pub const PAPER_FIGURES: u32 = 12;
@@ -250,7 +250,10 @@ pub fn parse(plan: &Plan) -> Result<Vec<ClaimSpec>, ClaimError> {
                 ));
             }
         }
-        c.measure.kind().check(plan, &c.expect).map_err(|(k, r)| err(&k, r))?;
+        c.measure
+            .kind()
+            .check(plan, &c.expect)
+            .map_err(|(k, r)| err(&k, r))?;
         out.push(c);
     }
     Ok(out)

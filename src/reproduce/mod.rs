@@ -140,4 +140,3 @@ fn evaluate_claim(
         evaluated,
     })
 }
-

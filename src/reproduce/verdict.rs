@@ -96,7 +96,11 @@ pub fn majority<T: PartialEq + Copy>(votes: &[Option<T>]) -> Option<T> {
 }
 
 /// The verdict on a majority value against the expected one.
-pub fn on_majority<T: PartialEq + Copy>(votes: &[Option<T>], expected: T, measured: String) -> Outcome {
+pub fn on_majority<T: PartialEq + Copy>(
+    votes: &[Option<T>],
+    expected: T,
+    measured: String,
+) -> Outcome {
     let n = votes.len();
     if n < MIN_SEEDS {
         return Outcome::new(Verdict::Undecided, measured, n).noted(format!(
@@ -734,7 +738,10 @@ pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Ou
             })
             .collect();
         if !overlapping.is_empty() {
-            o.note = Some(format!("the intervals at {} overlap", overlapping.join(", ")));
+            o.note = Some(format!(
+                "the intervals at {} overlap",
+                overlapping.join(", ")
+            ));
         }
     }
     o

@@ -146,7 +146,10 @@ fn chains_world(
                 w.phi = phi;
             }
             if class_of(&job, Transition::TwoRolls) != Some(class) {
-                return Err(format!("|Phi| = {phi} with {rolls} roll(s) is not {}", class.name()));
+                return Err(format!(
+                    "|Phi| = {phi} with {rolls} roll(s) is not {}",
+                    class.name()
+                ));
             }
             out.insert(plan.jobs[i].key.clone(), job);
         }
@@ -426,7 +429,11 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
         (Measure::ChainGap(m), Expect::Sign(s)) => {
             // The window: one roll turns to two at R_up going out, two to one at R_lo coming
             // back; agreeing with a positive gap puts R_lo below R_up.
-            let (up, lo) = if sign_of(s) > 0.0 { (84.0, 44.0) } else { (44.0, 120.0) };
+            let (up, lo) = if sign_of(s) > 0.0 {
+                (84.0, 44.0)
+            } else {
+                (44.0, 120.0)
+            };
             if (m.upper.leg, m.lower.leg) != (Leg::Out, Leg::Back) {
                 return Err("a window other than out-leg over back-leg: extend this test".into());
             }
@@ -467,7 +474,10 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 } else if abrupt {
                     (Class::OneRoll, 10.0)
                 } else {
-                    (Class::OneRoll, (10.0 - 2.0 * ((r - 40.0) / 8.0).max(0.0)).max(1.0))
+                    (
+                        Class::OneRoll,
+                        (10.0 - 2.0 * ((r - 40.0) / 8.0).max(0.0)).max(1.0),
+                    )
                 }
             })?;
         }
@@ -477,7 +487,8 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             w.job = rolls_evidence(4);
             let ours = 4 + change + if agree { 0 } else { 2 };
             for i in claims::point_jobs(plan, &m.point, None).map_err(|e| e.1)? {
-                w.by_key.insert(plan.jobs[i].key.clone(), rolls_evidence(ours));
+                w.by_key
+                    .insert(plan.jobs[i].key.clone(), rolls_evidence(ours));
             }
         }
         (Measure::EffectiveOnset(m), Expect::Contains(one)) => {
@@ -489,12 +500,22 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 let (lo, hi) = bracket(mr, i);
                 let chi = at(lo, hi, 0.4, 0.6);
                 let r_eff = chi.map(|x| {
-                    mr.plan_probe(&b.fixed, x, None, &[]).unwrap().jobs.last().unwrap().numbers.big_r_eff
+                    mr.plan_probe(&b.fixed, x, None, &[])
+                        .unwrap()
+                        .jobs
+                        .last()
+                        .unwrap()
+                        .numbers
+                        .big_r_eff
                 });
                 let fixed: BTreeMap<String, f64> = b.fixed.iter().cloned().collect();
                 let j = claims::boundary_index(pr, &m.pure.edge, &fixed)?;
                 let mid = 0.5 * (r_eff[0] + r_eff[1]) / one;
-                let rc = if agree { [0.9 * mid, 1.1 * mid] } else { [3.0 * mid, 3.3 * mid] };
+                let rc = if agree {
+                    [0.9 * mid, 1.1 * mid]
+                } else {
+                    [3.0 * mid, 3.3 * mid]
+                };
                 w.boundaries.insert((mr.path.clone(), i), ensemble(chi));
                 w.boundaries.insert((pr.path.clone(), j), ensemble(rc));
             }

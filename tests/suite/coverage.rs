@@ -1,8 +1,8 @@
 //! The boundary interval's coverage under the project's own conditions, on synthetic
 //! realisations with a known answer (no simulation): random truths across the bracket,
 //! transition bands of 5-30 %, the adaptive search run to its stopping rule through the real
-//! `search::assess` (fresh onsets, seeds 1, 2, ... at every value; chain edges, a seed's end
-//! state once), with and without misclassified runs (lapses), with per-seed thresholds, and with
+//! `search::assess` (fresh onsets and chain edges, each seed used once in all, as the search
+//! places them), with and without misclassified runs (lapses), with per-seed thresholds, and with
 //! undecided runs concentrated near the threshold.
 //!
 //! Each design runs `REPS` = 1000 searches, to `ci = 0.3` (half the cost of the shipped files'
@@ -286,8 +286,8 @@ impl Coverage {
     }
 }
 
-/// The fresh onset search as the project runs it (bracket [2, 40] in log, seeds 1, 2, ... at
-/// every value), to the interval width `ci`.
+/// The fresh onset search as the project runs it (bracket [2, 40] in log, each seed once in
+/// all), to the interval width `ci`.
 fn fresh(ci: f64) -> Search {
     Search {
         lo: 2.0,
@@ -517,7 +517,7 @@ mod long {
     }
 
     #[test]
-    #[ignore = "measures per-seed thresholds at the shipped ci = 0.2; known to fail"]
+    #[ignore = "long: 10^4 searches at each of two per-seed shares"]
     fn long_fresh_onsets_with_per_seed_thresholds() {
         for rho in [0.5, 1.0] {
             let w = World { rho, ..PLAIN };

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Context, Evaluated, Kind, KeyError};
+use super::{Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::{boundary_index, read_refine, Expect};
@@ -36,7 +36,10 @@ impl Kind for BoundaryGap {
     }
     fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
         let r = read_refine(plan, &self.refine)?;
-        for (key, edge) in [("measure.lower", &self.lower), ("measure.upper", &self.upper)] {
+        for (key, edge) in [
+            ("measure.lower", &self.lower),
+            ("measure.upper", &self.upper),
+        ] {
             boundary_index(&r, edge, &BTreeMap::new()).map_err(|reason| (key.into(), reason))?;
         }
         if self.lower == self.upper {

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{mismatch, Context, Evaluated, Kind, KeyError};
+use super::{mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::{read_refine, Expect};

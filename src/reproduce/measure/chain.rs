@@ -88,7 +88,11 @@ pub fn legs(
         };
         let steps = range
             .map(|k| Step {
-                q: if quantity == "R" { jobs[k].big_r } else { param[k] },
+                q: if quantity == "R" {
+                    jobs[k].big_r
+                } else {
+                    param[k]
+                },
                 job: jobs[k].clone(),
             })
             .collect();
@@ -173,8 +177,14 @@ mod tests {
             (4.0, s(Class::TwoRolls)),
             (5.0, s(Class::OneRoll)),
         ];
-        assert_eq!(edge(&steps, Class::OneRoll, Class::TwoRolls), Some([3.0, 4.0]));
-        assert_eq!(edge(&steps, Class::TwoRolls, Class::OneRoll), Some([4.0, 5.0]));
+        assert_eq!(
+            edge(&steps, Class::OneRoll, Class::TwoRolls),
+            Some([3.0, 4.0])
+        );
+        assert_eq!(
+            edge(&steps, Class::TwoRolls, Class::OneRoll),
+            Some([4.0, 5.0])
+        );
         assert_eq!(edge(&steps[..3], Class::OneRoll, Class::TwoRolls), None);
     }
 

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::chain::{self, Leg, LegSteps};
-use super::{finish, Context, Evaluated, Kind, KeyError};
+use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
@@ -52,7 +52,8 @@ impl Kind for ChainEdge {
         let o = match decided(&brackets, missing.len(), legs.len()) {
             Err(o) => o.with_measured(format!("{what}: {}", missing.join("; "))),
             Ok((est, ci)) => {
-                let mut o = verdict::interval([Some(ci[0]), Some(ci[1])], brackets.len(), expect, "");
+                let mut o =
+                    verdict::interval([Some(ci[0]), Some(ci[1])], brackets.len(), expect, "");
                 o.value = Some(est);
                 o.measured = format!("{what}: {}", show(est, ci, brackets.len(), &missing));
                 o
@@ -114,10 +115,12 @@ pub fn decided(
             .noted(format!("{missing} of {chains} chains show no such change")));
     }
     if brackets.len() < MIN_SEEDS {
-        return Err(Outcome::new(Verdict::Undecided, String::new(), chains).noted(format!(
-            "{} chain(s) with an edge: an ensemble rests on at least {MIN_SEEDS}",
-            brackets.len()
-        )));
+        return Err(
+            Outcome::new(Verdict::Undecided, String::new(), chains).noted(format!(
+                "{} chain(s) with an edge: an ensemble rests on at least {MIN_SEEDS}",
+                brackets.len()
+            )),
+        );
     }
     chain::ensemble(brackets).ok_or_else(|| Outcome::new(Verdict::Undecided, String::new(), chains))
 }

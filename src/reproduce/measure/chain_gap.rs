@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::chain;
 use super::chain_edge::{decided, show, LegEdge};
-use super::{finish, Context, Evaluated, Kind, KeyError};
+use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::Expect;
@@ -33,7 +33,10 @@ impl Kind for ChainGap {
         "sign"
     }
     fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
-        for (key, e) in [("measure.upper", &self.upper), ("measure.lower", &self.lower)] {
+        for (key, e) in [
+            ("measure.upper", &self.upper),
+            ("measure.lower", &self.lower),
+        ] {
             if e.from == e.to {
                 return Err((format!("{key}.to"), "the same class as `from`".into()));
             }
@@ -59,23 +62,26 @@ impl Kind for ChainGap {
                 (up, _) => missing.push(format!(
                     "seed {}: no {} edge",
                     u.seed,
-                    if up.is_none() { self.upper.leg.name() } else { self.lower.leg.name() }
+                    if up.is_none() {
+                        self.upper.leg.name()
+                    } else {
+                        self.lower.leg.name()
+                    }
                 )),
             }
         }
         let what = |e: &LegEdge| format!("{} leg, {}", e.leg.name(), e.describe(&self.quantity));
         let o = match decided(&gaps, missing.len(), up_legs.len()) {
-            Err(o) => o.with_measured(format!(
-                "upper - lower edge: {}",
-                missing.join("; ")
-            )),
+            Err(o) => o.with_measured(format!("upper - lower edge: {}", missing.join("; "))),
             Ok((est, ci)) => {
                 let mut o = gap_outcome(est, ci, gaps.len(), expect);
-                let edges = [(&self.upper, &ups), (&self.lower, &los)]
-                    .map(|(e, b)| match chain::ensemble(b) {
-                        Some((x, c)) => format!("{}: {}", what(e), show(x, c, b.len(), &[])),
-                        None => format!("{}: -", what(e)),
-                    });
+                let edges =
+                    [(&self.upper, &ups), (&self.lower, &los)].map(
+                        |(e, b)| match chain::ensemble(b) {
+                            Some((x, c)) => format!("{}: {}", what(e), show(x, c, b.len(), &[])),
+                            None => format!("{}: -", what(e)),
+                        },
+                    );
                 o.measured = format!(
                     "upper - lower edge: {} (edges {}; {})",
                     show(est, ci, gaps.len(), &missing),

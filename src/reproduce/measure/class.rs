@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_point, done, finish, mismatch, Context, Evaluated, Kind, KeyError};
+use super::{check_point, done, finish, mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::Transition;
 use crate::plan::Plan;

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_point, done, finish, Context, Evaluated, Kind, KeyError};
+use super::{check_point, done, finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::{Expect, FieldName, PointSel};

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{mismatch, Context, Evaluated, Kind, KeyError};
+use super::{mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::refine::Refinement;
@@ -59,13 +59,21 @@ impl Kind for EffectiveOnset {
                         "`{}` searches `{}`: the {} threshold is searched in `{want}`",
                         r.path.display(),
                         r.section.parameter,
-                        if want == "chi" { "mixture's" } else { "pure gas's" }
+                        if want == "chi" {
+                            "mixture's"
+                        } else {
+                            "pure gas's"
+                        }
                     ),
                 ));
             }
         }
         let mut points = 0;
-        for b in m.boundaries.iter().filter(|b| b.edge.name() == self.mixture.edge) {
+        for b in m
+            .boundaries
+            .iter()
+            .filter(|b| b.edge.name() == self.mixture.edge)
+        {
             points += 1;
             boundary_index(&p, &self.pure.edge, &fixed(&b.fixed))
                 .map_err(|r| ("measure.pure.edge".to_string(), r))?;
@@ -75,7 +83,11 @@ impl Kind for EffectiveOnset {
         if points == 0 {
             return Err((
                 "measure.mixture.edge".into(),
-                format!("`{}` has no boundary of edge \"{}\"", m.path.display(), self.mixture.edge),
+                format!(
+                    "`{}` has no boundary of edge \"{}\"",
+                    m.path.display(),
+                    self.mixture.edge
+                ),
             ));
         }
         Ok(())
@@ -84,7 +96,10 @@ impl Kind for EffectiveOnset {
         let Expect::Contains(want) = expect else {
             return Ok((mismatch(), true));
         };
-        let (m, p) = match (cx.refinement(&self.mixture.refine), cx.refinement(&self.pure.refine)) {
+        let (m, p) = match (
+            cx.refinement(&self.mixture.refine),
+            cx.refinement(&self.pure.refine),
+        ) {
             (Ok(m), Ok(p)) => (m, p),
             (Err(not_run), _) | (_, Err(not_run)) => return Ok(not_run),
         };
@@ -108,7 +123,11 @@ impl Kind for EffectiveOnset {
             let (lo, hi) = (r_eff[0].min(r_eff[1]), r_eff[0].max(r_eff[1]));
             let ratio = [lo / rc[1], hi / rc[0]];
             let inside = ratio[0] <= *want && *want <= ratio[1];
-            verdicts.push(if inside { Verdict::Agrees } else { Verdict::Disagrees });
+            verdicts.push(if inside {
+                Verdict::Agrees
+            } else {
+                Verdict::Disagrees
+            });
             let d = verdict::decimals(0.5 * (hi - lo).max(1e-9));
             shown.push(format!(
                 "{at}: R_eff [{lo:.d$}, {hi:.d$}] at chi [{:.3}, {:.3}], R_c [{:.d$}, {:.d$}], ratio [{:.2}, {:.2}]",

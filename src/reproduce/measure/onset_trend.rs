@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::window::classes_along;
-use super::{finish, mismatch, Context, Evaluated, Kind, KeyError};
+use super::{finish, mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::Transition;
 use crate::plan::Plan;

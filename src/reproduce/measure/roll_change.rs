@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_point, done, finish, mismatch, Context, Evaluated, Kind, KeyError};
+use super::{check_point, done, finish, mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::{point_jobs, Expect, Expected, PointSel};
@@ -28,7 +28,11 @@ pub struct RollChange {
 
 impl RollChange {
     fn reference_plan(&self, plan: &Plan) -> Result<Plan, KeyError> {
-        let path = plan.path.parent().unwrap_or(".".as_ref()).join(&self.reference.file);
+        let path = plan
+            .path
+            .parent()
+            .unwrap_or(".".as_ref())
+            .join(&self.reference.file);
         crate::plan::plan_file(&path).map_err(|e| ("measure.reference.file".into(), e.to_string()))
     }
 }
@@ -47,7 +51,10 @@ impl Kind for RollChange {
         check_point(plan, &self.point)?;
         let reference = self.reference_plan(plan)?;
         let seeds = |p: &Plan, at: &PointSel| -> Result<Vec<u64>, KeyError> {
-            Ok(point_jobs(p, at, None)?.iter().map(|&i| p.jobs[i].seed).collect())
+            Ok(point_jobs(p, at, None)?
+                .iter()
+                .map(|&i| p.jobs[i].seed)
+                .collect())
         };
         let ours = seeds(plan, &self.point)?;
         let theirs = seeds(&reference, &self.reference.point)
@@ -85,7 +92,8 @@ impl Kind for RollChange {
             shown.push(format!(
                 "{} from {} (seed {})",
                 j.rolls.map_or("-".into(), |n| n.to_string()),
-                r.and_then(|r| r.rolls).map_or("-".into(), |n| n.to_string()),
+                r.and_then(|r| r.rolls)
+                    .map_or("-".into(), |n| n.to_string()),
                 j.seed
             ));
             votes.push(change);

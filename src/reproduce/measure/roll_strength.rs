@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::chain::{self, Leg, LegSteps, Step};
-use super::{finish, Context, Evaluated, Kind, KeyError};
+use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;

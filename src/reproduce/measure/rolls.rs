@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_point, done, finish, mismatch, Context, Evaluated, Kind, KeyError};
+use super::{check_point, done, finish, mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::engine::Lateral;
 use crate::plan::Plan;

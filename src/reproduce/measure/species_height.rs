@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_point, done, finish, Context, Evaluated, Kind, KeyError};
+use super::{check_point, done, finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::{Expect, PointSel};
@@ -30,6 +30,9 @@ impl Kind for SpeciesHeight {
     }
     fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
         let jobs = cx.point(&self.point, true)?;
-        Ok(finish(verdict::height_difference(&done(&jobs), expect), &jobs))
+        Ok(finish(
+            verdict::height_difference(&done(&jobs), expect),
+            &jobs,
+        ))
     }
 }

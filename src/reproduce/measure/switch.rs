@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::chain::{self, Leg, LegSteps};
 use super::chain_edge::LegEdge;
 use super::roll_strength::{decide, peak};
-use super::{finish, Context, Evaluated, Kind, KeyError};
+use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
@@ -79,14 +79,20 @@ impl Kind for Switch {
             edge.describe("R"),
             self.leg.name()
         );
-        Ok(finish(decide(&values, legs.len(), expect, &what, &shown), &all))
+        Ok(finish(
+            decide(&values, legs.len(), expect, &what, &shown),
+            &all,
+        ))
     }
 }
 
 /// One chain's switch: (change over the peak, its error, R of the `to` step), or why none.
 pub fn switch(l: &LegSteps, edge: &LegEdge) -> Result<(f64, f64, f64), &'static str> {
-    let classes: Vec<(f64, Option<Class>)> =
-        l.steps.iter().map(|s| (s.q, s.class(edge.transition))).collect();
+    let classes: Vec<(f64, Option<Class>)> = l
+        .steps
+        .iter()
+        .map(|s| (s.q, s.class(edge.transition)))
+        .collect();
     let [a, b] = chain::edge(&classes, edge.from, edge.to).ok_or("no edge on the leg")?;
     // The bracket's two steps, in the leg's order.
     let at = |q: f64| l.steps.iter().position(|s| s.q == q);
@@ -118,7 +124,10 @@ pub fn largest_change(x: &[f64]) -> Option<(f64, f64)> {
         s.iter().map(|v| (v - m).powi(2)).sum::<f64>()
     };
     let var = (ss(l) + ss(r)) / (n - 2) as f64;
-    Some((d, (var * (1.0 / l.len() as f64 + 1.0 / r.len() as f64)).sqrt()))
+    Some((
+        d,
+        (var * (1.0 / l.len() as f64 + 1.0 / r.len() as f64)).sqrt(),
+    ))
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{finish, Context, Evaluated, Kind, KeyError};
+use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;

@@ -418,7 +418,8 @@ impl Db {
     }
 
     /// Claims the next runnable job for `owner`: pending, and in a chain only once its
-    /// predecessor is done. Chain jobs go first (they are the longest serial work).
+    /// predecessor is done. A refinement's probes go first (its next round waits for them),
+    /// then chain jobs (the longest serial work of a sweep), then the rest in order.
     pub fn claim(&mut self, owner: &str, lease: Duration) -> Result<Option<Claimed>, DbError> {
         let e = |e| self.err(e);
         let t = now();
@@ -431,7 +432,8 @@ impl Db {
                      WHERE status = ?5 AND id = (
                         SELECT j.id FROM jobs j LEFT JOIN jobs p ON p.id = j.prev_job_id
                         WHERE j.status = ?5 AND (j.prev_job_id IS NULL OR p.status = ?6)
-                        ORDER BY j.chain_id IS NULL, j.chain_id, j.chain_pos, j.id LIMIT 1)
+                        ORDER BY NOT EXISTS (SELECT 1 FROM boundary_probes b WHERE b.job_id = j.id),
+                                 j.chain_id IS NULL, j.chain_id, j.chain_pos, j.id LIMIT 1)
                      RETURNING id, job_key, seed, config_json, checkpoint_id, prev_job_id, n2, attempts, t_end, {LABEL_SQL}"
                 ),
                 params![

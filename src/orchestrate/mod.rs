@@ -115,6 +115,14 @@ pub trait Monitor: Sync {
 pub struct LogMonitor;
 impl Monitor for LogMonitor {}
 
+/// Plans more jobs when the workers find none to claim: the next round of a search whose
+/// previous round has ended. Called by one worker at a time, and only after a job has ended
+/// since its last call.
+pub trait Replenish: Sync {
+    /// Plans what can be planned now; returns how many jobs it added.
+    fn replenish(&self, db: &mut Db) -> anyhow::Result<usize>;
+}
+
 /// Counts of what `run_pending` did.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RunStats {
@@ -172,6 +180,12 @@ struct Shared<'a> {
     fatal: Mutex<Option<anyhow::Error>>,
     claimed: AtomicUsize,
     stats: Mutex<RunStats>,
+    more: Option<&'a dyn Replenish>,
+    /// Jobs that ended here (their outcome stored), and jobs `more` planned.
+    ended: AtomicUsize,
+    planned: AtomicUsize,
+    /// The count of `ended` at `more`'s last call; held while it plans.
+    replenished_at: Mutex<Option<usize>>,
 }
 
 /// Runs pending jobs until none is runnable, `cancel` is set, or an error stops the run. On
@@ -182,6 +196,19 @@ pub fn run_pending(
     opts: &RunOptions,
     cancel: &AtomicBool,
     monitor: &dyn Monitor,
+) -> anyhow::Result<RunStats> {
+    run_pending_with(db_path, runner, opts, cancel, monitor, None)
+}
+
+/// `run_pending`, and when no job is left to claim, `more` plans the next ones: the run ends
+/// when nothing is runnable, nothing runs, and `more` plans nothing.
+pub fn run_pending_with(
+    db_path: &Path,
+    runner: &dyn Runner,
+    opts: &RunOptions,
+    cancel: &AtomicBool,
+    monitor: &dyn Monitor,
+    more: Option<&dyn Replenish>,
 ) -> anyhow::Result<RunStats> {
     let todo = Db::open_with(db_path, false, opts.busy_timeout)?.pending_workload()?;
     monitor.begin(&Workload {
@@ -206,6 +233,10 @@ pub fn run_pending(
         fatal: Mutex::new(None),
         claimed: AtomicUsize::new(0),
         stats: Mutex::new(RunStats::default()),
+        more,
+        ended: AtomicUsize::new(0),
+        planned: AtomicUsize::new(0),
+        replenished_at: Mutex::new(None),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs.max(1))
@@ -315,6 +346,7 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
                 return Ok(());
             }
         }
+        let planned_before = shared.planned.load(Ordering::SeqCst);
         let job = match db.claim(&shared.opts.owner, shared.opts.lease) {
             Ok(job) => job,
             Err(e) if e.is_transient() => {
@@ -325,9 +357,15 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
             Err(e) => return Err(e.into()),
         };
         let Some(job) = job else {
-            // Nothing runnable now; chain steps may become runnable when our running jobs end.
+            if let Some(more) = shared.more {
+                if replenish(shared, more, &mut db, planned_before)? {
+                    continue;
+                }
+            }
+            // Nothing runnable now; chain steps, or the next jobs `more` plans, may become
+            // runnable when our running jobs end.
             let running_here = !shared.local.lock().unwrap().is_empty();
-            if running_here && db.blocked_jobs()? > 0 {
+            if running_here && (shared.more.is_some() || db.blocked_jobs()? > 0) {
                 std::thread::sleep(idle);
                 continue;
             }
@@ -350,6 +388,7 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
         let r = run_claimed(shared, &mut db, &job, &local);
         shared.local.lock().unwrap().remove(&job.id);
         let ended = r?;
+        shared.ended.fetch_add(1, Ordering::SeqCst);
         {
             let mut st = shared.stats.lock().unwrap();
             match ended {
@@ -361,6 +400,24 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
         }
         shared.monitor.ended(&job, &ended);
     }
+}
+
+/// Whether there may be something to claim again: `more` planned jobs (here, or in another
+/// worker since this one last tried to claim). `more` is asked only once per ended job.
+fn replenish(
+    shared: &Shared<'_>,
+    more: &dyn Replenish,
+    db: &mut Db,
+    planned_before: usize,
+) -> anyhow::Result<bool> {
+    let mut at = shared.replenished_at.lock().unwrap();
+    let ended = shared.ended.load(Ordering::SeqCst);
+    if *at != Some(ended) {
+        *at = Some(ended);
+        let n = more.replenish(db)?;
+        shared.planned.fetch_add(n, Ordering::SeqCst);
+    }
+    Ok(shared.planned.load(Ordering::SeqCst) != planned_before)
 }
 
 /// Run -> store for one claimed job, through the one job loop (`job::run_job`). Errors

@@ -1,10 +1,11 @@
 //! The refinement loop: assess every boundary from its probes, plan the jobs the searches ask
-//! for, run them with `orchestrate::run_pending`, and again, until no boundary is running. Each
-//! pass starts from the database alone, so a loop killed anywhere continues where it stopped
-//! and repeats no finished probe.
+//! for, run them with `orchestrate::run_pending_with`, and again, until no boundary is
+//! running. Each pass starts from the database alone, so a loop killed anywhere continues
+//! where it stopped and repeats no finished probe.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 
 use super::amplitude::{self, AmplitudeFit, NoAmplitudeFit, Realisation, Side};
 use super::search::{assess, Assessment, Status};
@@ -12,7 +13,7 @@ use super::store::{self, JobState, ProbeRow};
 use super::{per_boundary, BoundarySpec, RefineError, Refinement};
 use crate::db::Db;
 use crate::observe::{classify, Evidence, Transition};
-use crate::orchestrate::{run_pending, Monitor, RunOptions, RunStats, Runner};
+use crate::orchestrate::{run_pending_with, Monitor, Replenish, RunOptions, RunStats, Runner};
 
 /// Where one boundary stands, with the evidence at its bracket's two ends.
 #[derive(Clone, Debug)]
@@ -170,41 +171,127 @@ pub fn drive(
 ) -> anyhow::Result<DriveReport> {
     let mut db = Db::open_with(db_path, false, opts.busy_timeout)?;
     let ids = store::register(&db, r)?;
-    let mut rep = DriveReport::default();
-    loop {
-        let reports = assess_all(&db, r, &ids)?;
-        let running = reports
+    let reports = assess_all(&db, r, &ids)?;
+    let running = reports
+        .iter()
+        .any(|b| b.assessment.status == Status::Running);
+    if !running || plan_only {
+        // Ended already (nothing is run, the database's other pending jobs neither), or one
+        // planning step.
+        let mut rep = DriveReport::default();
+        if running {
+            rep.planned = plan_round(&mut db, r, &reports)?;
+            rep.boundaries = assess_all(&db, r, &ids)?;
+        } else {
+            rep.boundaries = reports;
+        }
+        return Ok(rep);
+    }
+    drop(db);
+    let (_, mut reps) = drive_all(db_path, &[r], runner, opts, cancel, monitor)?;
+    Ok(reps.pop().expect("one report per refinement"))
+}
+
+/// Runs refinements to their ends on one pool, with whatever else is pending in the database.
+/// Each refinement plans its next round as soon as its own last round has ended, while the
+/// workers run the others' probes and the pending jobs: a round's slowest probe no longer
+/// leaves a core idle. A refinement's rounds are the ones it has alone, each planned from its
+/// own finished probes only, so its result does not depend on what ran beside it. Returns what
+/// the run did (every job it ran) and each refinement's report (its `stats` the run's).
+pub fn drive_all(
+    db_path: &Path,
+    rs: &[&Refinement],
+    runner: &dyn Runner,
+    opts: &RunOptions,
+    cancel: &AtomicBool,
+    monitor: &dyn Monitor,
+) -> anyhow::Result<(RunStats, Vec<DriveReport>)> {
+    let db = Db::open_with(db_path, false, opts.busy_timeout)?;
+    let rounds = Rounds {
+        items: rs
+            .iter()
+            .map(|&r| {
+                Ok(Item {
+                    r,
+                    ids: store::register(&db, r)?,
+                    state: Mutex::new(ItemState::default()),
+                })
+            })
+            .collect::<Result<_, RefineError>>()?,
+    };
+    let stats = run_pending_with(db_path, runner, opts, cancel, monitor, Some(&rounds))?;
+    let cancelled = cancel.load(Ordering::SeqCst);
+    let mut out = Vec::with_capacity(rounds.items.len());
+    for it in rounds.items {
+        let st = it.state.into_inner().unwrap();
+        let boundaries = assess_all(&db, it.r, &it.ids)?;
+        let running = boundaries
             .iter()
             .any(|b| b.assessment.status == Status::Running);
-        if !running || cancel.load(Ordering::SeqCst) {
-            rep.cancelled = cancel.load(Ordering::SeqCst);
-            rep.boundaries = reports;
-            return Ok(rep);
+        out.push(DriveReport {
+            boundaries,
+            stats: stats.clone(),
+            rounds: st.rounds,
+            planned: st.planned,
+            stalled: running && !cancelled,
+            cancelled,
+        });
+    }
+    Ok((stats, out))
+}
+
+/// The refinements `drive_all` advances, as the workers' source of more jobs.
+struct Rounds<'a> {
+    items: Vec<Item<'a>>,
+}
+
+struct Item<'a> {
+    r: &'a Refinement,
+    ids: Vec<i64>,
+    state: Mutex<ItemState>,
+}
+
+#[derive(Default)]
+struct ItemState {
+    rounds: usize,
+    planned: usize,
+    /// No boundary is running, or its last round planned nothing new.
+    ended: bool,
+}
+
+impl Replenish for Rounds<'_> {
+    fn replenish(&self, db: &mut Db) -> anyhow::Result<usize> {
+        let mut added = 0;
+        for it in &self.items {
+            let mut st = it.state.lock().unwrap();
+            if st.ended || store::in_flight(db, &it.ids)? {
+                continue;
+            }
+            let reports = assess_all(db, it.r, &it.ids)?;
+            if !reports
+                .iter()
+                .any(|b| b.assessment.status == Status::Running)
+            {
+                st.ended = true;
+                continue;
+            }
+            let planned = plan_round(db, it.r, &reports)?;
+            // The rows count the round's probes while it runs.
+            assess_all(db, it.r, &it.ids)?;
+            if planned == 0 && !store::in_flight(db, &it.ids)? {
+                // Running, yet nothing to run: its jobs wait on a failed chain step.
+                st.ended = true;
+                continue;
+            }
+            st.rounds += 1;
+            st.planned += planned;
+            added += planned;
+            tracing::info!(
+                "refine `{}`: round {}, {planned} new probes",
+                it.r.name,
+                st.rounds
+            );
         }
-        let planned = plan_round(&mut db, r, &reports)?;
-        rep.planned += planned;
-        // The rows count the round's probes while it runs.
-        let reports = assess_all(&db, r, &ids)?;
-        if plan_only {
-            rep.boundaries = reports;
-            return Ok(rep);
-        }
-        tracing::info!(
-            "refine `{}`: round {}, {planned} new probes",
-            r.name,
-            rep.rounds + 1
-        );
-        let stats = run_pending(db_path, runner, opts, cancel, monitor)?;
-        let ran = stats.done + stats.failed + stats.interrupted + stats.lost;
-        rep.stats.done += stats.done;
-        rep.stats.failed += stats.failed;
-        rep.stats.interrupted += stats.interrupted;
-        rep.stats.lost += stats.lost;
-        rep.rounds += 1;
-        if ran == 0 && planned == 0 {
-            rep.stalled = true;
-            rep.boundaries = assess_all(&db, r, &ids)?;
-            return Ok(rep);
-        }
+        Ok(added)
     }
 }

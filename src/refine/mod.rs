@@ -38,7 +38,7 @@ pub use crate::observe::{
     classify, classify_strength, Class, Evidence, Strength, Transition, Verdict,
 };
 use crate::plan::{self, Axis, GridSpec, Plan, PlanError};
-pub use drive::{drive, BoundaryReport, DriveReport};
+pub use drive::{drive, drive_all, BoundaryReport, DriveReport};
 pub use search::{assess, Assessment, Goal, Need, Outcome, Probe, ProbeStart, Search, Status};
 
 /// The parameters a refinement may bisect (the same names and conversions as `[grid]`).

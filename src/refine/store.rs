@@ -430,3 +430,24 @@ pub fn sweep_jobs(db: &Db, sweep: &str) -> Result<Vec<SweepJob>, DbError> {
         .map_err(&e)?;
     Ok(rows)
 }
+
+/// Whether a probe of these boundaries has a job that has not ended (pending, running or
+/// interrupted): their refinement's round is still in flight.
+pub fn in_flight(db: &Db, boundaries: &[i64]) -> Result<bool, DbError> {
+    let e = sql(db);
+    for &b in boundaries {
+        let n: i64 = db
+            .conn()
+            .query_row(
+                "SELECT count(*) FROM boundary_probes p JOIN jobs j ON j.id = p.job_id
+                 WHERE p.boundary_id = ?1 AND j.status NOT IN (?2, ?3)",
+                params![b, JobStatus::Done, JobStatus::Failed],
+                |r| r.get(0),
+            )
+            .map_err(&e)?;
+        if n > 0 {
+            return Ok(true);
+        }
+    }
+    Ok(false)
+}

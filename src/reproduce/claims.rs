@@ -156,6 +156,9 @@ pub enum Expect {
     Contains(f64),
     /// A sequence of intervals ordered so.
     Trend(Trend),
+    /// A sequence of intervals that is not constant: two of them disjoint (it disagrees when
+    /// all of them lie within this span of each other).
+    Changes(f64),
 }
 
 /// Why a claim is refused. Each message names the file, the claim and the key.
@@ -304,7 +307,9 @@ pub fn misquoted(path: &Path, claims: &[ClaimSpec], paper: &str) -> Vec<ClaimErr
 fn expect_numbers(e: &Expect) -> Vec<f64> {
     match e {
         Expect::Equals(Expected::Count(n)) | Expect::AtLeast(n) => vec![*n as f64],
-        Expect::Above(x) | Expect::Below(x) | Expect::Contains(x) => vec![*x],
+        Expect::Above(x) | Expect::Below(x) | Expect::Contains(x) | Expect::Changes(x) => {
+            vec![*x]
+        }
         Expect::Within([a, b]) => vec![*a, *b],
         Expect::Equals(Expected::Class(_))
         | Expect::Parity(_)
@@ -337,6 +342,11 @@ fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
             return Err(format!("within = [{lo}, {hi}]: allowed finite lo < hi"));
         }
     }
+    if let Expect::Changes(span) = e {
+        if !(span.is_finite() && *span > 0.0) {
+            return Err(format!("changes = {span}: allowed a finite span > 0"));
+        }
+    }
     let k = m.kind();
     if k.accepts(e) {
         Ok(())
@@ -355,7 +365,7 @@ pub fn measure_name(m: &Measure) -> &'static str {
     m.kind().name()
 }
 
-fn expect_name(e: &Expect) -> String {
+pub fn expect_name(e: &Expect) -> String {
     match e {
         Expect::Equals(Expected::Count(n)) => format!("equals = {n}"),
         Expect::Equals(Expected::Class(c)) => format!("equals = \"{}\"", c.name()),
@@ -367,6 +377,7 @@ fn expect_name(e: &Expect) -> String {
         Expect::Within(_) => "within".into(),
         Expect::Contains(_) => "contains".into(),
         Expect::Trend(_) => "trend".into(),
+        Expect::Changes(_) => "changes".into(),
     }
 }
 

@@ -13,7 +13,7 @@ use super::record::{self, Record};
 use super::report::{self, Machine, Reproduction, Timing};
 use super::{claims, evaluate, evidence, ClaimedPlan, Refinements};
 use crate::db::Db;
-use crate::orchestrate::{self, Monitor, RunOptions, Runner};
+use crate::orchestrate::{Monitor, RunOptions, Runner};
 
 /// What to reproduce, and where.
 #[derive(Clone, Debug)]
@@ -100,16 +100,14 @@ pub fn run(
         plans.iter().map(|p| p.plan.jobs.len()).sum::<usize>(),
         refines.len()
     ));
-    let stats = orchestrate::run_pending(&opts.db, runner, &opts.run, cancel, monitor)?;
-    let mut failed = stats.failed > 0;
     for (path, r) in &refines {
-        if cancel.load(Ordering::SeqCst) {
-            break;
-        }
         monitor.note(&format!("refine `{}` ({})", r.name, path.display()));
-        let rep = crate::refine::drive(&opts.db, r, runner, &opts.run, cancel, monitor, false)?;
-        failed |= rep.stats.failed > 0;
     }
+    // The sweeps' jobs and every refinement's rounds on one pool: a refinement's next round
+    // is planned as soon as its last one ends, the probes claimed before the sweeps' jobs.
+    let rs: Vec<&crate::refine::Refinement> = refines.values().collect();
+    let (stats, _) = crate::refine::drive_all(&opts.db, &rs, runner, &opts.run, cancel, monitor)?;
+    let failed = stats.failed > 0;
     let interrupted = cancel.load(Ordering::SeqCst);
     let db = Db::open_with(&opts.db, false, opts.run.busy_timeout)?;
     std::fs::create_dir_all(&opts.out)

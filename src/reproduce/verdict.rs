@@ -714,14 +714,37 @@ pub fn trend(seq: &[Interval], expected: Trend) -> Verdict {
     }
 }
 
+/// A sequence of intervals against "it changes": two of them disjoint agrees; all of them
+/// closed and within `span` of each other (the highest high end minus the lowest low end)
+/// disagrees; anything else is undecided.
+pub fn changes(seq: &[Interval], span: f64) -> Verdict {
+    let n = seq.len();
+    let disjoint = |a: &Interval, b: &Interval| matches!((a[0], b[1]), (Some(x), Some(y)) if x > y);
+    if (0..n).any(|i| (0..n).any(|j| disjoint(&seq[j], &seq[i]))) {
+        return Verdict::Agrees;
+    }
+    let lo = seq.iter().map(|i| i[0]).try_fold(f64::INFINITY, |m, x| x.map(|x| m.min(x)));
+    let hi = seq.iter().map(|i| i[1]).try_fold(f64::NEG_INFINITY, |m, x| x.map(|x| m.max(x)));
+    match (lo, hi) {
+        (Some(lo), Some(hi)) if n >= 2 && hi - lo <= span => Verdict::Disagrees,
+        _ => Verdict::Undecided,
+    }
+}
+
 /// A trend's outcome, with the intervals shown.
 pub fn trend_outcome(seq: &[(f64, Interval)], expected: Trend, what: &str) -> Outcome {
+    let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
+    sequence_outcome(seq, trend(&intervals, expected), what)
+}
+
+/// The outcome `verdict` of a sequence of intervals, with the intervals shown and, when it is
+/// undecided, the neighbours that overlap.
+pub fn sequence_outcome(seq: &[(f64, Interval)], verdict: Verdict, what: &str) -> Outcome {
     let shown: Vec<String> = seq
         .iter()
         .map(|(x, i)| format!("{}: {}", format_significant(*x, 3), show(i)))
         .collect();
     let intervals: Vec<Interval> = seq.iter().map(|s| s.1).collect();
-    let verdict = trend(&intervals, expected);
     let mut o = Outcome::new(verdict, format!("{what}: {}", shown.join("; ")), seq.len());
     if verdict == Verdict::Undecided {
         // Why: the neighbours whose intervals overlap, so that neither lies above the other.
@@ -1121,6 +1144,12 @@ mod tests {
         let rising = [i(1.0, 2.0), i(2.0, 3.0), i(5.0, 6.0)];
         let peak = [i(1.0, 2.0), i(5.0, 6.0), i(2.0, 3.0)];
         let overlapping = [i(1.0, 4.0), i(2.0, 5.0), i(3.0, 6.0)];
+        assert_eq!(changes(&rising, 0.01), Verdict::Agrees);
+        assert_eq!(changes(&overlapping, 0.01), Verdict::Undecided);
+        let flat = [[Some(0.500), Some(0.505)], [Some(0.502), Some(0.508)]];
+        assert_eq!(changes(&flat, 0.01), Verdict::Disagrees);
+        assert_eq!(changes(&flat, 0.005), Verdict::Undecided);
+        assert_eq!(changes(&[[None, Some(0.5)], [Some(0.49), Some(0.5)]], 0.1), Verdict::Undecided);
         assert_eq!(trend(&rising, Trend::Increasing), Verdict::Agrees);
         assert_eq!(trend(&rising, Trend::NonMonotone), Verdict::Disagrees);
         assert_eq!(trend(&rising, Trend::Decreasing), Verdict::Disagrees);

@@ -426,6 +426,31 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 );
             }
         }
+        (Measure::BoundaryTrend(m), Expect::Changes(span)) => {
+            // Agreeing: the thresholds rise apart; disagreeing: all of them at one place, each
+            // interval narrower than half the span.
+            let r = refinement(plan, refines, &m.refine);
+            let idx: Vec<usize> = r
+                .boundaries
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.edge.name() == m.edge && b.fixed.iter().any(|(k, _)| *k == m.along))
+                .map(|(i, _)| i)
+                .collect();
+            let n = idx.len();
+            for (k, &i) in idx.iter().enumerate() {
+                let (lo, hi) = bracket(r, i);
+                let (f0, f1) = if agree {
+                    let f = (k as f64 + 0.2) / n as f64;
+                    (f, f + 0.5 / n as f64)
+                } else {
+                    let width = 0.4 * span / (hi - lo);
+                    (0.5, 0.5 + width)
+                };
+                w.boundaries
+                    .insert((r.path.clone(), i), ensemble(at(lo, hi, f0, f1)));
+            }
+        }
         (Measure::ChainGap(m), Expect::Sign(s)) => {
             // The window: one roll turns to two at R_up going out, two to one at R_lo coming
             // back; agreeing with a positive gap puts R_lo below R_up.

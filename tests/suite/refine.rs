@@ -1321,3 +1321,45 @@ fn shipped_refine_files_validate() {
         dir.display()
     );
 }
+
+#[test]
+fn refinements_driven_together_end_as_each_alone_with_their_rounds_overlapped() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = refine::refine_file(&write(dir.path(), "a.toml", ONSET)).unwrap();
+    let b_text = ONSET
+        .replace("name = \"onset\"", "name = \"onset-b\"")
+        .replace("bracket = [1.0, 100.0]", "bracket = [2.0, 60.0]");
+    let b = refine::refine_file(&write(dir.path(), "b.toml", &b_text)).unwrap();
+    let toy = Threshold::new(13.7, 0.05);
+    let alone_a = run_refine(&dir.path().join("a.db"), &a, &toy, 2);
+    let alone_b = run_refine(&dir.path().join("b.db"), &b, &toy, 2);
+    let db = dir.path().join("both.db");
+    Db::create(&db).unwrap();
+    let cancel = AtomicBool::new(false);
+    let (stats, both) =
+        refine::drive_all(&db, &[&a, &b], &toy, &opts(2), &cancel, &LogMonitor).unwrap();
+    for (alone, together) in [(&alone_a, &both[0]), (&alone_b, &both[1])] {
+        assert_eq!(together.boundaries[0].assessment, alone.boundaries[0].assessment);
+        assert_eq!(together.boundaries[0].jobs, alone.boundaries[0].jobs);
+        assert_eq!(together.rounds, alone.rounds);
+        assert_eq!(together.planned, alone.planned);
+        assert!(!together.stalled && !together.cancelled);
+    }
+    assert_eq!(
+        stats.done,
+        alone_a.stats.done + alone_b.stats.done,
+        "every probe of both ran once"
+    );
+    assert!(alone_a.rounds >= 3, "a search of several rounds: {}", alone_a.rounds);
+    // The rounds overlapped: some job of `b` started before the last job of `a` ended.
+    let overlap = count(
+        &db,
+        "SELECT count(*) FROM jobs jb JOIN boundary_probes pb ON pb.job_id = jb.id
+         JOIN boundaries bb ON bb.id = pb.boundary_id JOIN refinements fb ON fb.id = bb.refinement_id
+         WHERE fb.name = 'onset-b' AND jb.started_at < (
+             SELECT max(ja.finished_at) FROM jobs ja JOIN boundary_probes pa ON pa.job_id = ja.id
+             JOIN boundaries ba ON ba.id = pa.boundary_id
+             JOIN refinements fa ON fa.id = ba.refinement_id WHERE fa.name = 'onset')",
+    );
+    assert!(overlap > 0, "the two refinements ran one after the other");
+}

@@ -23,39 +23,42 @@ impl Kind for BoundaryTrend {
         "boundary-trend"
     }
     fn accepts(&self, expect: &Expect) -> bool {
-        matches!(expect, Expect::Trend(_))
+        matches!(expect, Expect::Trend(_) | Expect::Changes(_))
     }
     fn takes(&self) -> &'static str {
-        "trend"
+        "trend or changes"
     }
     fn refines(&self) -> Vec<&str> {
         vec![&self.refine]
     }
-    fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
+    fn check(&self, plan: &Plan, expect: &Expect) -> Result<(), KeyError> {
+        // A trend needs three points to be told from its opposite; a change, two.
+        let least = if matches!(expect, Expect::Changes(_)) { 2 } else { 3 };
         let r = read_refine(plan, &self.refine)?;
         let n = r
             .boundaries
             .iter()
             .filter(|b| b.edge.name() == self.edge && b.fixed.iter().any(|(k, _)| *k == self.along))
             .count();
-        if n < 3 {
+        if n < least {
             return Err((
                 "measure.along".into(),
                 format!(
-                    "\"{}\": `{}` has {n} boundaries of edge \"{}\" across it; a trend needs 3 \
-                     or more",
+                    "\"{}\": `{}` has {n} boundaries of edge \"{}\" across it; `{}` needs \
+                     {least} or more",
                     self.along,
                     r.path.display(),
-                    self.edge
+                    self.edge,
+                    crate::reproduce::claims::expect_name(expect),
                 ),
             ));
         }
         Ok(())
     }
     fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
-        let Expect::Trend(t) = expect else {
+        if !self.accepts(expect) {
             return Ok((mismatch(), true));
-        };
+        }
         let r = match cx.refinement(&self.refine) {
             Ok(r) => r,
             Err(not_run) => return Ok(not_run),
@@ -86,7 +89,13 @@ impl Kind for BoundaryTrend {
         }
         seq.sort_by(|a, b| a.0.total_cmp(&b.0));
         let what = format!("threshold against {}", self.along);
-        let mut o = verdict::trend_outcome(&seq, *t, &what);
+        let intervals: Vec<_> = seq.iter().map(|s| s.1).collect();
+        let v = match expect {
+            Expect::Trend(t) => verdict::trend(&intervals, *t),
+            Expect::Changes(span) => verdict::changes(&intervals, *span),
+            _ => unreachable!("accepted above"),
+        };
+        let mut o = verdict::sequence_outcome(&seq, v, &what);
         if bracket_only {
             o.verdict = Verdict::Undecided;
             o.note = Some("bracket only".into());

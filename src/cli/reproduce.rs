@@ -208,6 +208,14 @@ impl Monitor for WholeBar {
         self.redraw(&s);
     }
 
+    fn added(&self, more: &Workload) {
+        let mut s = self.state.lock().unwrap();
+        s.length += more.sim_time;
+        s.todo += more.jobs;
+        s.start_t.extend(more.start_t.iter().map(|(k, v)| (*k, *v)));
+        self.redraw(&s);
+    }
+
     fn progress(&self, job_id: i64, p: &Progress) {
         let mut s = self.state.lock().unwrap();
         s.now_t.insert(job_id, p.t);

@@ -312,6 +312,23 @@ impl Monitor for Bars {
         self.redraw(&tally);
     }
 
+    fn added(&self, more: &Workload) {
+        let mut tally = self.state.lock().unwrap();
+        tally.todo += more.jobs;
+        tally.start_t.extend(more.start_t.iter().map(|(k, v)| (*k, *v)));
+        let length = (more.sim_time * super::bars::SCALE) as u64;
+        let mut overall = self.overall.lock().unwrap();
+        match &*overall {
+            Some(b) => b.inc_length(length),
+            None if !self.multi.is_hidden() => {
+                *overall = Some(self.multi.add(super::bars::bar(length.max(1), "sweep")));
+            }
+            None => {}
+        }
+        drop(overall);
+        self.redraw(&tally);
+    }
+
     fn started(&self, job: &Claimed, start: &str) {
         self.state.lock().unwrap().t_end.insert(job.id, job.t_end);
         let pb = self.multi.add(super::bars::bar(

@@ -105,6 +105,8 @@ pub trait Monitor: Sync {
     fn ended(&self, _job: &Claimed, _how: &Ended) {}
     /// A heartbeat found the job `job_id` taken by another process (it is being cancelled).
     fn lease_lost(&self, _job_id: i64) {}
+    /// More jobs were planned while the run went on (a refinement's next round).
+    fn added(&self, _more: &Workload) {}
     /// A line for the reader about what a pipeline is doing (which sweep or refinement runs).
     fn note(&self, line: &str) {
         tracing::info!("{line}");
@@ -186,6 +188,8 @@ struct Shared<'a> {
     planned: AtomicUsize,
     /// The count of `ended` at `more`'s last call; held while it plans.
     replenished_at: Mutex<Option<usize>>,
+    /// The jobs the monitor has heard of (pending at the start, or added since).
+    known: Mutex<std::collections::HashSet<i64>>,
 }
 
 /// Runs pending jobs until none is runnable, `cancel` is set, or an error stops the run. On
@@ -211,17 +215,7 @@ pub fn run_pending_with(
     more: Option<&dyn Replenish>,
 ) -> anyhow::Result<RunStats> {
     let todo = Db::open_with(db_path, false, opts.busy_timeout)?.pending_workload()?;
-    monitor.begin(&Workload {
-        jobs: todo.len() as u64,
-        sim_time: todo
-            .iter()
-            .map(|(_, t_end, from)| t_end - from.unwrap_or(0.0))
-            .sum(),
-        start_t: todo
-            .iter()
-            .filter_map(|(id, _, from)| from.map(|t| (*id, t)))
-            .collect(),
-    });
+    monitor.begin(&workload(&todo));
     let shared = Shared {
         db_path: db_path.into(),
         runner,
@@ -237,6 +231,7 @@ pub fn run_pending_with(
         ended: AtomicUsize::new(0),
         planned: AtomicUsize::new(0),
         replenished_at: Mutex::new(None),
+        known: Mutex::new(todo.iter().map(|j| j.0).collect()),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs.max(1))
@@ -263,6 +258,21 @@ pub fn run_pending_with(
         return Err(e);
     }
     Ok(shared.stats.into_inner().unwrap())
+}
+
+/// The workload of pending jobs (id, t_end, the checkpoint's time).
+fn workload(todo: &[(i64, f64, Option<f64>)]) -> Workload {
+    Workload {
+        jobs: todo.len() as u64,
+        sim_time: todo
+            .iter()
+            .map(|(_, t_end, from)| t_end - from.unwrap_or(0.0))
+            .sum(),
+        start_t: todo
+            .iter()
+            .filter_map(|(id, _, from)| from.map(|t| (*id, t)))
+            .collect(),
+    }
 }
 
 /// Renews leases and forwards cancellation until the workers are done.
@@ -415,6 +425,15 @@ fn replenish(
     if *at != Some(ended) {
         *at = Some(ended);
         let n = more.replenish(db)?;
+        if n > 0 {
+            let mut known = shared.known.lock().unwrap();
+            let new: Vec<_> = db
+                .pending_workload()?
+                .into_iter()
+                .filter(|j| known.insert(j.0))
+                .collect();
+            shared.monitor.added(&workload(&new));
+        }
         shared.planned.fetch_add(n, Ordering::SeqCst);
     }
     Ok(shared.planned.load(Ordering::SeqCst) != planned_before)

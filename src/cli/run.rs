@@ -315,7 +315,9 @@ impl Monitor for Bars {
     fn added(&self, more: &Workload) {
         let mut tally = self.state.lock().unwrap();
         tally.todo += more.jobs;
-        tally.start_t.extend(more.start_t.iter().map(|(k, v)| (*k, *v)));
+        tally
+            .start_t
+            .extend(more.start_t.iter().map(|(k, v)| (*k, *v)));
         let length = (more.sim_time * super::bars::SCALE) as u64;
         let mut overall = self.overall.lock().unwrap();
         match &*overall {

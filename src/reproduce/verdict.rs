@@ -723,8 +723,14 @@ pub fn changes(seq: &[Interval], span: f64) -> Verdict {
     if (0..n).any(|i| (0..n).any(|j| disjoint(&seq[j], &seq[i]))) {
         return Verdict::Agrees;
     }
-    let lo = seq.iter().map(|i| i[0]).try_fold(f64::INFINITY, |m, x| x.map(|x| m.min(x)));
-    let hi = seq.iter().map(|i| i[1]).try_fold(f64::NEG_INFINITY, |m, x| x.map(|x| m.max(x)));
+    let lo = seq
+        .iter()
+        .map(|i| i[0])
+        .try_fold(f64::INFINITY, |m, x| x.map(|x| m.min(x)));
+    let hi = seq
+        .iter()
+        .map(|i| i[1])
+        .try_fold(f64::NEG_INFINITY, |m, x| x.map(|x| m.max(x)));
     match (lo, hi) {
         (Some(lo), Some(hi)) if n >= 2 && hi - lo <= span => Verdict::Disagrees,
         _ => Verdict::Undecided,
@@ -1149,7 +1155,10 @@ mod tests {
         let flat = [[Some(0.500), Some(0.505)], [Some(0.502), Some(0.508)]];
         assert_eq!(changes(&flat, 0.01), Verdict::Disagrees);
         assert_eq!(changes(&flat, 0.005), Verdict::Undecided);
-        assert_eq!(changes(&[[None, Some(0.5)], [Some(0.49), Some(0.5)]], 0.1), Verdict::Undecided);
+        assert_eq!(
+            changes(&[[None, Some(0.5)], [Some(0.49), Some(0.5)]], 0.1),
+            Verdict::Undecided
+        );
         assert_eq!(trend(&rising, Trend::Increasing), Verdict::Agrees);
         assert_eq!(trend(&rising, Trend::NonMonotone), Verdict::Disagrees);
         assert_eq!(trend(&rising, Trend::Decreasing), Verdict::Disagrees);

@@ -434,7 +434,9 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                 .boundaries
                 .iter()
                 .enumerate()
-                .filter(|(_, b)| b.edge.name() == m.edge && b.fixed.iter().any(|(k, _)| *k == m.along))
+                .filter(|(_, b)| {
+                    b.edge.name() == m.edge && b.fixed.iter().any(|(k, _)| *k == m.along)
+                })
                 .map(|(i, _)| i)
                 .collect();
             let n = idx.len();

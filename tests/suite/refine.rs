@@ -1339,7 +1339,10 @@ fn refinements_driven_together_end_as_each_alone_with_their_rounds_overlapped() 
     let (stats, both) =
         refine::drive_all(&db, &[&a, &b], &toy, &opts(2), &cancel, &LogMonitor).unwrap();
     for (alone, together) in [(&alone_a, &both[0]), (&alone_b, &both[1])] {
-        assert_eq!(together.boundaries[0].assessment, alone.boundaries[0].assessment);
+        assert_eq!(
+            together.boundaries[0].assessment,
+            alone.boundaries[0].assessment
+        );
         assert_eq!(together.boundaries[0].jobs, alone.boundaries[0].jobs);
         assert_eq!(together.rounds, alone.rounds);
         assert_eq!(together.planned, alone.planned);
@@ -1350,7 +1353,11 @@ fn refinements_driven_together_end_as_each_alone_with_their_rounds_overlapped() 
         alone_a.stats.done + alone_b.stats.done,
         "every probe of both ran once"
     );
-    assert!(alone_a.rounds >= 3, "a search of several rounds: {}", alone_a.rounds);
+    assert!(
+        alone_a.rounds >= 3,
+        "a search of several rounds: {}",
+        alone_a.rounds
+    );
     // The rounds overlapped: some job of `b` started before the last job of `a` ended.
     let overlap = count(
         &db,
@@ -1362,4 +1369,40 @@ fn refinements_driven_together_end_as_each_alone_with_their_rounds_overlapped() 
              JOIN refinements fa ON fa.id = ba.refinement_id WHERE fa.name = 'onset')",
     );
     assert!(overlap > 0, "the two refinements ran one after the other");
+}
+
+#[test]
+fn a_refinements_probes_are_claimed_before_a_sweeps_older_jobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("r.db");
+    Db::create(&db).unwrap();
+    // A plain sweep first (lower job ids), then one planning step of a refinement.
+    let sweep_file = dir.path().join("plain.toml");
+    std::fs::write(
+        &sweep_file,
+        format!("{BASE}\n[sweep]\nname = \"plain\"\nseeds = [1, 2, 3]\n"),
+    )
+    .unwrap();
+    let plan = sweep::plan::plan_file(&sweep_file).unwrap();
+    Db::open(&db).unwrap().insert_plan(&plan).unwrap();
+    let r = refine::refine_file(&write(dir.path(), "onset.toml", ONSET)).unwrap();
+    let toy = Threshold::new(13.7, 0.0);
+    let cancel = AtomicBool::new(false);
+    drive(&db, &r, &toy, &opts(1), &cancel, &LogMonitor, true).unwrap();
+    let mut d = Db::open(&db).unwrap();
+    let oldest_probe = count(&db, "SELECT min(job_id) FROM boundary_probes");
+    assert!(oldest_probe > 3, "the sweep's jobs come first by id");
+    for _ in 0..2 {
+        let job = d.claim("test:1", Duration::from_secs(60)).unwrap().unwrap();
+        let is_probe = count(
+            &db,
+            &format!(
+                "SELECT count(*) FROM boundary_probes WHERE job_id = {}",
+                job.id
+            ),
+        );
+        assert_eq!(is_probe, 1, "job {} claimed before the probes", job.id);
+    }
+    let job = d.claim("test:1", Duration::from_secs(60)).unwrap().unwrap();
+    assert_eq!(job.id, 1, "then the sweep's jobs, in order");
 }

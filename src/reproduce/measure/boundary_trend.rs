@@ -33,7 +33,11 @@ impl Kind for BoundaryTrend {
     }
     fn check(&self, plan: &Plan, expect: &Expect) -> Result<(), KeyError> {
         // A trend needs three points to be told from its opposite; a change, two.
-        let least = if matches!(expect, Expect::Changes(_)) { 2 } else { 3 };
+        let least = if matches!(expect, Expect::Changes(_)) {
+            2
+        } else {
+            3
+        };
         let r = read_refine(plan, &self.refine)?;
         let n = r
             .boundaries

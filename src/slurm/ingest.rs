@@ -46,8 +46,11 @@ pub fn ingest(db: &Db, dir: &Path) -> anyhow::Result<IngestReport> {
                 continue;
             }
         };
+        // The database's side of the check first: an error reading it is the database's, and
+        // stops the ingest, never blames the file.
+        let scene = job_scene(db, &rec.job_key)?;
         let state = match results::read_result_state(dir, &rec)
-            .and_then(|s| check_state(db, dir, &rec, &s).map(|()| s))
+            .and_then(|s| check_state(scene.as_ref(), dir, &rec, &s).map(|()| s))
         {
             Ok(s) => s,
             Err(e) => {
@@ -85,10 +88,37 @@ pub fn ingest(db: &Db, dir: &Path) -> anyhow::Result<IngestReport> {
     Ok(report)
 }
 
+/// The scene of job `key` as the database has it (None: a job the database lacks, counted as
+/// unknown later). A read error or an unreadable `config_json` is the database's error.
+fn job_scene(db: &Db, key: &str) -> anyhow::Result<Option<crate::engine::Scene>> {
+    let config: Option<String> = db
+        .conn()
+        .query_row(
+            "SELECT config_json FROM jobs WHERE job_key = ?1",
+            [key],
+            |r| r.get(0),
+        )
+        .optional()
+        .map_err(|e| DbError::from_sqlite(db.path(), e))?;
+    let Some(config) = config else {
+        return Ok(None);
+    };
+    let scene = serde_json::from_str::<SceneFile>(&config)
+        .map_err(anyhow::Error::from)
+        .and_then(|s| s.scene().map_err(anyhow::Error::from))
+        .with_context(|| {
+            format!(
+                "database `{}`: job `{key}` has an unreadable `config_json`",
+                db.path().display()
+            )
+        })?;
+    Ok(Some(scene))
+}
+
 /// A result's final state decodes, is at the record's `final_time`, and has the disks of its
-/// job's scene (the job's `config_json`; a job the database lacks is counted as unknown later).
+/// job's `scene` (None: a job the database lacks, counted as unknown later).
 fn check_state(
-    db: &Db,
+    scene: Option<&crate::engine::Scene>,
     dir: &Path,
     rec: &results::ResultRecord,
     bytes: &[u8],
@@ -105,22 +135,9 @@ fn check_state(
             p.display()
         );
     }
-    let config: Option<String> = db
-        .conn()
-        .query_row(
-            "SELECT config_json FROM jobs WHERE job_key = ?1",
-            [&rec.job_key],
-            |r| r.get(0),
-        )
-        .optional()
-        .map_err(|e| DbError::from_sqlite(db.path(), e))?;
-    let Some(config) = config else {
+    let Some(scene) = scene else {
         return Ok(());
     };
-    let scene = serde_json::from_str::<SceneFile>(&config)
-        .map_err(anyhow::Error::from)
-        .and_then(|s| s.scene().map_err(anyhow::Error::from))
-        .with_context(|| format!("job `{}` has an unreadable `config_json`", rec.job_key))?;
     let want = [scene.counts[0], scene.counts.get(1).copied().unwrap_or(0)];
     if state.species_counts() != want {
         anyhow::bail!(

@@ -21,30 +21,9 @@ struct Copy {
 }
 
 fn copy() -> Copy {
-    let f = fixture();
     let tmp = files::memory_tempdir();
-    let db = tmp.path().join("sweep.db");
-    Db::open(&f.db)
-        .unwrap()
-        .conn()
-        .execute("VACUUM INTO ?1", [db.to_str().unwrap()])
-        .unwrap();
-    let dir = tmp.path().join("slurm");
-    copy_tree(&f.dir, &dir);
+    let files::Copy { db, dir } = fixture().copy_into(tmp.path());
     Copy { tmp, db, dir }
-}
-
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let p = e.path();
-        let t = to.join(e.file_name());
-        if p.is_dir() {
-            copy_tree(&p, &t);
-        } else {
-            std::fs::copy(&p, &t).unwrap();
-        }
-    }
 }
 
 fn count(db: &Db, sql: &str) -> i64 {
@@ -470,4 +449,206 @@ fn damaged_result_files_are_refused_by_name_and_exported_again_exactly() {
         keys.len() as i64
     );
     assert_states_are_the_records(&db, &c.dir);
+}
+
+/// The owner of the faulted run: this host and a process that has exited, so that `reclaim`
+/// returns the jobs it left running to pending at once, as `sweep resume` does after a crash.
+fn dead_owner() -> String {
+    let owner = sweep::db::this_owner();
+    let host = owner.rsplit_once(':').unwrap().0;
+    let mut child = std::process::Command::new("true").spawn().unwrap();
+    let pid = child.id();
+    child.wait().unwrap();
+    format!("{host}:{pid}")
+}
+
+/// Every done job's result and final state, by key: what a later run must leave as it was.
+fn done_rows(db: &Db) -> Vec<(String, String, String)> {
+    db.conn()
+        .prepare(
+            "SELECT j.job_key, r.summary_json, s.sha256 FROM jobs j
+             JOIN results r ON r.job_id = j.id
+             JOIN states s ON s.job_id = j.id AND s.kind = 'final'
+             WHERE j.status = 'done' ORDER BY j.job_key",
+        )
+        .unwrap()
+        .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+        .unwrap()
+        .map(|r| r.unwrap())
+        .collect()
+}
+
+/// `sweep run` in process (`orchestrate::run_pending`, two worker threads, the engine on the
+/// tiny sweep, a checkpoint at every epoch boundary) with an I/O error at a random write, sync or
+/// truncate of the database's files, once or from then on, from whichever thread makes it: the
+/// run stops with an error naming the database, the database is whole and every job's rows agree
+/// with its status, and a resume (reclaim, run) completes exactly the jobs that were not done,
+/// leaving the done ones as they were. The worker threads open their own connections; the
+/// failing VFS reaches them as SQLite's default VFS (`vfs::make_default`), armed for this
+/// database's path only.
+#[test]
+fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_completes_the_rest() {
+    use sweep::orchestrate::{run_pending, EngineRunner, LogMonitor, RunOptions};
+    vfs::make_default();
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let opts = |owner: String| RunOptions {
+        jobs: 2,
+        owner,
+        // No heartbeat in the run (its failure would only be a warning): every write is a job's.
+        lease: Duration::from_secs(3600),
+        heartbeat: Duration::from_secs(3600),
+        checkpoint_every: Some(Duration::ZERO),
+        busy_timeout: Duration::from_secs(10),
+        max_jobs: None,
+    };
+    let planned = || {
+        let tmp = files::memory_tempdir();
+        let p = tmp.path().join("sweep.db");
+        drop(files::plan_into(&p));
+        (tmp, p)
+    };
+    let (jobs, total) = {
+        let (_tmp, p) = planned();
+        let counting = vfs::arm_path(&p, u64::MAX, false);
+        let stats = run_pending(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor)
+            .unwrap();
+        let total = counting.seen();
+        drop(counting);
+        (stats.done, total)
+    };
+    assert_eq!(jobs, 5, "the tiny sweep's jobs");
+    assert!(total > 20, "the run writes ({total} writes, syncs and truncates)");
+    // Random writes (a fixed seed: the same cases every time), the first and the last.
+    let mut x = 0x5eed_u64;
+    let mut at: Vec<u64> = vec![1, total];
+    for _ in 0..10 {
+        x = x
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        at.push(1 + (x >> 33) % total);
+    }
+    let mut stopped = 0;
+    for &n in &at {
+        for sticky in [false, true] {
+            let (tmp, p) = planned();
+            let fault = vfs::arm_path(&p, n, sticky);
+            let out = run_pending(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor);
+            drop(fault);
+            let mut db = Db::open(&p).unwrap();
+            files::assert_consistent(&db);
+            let done = done_rows(&db);
+            match out {
+                Ok(stats) => assert_eq!(
+                    (stats.done, done.len()),
+                    (jobs, jobs),
+                    "write {n}: no error, every job done"
+                ),
+                Err(e) => {
+                    stopped += 1;
+                    let msg = format!("{e:#}");
+                    assert!(
+                        msg.contains(&*p.to_string_lossy()) && msg.contains("I/O error"),
+                        "write {n}: the error names the database and the fault: {msg}"
+                    );
+                }
+            }
+            assert_eq!(
+                count(&db, "SELECT count(*) FROM jobs WHERE status = 'failed'"),
+                0,
+                "write {n}: a fault of the database fails no job"
+            );
+            db.reclaim(false).unwrap();
+            drop(db);
+            let again =
+                run_pending(&p, &EngineRunner, &opts(sweep::db::this_owner()), &never, &LogMonitor)
+                    .unwrap();
+            assert_eq!(
+                again.done,
+                jobs - done.len(),
+                "write {n}: the resume runs exactly the jobs that were not done"
+            );
+            let db = Db::open(&p).unwrap();
+            files::assert_consistent(&db);
+            let after = done_rows(&db);
+            assert_eq!(after.len(), jobs, "write {n}: every job done");
+            for row in &done {
+                assert!(after.contains(row), "write {n}: job {} kept its result", row.0);
+            }
+            drop(db);
+            drop(tmp);
+        }
+    }
+    assert!(
+        stopped > at.len(),
+        "most faults stop the run ({stopped} of {})",
+        2 * at.len()
+    );
+    eprintln!(
+        "run: {} faults among {total} writes, none lost or half-written",
+        2 * at.len()
+    );
+}
+
+/// An I/O error at each read of the database during an ingest in turn (the scene check's among
+/// them), once or from then on: the ingest stops with an error naming the database, and never
+/// reports a result file as damaged for it; an ingest afterwards adds exactly the rest.
+#[test]
+fn an_io_error_at_any_read_of_an_ingest_is_the_databases_and_blames_no_file() {
+    let total = {
+        let c = copy();
+        let db = open_faulty(&c.db);
+        vfs::arm_reads(u64::MAX, false);
+        let r = slurm::ingest(&db, &c.dir).unwrap();
+        let seen = vfs::disarm();
+        assert_eq!(r.added, result_keys(&c.dir).len());
+        seen
+    };
+    assert!(total > 5, "the ingest reads ({total} reads)");
+    let mut failed = 0;
+    for n in 1..=total {
+        for sticky in [false, true] {
+            let c = copy();
+            let all = result_keys(&c.dir).len() as i64;
+            let db = open_faulty(&c.db);
+            vfs::arm_reads(n, sticky);
+            let out = slurm::ingest(&db, &c.dir);
+            vfs::disarm();
+            drop(db);
+            match out {
+                Ok(r) => {
+                    assert!(
+                        r.damaged.is_empty(),
+                        "read {n}: no result file is blamed: {:?}",
+                        r.damaged
+                    );
+                    assert_eq!(r.added as i64, all, "read {n}: no error, all added");
+                }
+                Err(e) => {
+                    failed += 1;
+                    let msg = format!("{e:#}");
+                    assert!(
+                        msg.contains(&format!("database `{}`", c.db.display()))
+                            && msg.contains("I/O error")
+                            && !msg.contains(slurm::RESULTS),
+                        "read {n}: the error is the database's, naming it: {msg}"
+                    );
+                }
+            }
+            let db = Db::open(&c.db).unwrap();
+            files::assert_consistent(&db);
+            assert_states_are_the_records(&db, &c.dir);
+            let before = count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'");
+            let again = slurm::ingest(&db, &c.dir).unwrap();
+            assert!(again.damaged.is_empty(), "{:?}", again.damaged);
+            assert_eq!(again.added as i64, all - before, "read {n}: the rest is added");
+            files::assert_consistent(&db);
+            drop(c.tmp);
+        }
+    }
+    assert!(
+        failed > total,
+        "most faults stop the ingest ({failed} of {})",
+        2 * total
+    );
+    eprintln!("ingest: {} read faults among {total} reads, no file blamed", 2 * total);
 }

@@ -97,12 +97,12 @@ pub fn run_all_tasks(manifest: &Path) {
     }
 }
 
-/// The files one tiny sweep leaves, read once per test process.
+/// The files one tiny sweep leaves, made once per test process and held in memory (a folder of
+/// a `static` would never be removed: statics are not dropped); `copy_into` writes them out.
 pub struct Fixture {
-    _tmp: tempfile::TempDir,
-    /// The database as planned (nothing ingested), and the folder its export and tasks wrote.
-    pub db: PathBuf,
-    pub dir: PathBuf,
+    /// The planned database (nothing ingested) as `planned.db`, and the folder its export and
+    /// tasks wrote as `slurm/`, by path relative to the folder they were made in.
+    files: Vec<(PathBuf, Vec<u8>)>,
     pub manifest: String,
     /// A grid job's key, its result record and final state.
     pub key: String,
@@ -122,11 +122,58 @@ pub fn fixture() -> &'static Fixture {
     F.get_or_init(build)
 }
 
+/// The fixture's planned database and Slurm folder, written out in a folder.
+pub struct Copy {
+    pub db: PathBuf,
+    pub dir: PathBuf,
+}
+
+impl Fixture {
+    /// Writes the planned database and the Slurm folder into `root` (`root/planned.db`,
+    /// `root/slurm`).
+    pub fn copy_into(&self, root: &Path) -> Copy {
+        for (rel, bytes) in &self.files {
+            let p = root.join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(&p, bytes).unwrap();
+        }
+        Copy {
+            db: root.join(DB_NAME),
+            dir: root.join(SLURM_DIR),
+        }
+    }
+
+    /// The planned database's bytes (one file: nothing ingested, so no blob folder).
+    pub fn planned_db(&self) -> &[u8] {
+        &self.files.iter().find(|(p, _)| p == Path::new(DB_NAME)).unwrap().1
+    }
+}
+
+const DB_NAME: &str = "planned.db";
+const SLURM_DIR: &str = "slurm";
+
+/// Every file under `root/rel`, by path relative to `root`.
+fn read_tree(root: &Path, rel: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
+    let mut entries: Vec<_> = std::fs::read_dir(root.join(rel))
+        .unwrap()
+        .flatten()
+        .collect();
+    entries.sort_by_key(|e| e.file_name());
+    for e in entries {
+        let r = rel.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            read_tree(root, &r, out);
+        } else {
+            out.push((r.clone(), std::fs::read(root.join(&r)).unwrap()));
+        }
+    }
+}
+
 fn build() -> Fixture {
     let tmp = memory_tempdir();
-    let db_path = tmp.path().join("planned.db");
+    let db_path = tmp.path().join(DB_NAME);
     let db = plan_into(&db_path);
-    let dir = tmp.path().join("slurm");
+    let dir = tmp.path().join(SLURM_DIR);
     slurm::export(&db, &dir, &export_options()).unwrap();
     drop(db);
     let manifest_path = dir.join("manifest-001.json");
@@ -155,10 +202,15 @@ fn build() -> Fixture {
     let scene: SceneFile = serde_json::from_value(single.jobs[0].scene.clone()).unwrap();
     let config = scene.into_run().unwrap();
     let checkpoint = first_checkpoint(&config);
+    assert!(
+        !sweep::db::wal_path(&db_path).exists(),
+        "the planned database is closed: one file"
+    );
+    let mut files = vec![(PathBuf::from(DB_NAME), std::fs::read(&db_path).unwrap())];
+    read_tree(tmp.path(), Path::new(SLURM_DIR), &mut files);
+    // `tmp` is removed here: the fixture leaves no folder behind.
     Fixture {
-        _tmp: tmp,
-        db: db_path,
-        dir,
+        files,
         manifest,
         key,
         result,

@@ -727,7 +727,9 @@ fn manifests_target(
     scratch: &Scratch,
 ) -> Counts {
     let db = Db::open(&copy_db(f, &scratch.0.with_extension("db"))).unwrap();
-    let rec = slurm::results::read_result(&f.dir, &f.key).unwrap();
+    let src = files::memory_tempdir();
+    let fdir = f.copy_into(src.path()).dir;
+    let rec = slurm::results::read_result(&fdir, &f.key).unwrap();
     let canned = NoPhysics(slurm::results::into_finished(
         rec.result,
         f.state.clone(),
@@ -745,7 +747,7 @@ fn manifests_target(
         let p = dir.join("manifest-001.json");
         std::fs::write(&p, mutate_json(&f.manifest, case)).unwrap();
         // The chain's second step starts from its first step's result, which is in the folder.
-        let first = slurm::result_path(&f.dir, &chain_first(f));
+        let first = slurm::result_path(&fdir, &chain_first(f));
         std::fs::create_dir_all(dir.join(slurm::RESULTS)).unwrap();
         for (from, to) in [
             (first.clone(), slurm::result_path(dir, &chain_first(f))),
@@ -828,22 +830,34 @@ fn states_target(f: &Fixture, cases: u32, watch: &Arc<Mutex<(Instant, String)>>)
     config.observe = None;
     fuzz("state", cases, bin_case(), watch, |case, counts| {
         let bytes = mutate_state(&f.state, case);
-        match State::from_bytes(&bytes) {
+        decode_and_run(State::from_bytes(&bytes), counts, |s| {
+            run_briefly(&config, Start::FromState(s))
+        })
+    })
+}
+
+/// A mutated blob decoded: refused with a reason, or run from; a run refused with a reason, or
+/// accepted.
+fn decode_and_run<T, E: std::fmt::Display>(
+    decoded: Result<T, E>,
+    counts: &mut Counts,
+    run: impl FnOnce(T) -> anyhow::Result<()>,
+) -> Result<(), TestCaseError> {
+    match decoded {
+        Err(e) => {
+            counts.refused += 1;
+            prop_assert!(e.to_string().len() > 10, "refused without a reason: {e}");
+        }
+        Ok(s) => match run(s) {
+            Ok(()) => counts.accepted += 1,
             Err(e) => {
                 counts.refused += 1;
-                prop_assert!(e.to_string().len() > 10, "refused without a reason: {e}");
+                let msg = format!("{e:#}");
+                prop_assert!(msg.len() > 10, "refused without a reason: {}", msg);
             }
-            Ok(s) => match run_briefly(&config, Start::FromState(s)) {
-                Ok(()) => counts.accepted += 1,
-                Err(e) => {
-                    counts.refused += 1;
-                    let msg = format!("{e:#}");
-                    prop_assert!(msg.len() > 10, "refused without a reason: {}", msg);
-                }
-            },
-        }
-        Ok(())
-    })
+        },
+    }
+    Ok(())
 }
 
 fn checkpoints_target(f: &Fixture, cases: u32, watch: &Arc<Mutex<(Instant, String)>>) -> Counts {
@@ -857,32 +871,20 @@ fn checkpoints_target(f: &Fixture, cases: u32, watch: &Arc<Mutex<(Instant, Strin
         watch,
         |(case, fix), counts| {
             let bytes = mutate_checkpoint(&f.checkpoint, case, *fix);
-            match Checkpoint::from_bytes(&bytes) {
-                Err(e) => {
-                    counts.refused += 1;
-                    prop_assert!(e.to_string().len() > 10, "refused without a reason: {e}");
-                }
-                Ok(c) => match run_briefly(&config, Start::Resume(c)) {
-                    Ok(()) => counts.accepted += 1,
-                    Err(e) => {
-                        counts.refused += 1;
-                        let msg = format!("{e:#}");
-                        prop_assert!(msg.len() > 10, "refused without a reason: {}", msg);
-                    }
-                },
-            }
-            Ok(())
+            decode_and_run(Checkpoint::from_bytes(&bytes), counts, |c| {
+                run_briefly(&config, Start::Resume(c))
+            })
         },
     )
 }
 
 /// A copy of the fixture's planned database (nothing ingested), at `to`.
 fn copy_db(f: &Fixture, to: &Path) -> PathBuf {
-    let _ = std::fs::remove_file(to);
-    let src = Db::open(&f.db).unwrap();
-    src.conn()
-        .execute("VACUUM INTO ?1", [to.to_str().unwrap()])
-        .unwrap();
+    let shm = PathBuf::from(format!("{}-shm", to.display()));
+    for p in [to.to_path_buf(), sweep::db::wal_path(to), shm] {
+        let _ = std::fs::remove_file(p);
+    }
+    std::fs::write(to, f.planned_db()).unwrap();
     to.to_path_buf()
 }
 

@@ -1,12 +1,18 @@
 //! The Slurm path on a real one-node cluster (`scripts/slurm-local.sh start`): export a sweep
 //! with a chain, submit it with sbatch, cancel the chain's task mid-run, resubmit with
-//! `--missing`, ingest, and compare the database with the one `sweep run` gives locally.
+//! `--missing`, ingest, and compare the database with the one `sweep run` gives locally; a task
+//! killed by its time limit; the node drained before the tasks start and while one runs; the
+//! array requeued after it ran.
 //!
-//! Without a reachable cluster the test prints why and passes, except under `CI=true`, where
-//! it fails: CI (`.ci/run`) starts the cluster itself.
+//! The tests take the cluster one at a time (`claim_cluster`: a lock in this process and a file
+//! lock between processes), since two of them drain its only node. Without a reachable cluster
+//! a test writes `SKIPPED: slurm::NAME: ...` to the terminal (past the test harness's capture,
+//! so that a skip is never mistaken for a pass) and returns; under `CI=true` it fails: CI
+//! (`.ci/run`) starts the cluster itself.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
 
 use crate::sweep;
 use std::time::{Duration, Instant};
@@ -61,8 +67,36 @@ fn sweep_ok(args: &[&str], db: &Path) -> String {
     ok(c)
 }
 
+/// The cluster for the test `name`, held until the guard drops: no other Slurm test of this
+/// process or of another `sweep` test process runs meanwhile. None (after a visible `SKIPPED`
+/// line) when no cluster is reachable; under `CI=true` that fails the test.
+fn claim_cluster(name: &str) -> Option<ClusterGuard> {
+    static LOCAL: Mutex<()> = Mutex::new(());
+    let local = LOCAL.lock().unwrap_or_else(|e| e.into_inner());
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(std::env::temp_dir().join("sweep-slurm-tests.lock"))
+        .and_then(|f| f.lock().map(|()| f))
+        .unwrap_or_else(|e| panic!("cannot take the Slurm tests' lock file: {e}"));
+    if !cluster_ready(name) {
+        return None;
+    }
+    Some(ClusterGuard {
+        _file: file,
+        _local: local,
+    })
+}
+
+/// The Slurm tests' locks (the file's is released when it is closed).
+struct ClusterGuard {
+    _file: std::fs::File,
+    _local: MutexGuard<'static, ()>,
+}
+
 /// Whether a Slurm controller answers with a usable node; under `CI=true` its absence fails.
-fn cluster_ready() -> bool {
+fn cluster_ready(name: &str) -> bool {
     let why = match sinfo_bounded(Duration::from_secs(30)) {
         Err(e) => e,
         Ok(o) if !o.status.success() => format!(
@@ -83,7 +117,12 @@ fn cluster_ready() -> bool {
     if std::env::var("CI").as_deref() == Ok("true") {
         panic!("CI=true but no Slurm cluster is reachable: {why}; `.ci/run` starts one with `scripts/slurm-local.sh start`");
     }
-    eprintln!("SKIPPED: no Slurm cluster: {why}. Start one with `sudo scripts/slurm-local.sh install && sudo scripts/slurm-local.sh start`.");
+    // Written to the terminal itself: the harness captures `eprintln!` of a passing test.
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED: slurm::{name}: no Slurm cluster: {why}. Start one with `sudo scripts/slurm-local.sh install && sudo scripts/slurm-local.sh start`."
+    );
     false
 }
 
@@ -277,9 +316,9 @@ fn wait_for(what: &str, limit: Duration, dir: &Path, mut cond: impl FnMut() -> b
 
 #[test]
 fn a_sweep_on_slurm_cancelled_and_resubmitted_gives_the_database_of_a_local_run() {
-    if !cluster_ready() {
+    let Some(_cluster) = claim_cluster("a_sweep_on_slurm_cancelled_and_resubmitted") else {
         return;
-    }
+    };
     let t0 = Instant::now();
     let tmp = tempfile::tempdir().unwrap();
     let db = planned(tmp.path());
@@ -484,9 +523,9 @@ fn newest_manifest_keys(dir: &Path) -> Vec<String> {
 /// `ingest` takes each job's result exactly once and nothing is left to export.
 #[test]
 fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
-    if !cluster_ready() {
+    let Some(_cluster) = claim_cluster("a_drained_node_and_a_requeued_array") else {
         return;
-    }
+    };
     let t0 = Instant::now();
     let tmp = tempfile::tempdir().unwrap();
     let db = tmp.path().join("sweep.db");
@@ -624,4 +663,373 @@ fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
         .unwrap();
     assert_eq!(n as usize, all.len());
     eprintln!("drain and requeue: {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+/// Plans the tiny sweeps of `files.rs` and `tests/data/slurm_chain.toml` (a 3-step chain of
+/// 1-3 s steps) into `dir/sweep.db`.
+fn planned_with_chain(dir: &Path) -> PathBuf {
+    let db = dir.join("sweep.db");
+    let mut c = sweep();
+    c.arg("plan").arg("--db").arg(&db).arg(data("slurm_chain.toml"));
+    for (i, text) in crate::files::sweep_texts().iter().enumerate() {
+        let p = dir.join(format!("tiny-{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        c.arg(p);
+    }
+    ok(c);
+    db
+}
+
+/// The keys of the results in `dir`, sorted.
+fn result_keys(dir: &Path) -> Vec<String> {
+    let mut keys: Vec<String> = std::fs::read_dir(dir.join(sweep::slurm::RESULTS))
+        .map(|rd| {
+            rd.flatten()
+                .filter_map(|e| {
+                    let name = e.file_name().to_string_lossy().to_string();
+                    name.strip_suffix(".json").map(str::to_string)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    keys.sort();
+    keys
+}
+
+/// The pid of the worker running task `task` of the manifest `manifest` (the batch script
+/// `exec`s it), found by its command line.
+fn worker_pid(manifest: &Path, task: usize) -> Option<u32> {
+    let want = manifest.to_str().unwrap();
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|e| {
+        let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+        let cmd = std::fs::read(e.path().join("cmdline")).ok()?;
+        let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+        let at = args.iter().position(|a| *a == b"worker")?;
+        let rest = &args[at..];
+        (rest.len() >= 5
+            && rest[1] == b"--manifest"
+            && rest[2] == want.as_bytes()
+            && rest[3] == b"--task"
+            && rest[4] == task.to_string().as_bytes())
+        .then_some(pid)
+    })
+}
+
+/// `JobState` of one array task, as `scontrol show job` gives it (kept for `MinJobAge` after it
+/// ended).
+fn task_state(job: &Submitted, task: usize) -> String {
+    let out = scontrol(&["show", "job", &format!("{}_{task}", job.0)]);
+    out.split_whitespace()
+        .find_map(|w| w.strip_prefix("JobState="))
+        .unwrap_or_else(|| panic!("no JobState in `scontrol show job`:\n{out}"))
+        .to_string()
+}
+
+/// An array task killed by its time limit (Slurm's TIMEOUT) in the middle of a chain's second
+/// step, the other tasks completing: `ingest` takes each finished job's result once, `export
+/// --missing` exports exactly the timed-out task's unfinished steps (from the first step's
+/// ingested state), and the resubmitted array completes them from the checkpoint.
+///
+/// Slurm's time limits are whole minutes, so the task has to run for one: once the second step
+/// has a checkpoint its worker is paused (SIGSTOP) and the task's limit lowered to one minute;
+/// at the limit Slurm sends it SIGCONT and SIGTERM, and SIGKILL `KillWait` later.
+#[test]
+fn a_task_past_its_time_limit_is_exported_again_and_completed_each_result_once() {
+    let Some(_cluster) = claim_cluster("a_task_past_its_time_limit") else {
+        return;
+    };
+    let t0 = Instant::now();
+    let tmp = tempfile::tempdir().unwrap();
+    let db = planned_with_chain(tmp.path());
+    let dir = tmp.path().join("slurm");
+    let dir_s = dir.to_str().unwrap();
+    sweep_ok(
+        &[
+            "export",
+            "--slurm",
+            dir_s,
+            "--time",
+            "00:10:00",
+            "--signal-lead",
+            "60",
+            "--checkpoint-every",
+            "0.05",
+            "--job-name",
+            "sweep-test",
+        ],
+        &db,
+    );
+    let manifest = dir.join("manifest-001.json");
+    let m = sweep::slurm::Manifest::read(&manifest).unwrap();
+    let all: Vec<String> = {
+        let mut k: Vec<String> = m.keys().map(str::to_string).collect();
+        k.sort();
+        k
+    };
+    let (task, chain) = m
+        .tasks
+        .iter()
+        .find(|t| t.jobs.len() == 3)
+        .map(|t| (t.task, t.jobs.clone()))
+        .expect("the 3-step chain is one task");
+    let job = sbatch(&dir.join("sweep-001.sbatch"));
+
+    // The chain's task paused in its second step, its limit lowered to one minute.
+    wait_for(
+        "the chain's first result and its second step's checkpoint",
+        Duration::from_secs(120),
+        &dir,
+        || {
+            sweep::slurm::result_path(&dir, &chain[0].key).exists()
+                && sweep::slurm::checkpoint_path(&dir, &chain[1].key).exists()
+        },
+    );
+    let pid = worker_pid(&manifest, task).expect("the chain's worker is running");
+    ok({
+        let mut c = Command::new("kill");
+        c.args(["-STOP", &pid.to_string()]);
+        c
+    });
+    scontrol(&[
+        "update",
+        &format!("JobId={}_{task}", job.0),
+        "TimeLimit=1",
+    ]);
+    assert!(
+        !sweep::slurm::result_path(&dir, &chain[1].key).exists(),
+        "paused before its second step ended"
+    );
+    wait_gone(&job, Duration::from_secs(240), &dir);
+    let limit_s = t0.elapsed();
+    assert_eq!(task_state(&job, task), "TIMEOUT", "logs:\n{}", logs(&dir));
+    for t in m.tasks.iter().filter(|t| t.task != task) {
+        assert_eq!(task_state(&job, t.task), "COMPLETED", "task {}", t.task);
+    }
+    let finished = result_keys(&dir);
+    let unfinished: Vec<String> = chain[1..].iter().map(|j| j.key.clone()).collect();
+    let mut expected: Vec<String> = all
+        .iter()
+        .filter(|k| !unfinished.contains(k))
+        .cloned()
+        .collect();
+    expected.sort();
+    assert_eq!(
+        finished, expected,
+        "every job but the timed-out steps has its result"
+    );
+
+    // Each finished result once; `--missing` exports exactly the timed-out steps.
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!("{} results added, 0 already", finished.len())),
+        "{out}"
+    );
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!("0 results added, {} already", finished.len())),
+        "{out}"
+    );
+    sweep_ok(
+        &[
+            "export",
+            "--slurm",
+            dir_s,
+            "--missing",
+            "--time",
+            "00:10:00",
+            "--signal-lead",
+            "60",
+        ],
+        &db,
+    );
+    let m2 = sweep::slurm::Manifest::read(&dir.join("manifest-002.json")).unwrap();
+    let keys: Vec<&str> = m2.keys().collect();
+    assert_eq!(keys, unfinished, "exactly the timed-out steps, in order");
+    assert!(
+        m2.tasks[0].jobs[0].prev_state.is_some(),
+        "from the ingested first step's state"
+    );
+
+    // Resubmitted: the second step resumes from its checkpoint, and the chain completes.
+    let job2 = sbatch(&dir.join("sweep-002.sbatch"));
+    wait_gone(&job2, Duration::from_secs(180), &dir);
+    assert_eq!(task_state(&job2, 0), "COMPLETED", "logs:\n{}", logs(&dir));
+    let resumed = sweep::slurm::results::read_result(&dir, &chain[1].key).unwrap();
+    assert!(
+        resumed.provenance.resumed_from.is_some_and(|t| t > 0.0),
+        "the timed-out step resumed from its checkpoint: {:?}",
+        resumed.provenance
+    );
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!(
+            "{} results added, {} already",
+            unfinished.len(),
+            finished.len()
+        )),
+        "{out}"
+    );
+    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
+    assert!(out.contains("nothing to export"), "{out}");
+    let d = sweep::db::Db::open(&db).unwrap();
+    crate::files::assert_consistent(&d);
+    let n: i64 = d
+        .conn()
+        .query_row(
+            "SELECT count(*) FROM results r JOIN jobs j ON j.id = r.job_id AND j.status = 'done'",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(n as usize, all.len(), "each job's result once");
+    eprintln!(
+        "timeout: {:.1} s to the time limit's end, {:.1} s in all",
+        limit_s.as_secs_f64(),
+        t0.elapsed().as_secs_f64()
+    );
+}
+
+/// The node drained while a task runs (the chain's, in its second step; one task at a time):
+/// the running task finishes, the pending ones wait and `ingest` takes exactly the finished
+/// results; once the node is back every task runs, and each result is ingested once. The node
+/// is resumed however the test ends (`Drained`).
+#[test]
+fn a_node_drained_while_a_task_runs_finishes_it_holds_the_rest_and_loses_nothing() {
+    let Some(_cluster) = claim_cluster("a_node_drained_while_a_task_runs") else {
+        return;
+    };
+    let t0 = Instant::now();
+    let tmp = tempfile::tempdir().unwrap();
+    let db = planned_with_chain(tmp.path());
+    let dir = tmp.path().join("slurm");
+    let dir_s = dir.to_str().unwrap();
+    sweep_ok(
+        &[
+            "export",
+            "--slurm",
+            dir_s,
+            "--time",
+            "00:05:00",
+            "--signal-lead",
+            "10",
+            "--checkpoint-every",
+            "0.05",
+            "--max-running",
+            "1",
+            "--job-name",
+            "sweep-test",
+        ],
+        &db,
+    );
+    let m = sweep::slurm::Manifest::read(&dir.join("manifest-001.json")).unwrap();
+    let all = newest_manifest_keys(&dir);
+    let chain_task = m.tasks.iter().find(|t| t.jobs.len() == 3).unwrap();
+    assert_eq!(chain_task.task, 0, "the chain's task runs first");
+    let chain: Vec<String> = chain_task.jobs.iter().map(|j| j.key.clone()).collect();
+    let job = sbatch(&dir.join("sweep-001.sbatch"));
+
+    // Drained in the chain's second step.
+    wait_for(
+        "the chain's second step's checkpoint",
+        Duration::from_secs(120),
+        &dir,
+        || sweep::slurm::checkpoint_path(&dir, &chain[1]).exists(),
+    );
+    let node = node_name();
+    scontrol(&[
+        "update",
+        &format!("nodename={node}"),
+        "state=drain",
+        "reason=sweep-test",
+    ]);
+    let drained = Drained(node.clone());
+    assert!(
+        !sweep::slurm::result_path(&dir, &chain[2]).exists(),
+        "drained while the chain's task was still running"
+    );
+    let state = {
+        let mut c = Command::new("sinfo");
+        c.args(["-h", "-N", "-o", "%T", "-n", &node]);
+        ok(c)
+    };
+    assert!(
+        state.trim().starts_with("draining"),
+        "a node drained under a running task is `draining`: {state}"
+    );
+
+    // The running task finishes; the node is then drained and nothing else starts.
+    wait_for(
+        "the chain's task to finish on the draining node",
+        Duration::from_secs(120),
+        &dir,
+        || chain.iter().all(|k| sweep::slurm::result_path(&dir, k).exists()),
+    );
+    wait_for(
+        "the node to be drained",
+        Duration::from_secs(60),
+        &dir,
+        || {
+            let mut c = Command::new("sinfo");
+            c.args(["-h", "-N", "-o", "%T", "-n", &node]);
+            ok(c).trim() == "drained"
+        },
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    let mut chain_sorted = chain.clone();
+    chain_sorted.sort();
+    assert_eq!(
+        result_keys(&dir),
+        chain_sorted,
+        "only the running task's jobs ran\nlogs:\n{}",
+        logs(&dir)
+    );
+    let pending = {
+        let mut c = Command::new("squeue");
+        c.args(["-h", "-r", "-j", &job.0, "-o", "%T"]);
+        ok(c)
+    };
+    assert!(
+        pending.lines().count() == m.tasks.len() - 1
+            && pending.lines().all(|l| l.trim() == "PENDING"),
+        "the other tasks wait: {pending}"
+    );
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!("{} results added, 0 already", chain.len())),
+        "{out}"
+    );
+    let out = sweep_ok(&["status", "--slurm", dir_s], &db);
+    assert!(
+        out.contains(&format!("missing   {:>6}", all.len() - chain.len())),
+        "{out}"
+    );
+
+    // The node back: the rest runs; each result is ingested once.
+    drop(drained);
+    wait_gone(&job, Duration::from_secs(180), &dir);
+    assert_eq!(result_keys(&dir), all, "logs:\n{}", logs(&dir));
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!(
+            "{} results added, {} already",
+            all.len() - chain.len(),
+            chain.len()
+        )),
+        "{out}"
+    );
+    let out = sweep_ok(&["ingest", dir_s], &db);
+    assert!(
+        out.contains(&format!("0 results added, {} already", all.len())),
+        "{out}"
+    );
+    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
+    assert!(out.contains("nothing to export"), "{out}");
+    let d = sweep::db::Db::open(&db).unwrap();
+    crate::files::assert_consistent(&d);
+    let n: i64 = d
+        .conn()
+        .query_row("SELECT count(*) FROM results", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(n as usize, all.len());
+    eprintln!("drain while running: {:.1} s", t0.elapsed().as_secs_f64());
 }

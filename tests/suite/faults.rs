@@ -510,14 +510,17 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
     let (jobs, total) = {
         let (_tmp, p) = planned();
         let counting = vfs::arm_path(&p, u64::MAX, false);
-        let stats = run_pending(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor)
-            .unwrap();
+        let stats =
+            run_pending(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor).unwrap();
         let total = counting.seen();
         drop(counting);
         (stats.done, total)
     };
     assert_eq!(jobs, 5, "the tiny sweep's jobs");
-    assert!(total > 20, "the run writes ({total} writes, syncs and truncates)");
+    assert!(
+        total > 20,
+        "the run writes ({total} writes, syncs and truncates)"
+    );
     // Random writes (a fixed seed: the same cases every time), the first and the last.
     let mut x = 0x5eed_u64;
     let mut at: Vec<u64> = vec![1, total];
@@ -559,9 +562,14 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
             );
             db.reclaim(false).unwrap();
             drop(db);
-            let again =
-                run_pending(&p, &EngineRunner, &opts(sweep::db::this_owner()), &never, &LogMonitor)
-                    .unwrap();
+            let again = run_pending(
+                &p,
+                &EngineRunner,
+                &opts(sweep::db::this_owner()),
+                &never,
+                &LogMonitor,
+            )
+            .unwrap();
             assert_eq!(
                 again.done,
                 jobs - done.len(),
@@ -572,7 +580,11 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
             let after = done_rows(&db);
             assert_eq!(after.len(), jobs, "write {n}: every job done");
             for row in &done {
-                assert!(after.contains(row), "write {n}: job {} kept its result", row.0);
+                assert!(
+                    after.contains(row),
+                    "write {n}: job {} kept its result",
+                    row.0
+                );
             }
             drop(db);
             drop(tmp);
@@ -640,7 +652,11 @@ fn an_io_error_at_any_read_of_an_ingest_is_the_databases_and_blames_no_file() {
             let before = count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'");
             let again = slurm::ingest(&db, &c.dir).unwrap();
             assert!(again.damaged.is_empty(), "{:?}", again.damaged);
-            assert_eq!(again.added as i64, all - before, "read {n}: the rest is added");
+            assert_eq!(
+                again.added as i64,
+                all - before,
+                "read {n}: the rest is added"
+            );
             files::assert_consistent(&db);
             drop(c.tmp);
         }
@@ -650,5 +666,8 @@ fn an_io_error_at_any_read_of_an_ingest_is_the_databases_and_blames_no_file() {
         "most faults stop the ingest ({failed} of {})",
         2 * total
     );
-    eprintln!("ingest: {} read faults among {total} reads, no file blamed", 2 * total);
+    eprintln!(
+        "ingest: {} read faults among {total} reads, no file blamed",
+        2 * total
+    );
 }

@@ -145,7 +145,12 @@ impl Fixture {
 
     /// The planned database's bytes (one file: nothing ingested, so no blob folder).
     pub fn planned_db(&self) -> &[u8] {
-        &self.files.iter().find(|(p, _)| p == Path::new(DB_NAME)).unwrap().1
+        &self
+            .files
+            .iter()
+            .find(|(p, _)| p == Path::new(DB_NAME))
+            .unwrap()
+            .1
     }
 }
 

@@ -670,7 +670,10 @@ fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
 fn planned_with_chain(dir: &Path) -> PathBuf {
     let db = dir.join("sweep.db");
     let mut c = sweep();
-    c.arg("plan").arg("--db").arg(&db).arg(data("slurm_chain.toml"));
+    c.arg("plan")
+        .arg("--db")
+        .arg(&db)
+        .arg(data("slurm_chain.toml"));
     for (i, text) in crate::files::sweep_texts().iter().enumerate() {
         let p = dir.join(format!("tiny-{i}.toml"));
         std::fs::write(&p, text).unwrap();
@@ -732,7 +735,11 @@ fn task_state(job: &Submitted, task: usize) -> String {
 ///
 /// Slurm's time limits are whole minutes, so the task has to run for one: once the second step
 /// has a checkpoint its worker is paused (SIGSTOP) and the task's limit lowered to one minute;
-/// at the limit Slurm sends it SIGCONT and SIGTERM, and SIGKILL `KillWait` later.
+/// at the limit Slurm sends it SIGCONT and SIGTERM, and SIGKILL `KillWait` later. The array is
+/// submitted from a copy of the script without its warning signal (`#SBATCH --signal=B:TERM@60`:
+/// Slurm sends a warning with a SIGCONT, and the worker would stop cleanly before the limit, the
+/// cancelled case), and the worker is paused again should anything continue it while the task
+/// runs: the task gets no warning, as one does whose lead is too short for its job.
 #[test]
 fn a_task_past_its_time_limit_is_exported_again_and_completed_each_result_once() {
     let Some(_cluster) = claim_cluster("a_task_past_its_time_limit") else {
@@ -772,7 +779,15 @@ fn a_task_past_its_time_limit_is_exported_again_and_completed_each_result_once()
         .find(|t| t.jobs.len() == 3)
         .map(|t| (t.task, t.jobs.clone()))
         .expect("the 3-step chain is one task");
-    let job = sbatch(&dir.join("sweep-001.sbatch"));
+    let script = std::fs::read_to_string(dir.join("sweep-001.sbatch")).unwrap();
+    let unwarned: String = script
+        .lines()
+        .filter(|l| !l.starts_with("#SBATCH --signal="))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_eq!(unwarned.lines().count() + 1, script.lines().count());
+    std::fs::write(dir.join("unwarned.sbatch"), unwarned).unwrap();
+    let job = sbatch(&dir.join("unwarned.sbatch"));
 
     // The chain's task paused in its second step, its limit lowered to one minute.
     wait_for(
@@ -785,21 +800,27 @@ fn a_task_past_its_time_limit_is_exported_again_and_completed_each_result_once()
         },
     );
     let pid = worker_pid(&manifest, task).expect("the chain's worker is running");
-    ok({
-        let mut c = Command::new("kill");
-        c.args(["-STOP", &pid.to_string()]);
-        c
-    });
-    scontrol(&[
-        "update",
-        &format!("JobId={}_{task}", job.0),
-        "TimeLimit=1",
-    ]);
+    let pause = || {
+        let _ = Command::new("kill")
+            .args(["-STOP", &pid.to_string()])
+            .output();
+    };
+    pause();
+    scontrol(&["update", &format!("JobId={}_{task}", job.0), "TimeLimit=1"]);
     assert!(
         !sweep::slurm::result_path(&dir, &chain[1].key).exists(),
         "paused before its second step ended"
     );
-    wait_gone(&job, Duration::from_secs(240), &dir);
+    // Paused until Slurm ends the task at its limit (it is then no longer RUNNING).
+    wait_for("the time limit", Duration::from_secs(240), &dir, || {
+        let running = task_state(&job, task) == "RUNNING";
+        if running {
+            pause();
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        !running
+    });
+    wait_gone(&job, Duration::from_secs(120), &dir);
     let limit_s = t0.elapsed();
     assert_eq!(task_state(&job, task), "TIMEOUT", "logs:\n{}", logs(&dir));
     for t in m.tasks.iter().filter(|t| t.task != task) {
@@ -962,7 +983,11 @@ fn a_node_drained_while_a_task_runs_finishes_it_holds_the_rest_and_loses_nothing
         "the chain's task to finish on the draining node",
         Duration::from_secs(120),
         &dir,
-        || chain.iter().all(|k| sweep::slurm::result_path(&dir, k).exists()),
+        || {
+            chain
+                .iter()
+                .all(|k| sweep::slurm::result_path(&dir, k).exists())
+        },
     );
     wait_for(
         "the node to be drained",

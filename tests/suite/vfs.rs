@@ -50,13 +50,25 @@ thread_local! {
 /// The `n`th write, sync or truncate from now on this thread fails (1: the next one).
 pub fn arm(n: u64, sticky: bool) {
     SEEN.with(|s| s.set(0));
-    PLAN.with(|p| p.set(Plan::FailAt { n, sticky, op: Op::Write }));
+    PLAN.with(|p| {
+        p.set(Plan::FailAt {
+            n,
+            sticky,
+            op: Op::Write,
+        })
+    });
 }
 
 /// The `n`th read from now on this thread fails (1: the next one).
 pub fn arm_reads(n: u64, sticky: bool) {
     SEEN.with(|s| s.set(0));
-    PLAN.with(|p| p.set(Plan::FailAt { n, sticky, op: Op::Read }));
+    PLAN.with(|p| {
+        p.set(Plan::FailAt {
+            n,
+            sticky,
+            op: Op::Read,
+        })
+    });
 }
 
 /// No more faults on this thread; returns the calls counted since `arm` or `arm_reads`.

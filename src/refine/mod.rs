@@ -25,6 +25,7 @@ pub mod ensemble;
 pub mod placement;
 pub mod search;
 pub mod store;
+pub mod systematic;
 pub mod verdicts;
 
 use std::collections::BTreeMap;

@@ -8,14 +8,19 @@
 //! - `onset` (no convection | one or more rolls):
 //!   - **convecting** when the roll counter finds two or more rolls (its own significance test,
 //!     `observe::rolls::ROLL_THRESHOLD` standard errors of Psi), or one roll with
-//!     |Phi| >= `Z_ROLL` errors, the error not only a lower bound, whose sense of rotation
-//!     holds over the second half of the sub-windows (every sub-window there has the sign of
-//!     Phi);
+//!     |Phi| >= `Z_ROLL` errors whose sense of rotation holds over the second half of the
+//!     sub-windows (every sub-window there has the sign of Phi);
 //!   - **still** when the roll counter finds no roll, |Phi| < `Z_STILL` errors, and no
 //!     sub-window of the second half has |Phi_j| >= `Z_SUB` sub-window errors (the error of a
 //!     sub-window holding 1/n of the samples is taken as `phi_err * sqrt(n)`);
 //!   - otherwise **undecided** (a weak roll, a flow the roll counter does not pass, a roll that
 //!     reverses or appears late).
+//!
+//!   Every verdict but the roll counter's two or more rolls reads Phi's error, so a run whose
+//!   error is flagged as only a lower bound (`Evidence::phi_err_lower_bound`: the window is
+//!   shorter than two integrated correlation times of Phi, or the fit cannot bound Phi's
+//!   correlation; `observe::correlated`) is **undecided** unless it has two or more rolls:
+//!   neither one roll nor still.
 //! - `two-rolls` (one roll | two or more): **two-rolls** when the roll counter finds two or
 //!   more rolls; **one-roll** under the onset's rule for one roll; otherwise undecided (no roll,
 //!   a weak or reversing roll).
@@ -189,16 +194,16 @@ pub fn classify(transition: Transition, e: &Evidence) -> Verdict {
         ));
     }
     let z = phi.abs() / err;
+    if e.phi_err_lower_bound {
+        return undecided(format!(
+            "|Phi| = {z:.1} errors, but the error is only a lower bound (the window is shorter \
+             than two integrated correlation times of Phi, or cannot bound its correlation)"
+        ));
+    }
     let second_half = &e.subwindows[n / 2..];
     if rolls == 1 {
         if z < Z_ROLL {
             return undecided(format!("one roll but |Phi| = {z:.1} errors (< {Z_ROLL})"));
-        }
-        if e.phi_err_lower_bound {
-            return undecided(format!(
-                "one roll at |Phi| = {z:.1} errors, but the error is only a lower bound (the \
-                 window is no longer than Phi's correlation time)"
-            ));
         }
         if let Some(j) = second_half.iter().position(|p| p.signum() != phi.signum()) {
             return undecided(format!(
@@ -281,10 +286,18 @@ mod tests {
         // A late transient roll in a still-looking window: 1.2 errors overall, but the last
         // sub-window is at 0.9 / (0.1 sqrt(6)) = 3.7 sub-window errors.
         check(O, ev(0.12, 0.1, 0, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.9]), None);
-        // A clear roll whose error is only a lower bound is not passed on it.
-        let mut bound = ev(-5.34, 0.16, 1, &STEADY);
-        bound.phi_err_lower_bound = true;
-        check(O, bound, None);
+        // A clear roll whose error is only a lower bound is not passed on it, nor is a still
+        // run; two rolls are the roll counter's, whatever Phi's error.
+        let bounded = |mut e: Evidence| {
+            e.phi_err_lower_bound = true;
+            e
+        };
+        check(O, bounded(ev(-5.34, 0.16, 1, &STEADY)), None);
+        let still = ev(0.14, 0.40, 0, &[0.3, -0.5, 0.2, 0.1, -0.4, 0.6]);
+        check(O, still.clone(), Some(Class::Still));
+        check(O, bounded(still), None);
+        check(O, bounded(ev(1.15, 0.19, 2, &[1.0; 6])), Some(Class::Convecting));
+        check(Transition::TwoRolls, bounded(ev(-5.34, 0.16, 1, &STEADY)), None);
         // Too few sub-windows, missing numbers.
         check(O, ev(-5.0, 0.1, 1, &[-5.0; 3]), None);
         check(O, Evidence::default(), None);

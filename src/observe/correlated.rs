@@ -59,20 +59,33 @@ const REFINE_ROUNDS: usize = 4;
 /// Fewest elements for a fit (with fewer, the likelihood has nothing to choose by).
 pub const MIN_ELEMENTS: usize = 8;
 
+/// Windows shorter than this many integrated correlation times are flagged `lower_bound`.
+pub const SHORTEST_WINDOW: f64 = 2.0;
+
 /// The model's standard error of a series' mean.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CorrelatedError {
-    /// Standard error of the arithmetic mean.
+    /// Standard error of the arithmetic mean, the parameters' uncertainty included: +-2
+    /// `std_err` is the interval whose coverage is tested (module doc).
     pub std_err: f64,
+    /// Sokal's integrated autocorrelation time of the fitted model, `1/2 + sum_{k>=1} rho_k`
+    /// (white part included), in elements of the series: `Var(mean) ~ 2 tau_int s2 / n` for
+    /// long windows; 1/2 for white noise.
+    pub tau_int: f64,
     /// The fitted correlation time of the autoregressive part's initial decay (its lag-one
-    /// correlation is `exp(-1/tau)`), in elements of the series; 0 for white noise.
-    pub tau: f64,
+    /// partial autocorrelation is `exp(-1/decay)`), in elements; 0 for white noise.
+    pub decay: f64,
     /// The fitted partial autocorrelation of the autoregressive part at lag two (0: AR(1)).
     pub lag_two: f64,
     /// The fitted fraction of the variance that is white noise.
     pub white: f64,
-    /// True when the best fit has the longest correlation time searched (the window's length):
-    /// the data cannot bound the correlation time, and `std_err` is a lower bound.
+    /// The best fit's standard error of the mean (the plug-in value, no t factor).
+    pub std_err_fit: f64,
+    /// The effective number of independent elements of the best fit.
+    pub elements: f64,
+    /// True when the data cannot bound the correlation: the best fit has the longest decay
+    /// searched (the window's length), or the window is shorter than [`SHORTEST_WINDOW`]
+    /// integrated correlation times. `std_err` is then likely too small.
     pub lower_bound: bool,
 }
 
@@ -145,42 +158,52 @@ struct Point {
     white: f64,
 }
 
+/// The fit at one point: its restricted log-likelihood and the variance of the mean it implies
+/// (of the centred, scaled series).
+#[derive(Clone, Copy)]
+struct Fit {
+    ll: f64,
+    var: f64,
+    /// The profiled variance of the (scaled) series.
+    s2: f64,
+    point: Point,
+}
+
 /// One window's search: the centred, scaled series and the bounds of `ln tau`.
 struct Search<'a> {
     x: &'a [f64],
-    scale: f64,
     ln_tau: (f64, f64),
 }
 
+/// One model's best fit.
+struct ModelFit {
+    best: Fit,
+}
+
 impl Search<'_> {
-    /// The restricted log-likelihood at `p`, and the error of the mean it implies.
-    fn evaluate(&self, p: Point) -> Option<(f64, CorrelatedError)> {
+    /// The fit at `p`.
+    fn evaluate(&self, p: Point) -> Option<Fit> {
         let n = self.x.len();
-        let tau = p.ln_tau.exp();
-        let (phi1, phi2) = ar2_coefficients((-1.0 / tau).exp(), p.lag_two);
+        let (phi1, phi2) = ar2_coefficients((-(-p.ln_tau).exp()).exp(), p.lag_two);
         let (ll, s2) = restricted_likelihood(self.x, phi1, phi2, p.white)?;
         let v_n = ar2_mean_variance(n, phi1, phi2);
         let var = s2 * ((1.0 - p.white) * v_n + p.white / n as f64);
-        Some((
+        Some(Fit {
             ll,
-            CorrelatedError {
-                std_err: var.sqrt() * self.scale,
-                tau,
-                lag_two: p.lag_two,
-                white: p.white,
-                lower_bound: p.ln_tau >= self.ln_tau.1 - 1e-9,
-            },
-        ))
+            var,
+            s2,
+            point: p,
+        })
     }
 
     /// The best fit with the lag-two term free (AR(2)) or zero (AR(1)): the best point of a
     /// starting grid, refined by a pattern search (each round tries one step up and down in
     /// every free coordinate, moves to the best, and halves the steps).
-    fn best(&self, lag_two_free: bool) -> Option<(f64, CorrelatedError)> {
+    fn best(&self, lag_two_free: bool) -> Option<ModelFit> {
         let (lo, hi) = self.ln_tau;
         let step = (hi - lo) / (TAU_POINTS - 1) as f64;
         let lag_two: &[f64] = if lag_two_free { &LAG_TWO } else { &[0.0] };
-        let mut best: Option<(f64, CorrelatedError, Point)> = None;
+        let mut grid = Vec::with_capacity(TAU_POINTS * lag_two.len() * WHITE.len());
         for i in 0..TAU_POINTS {
             for &r2 in lag_two {
                 for &f in &WHITE {
@@ -189,17 +212,14 @@ impl Search<'_> {
                         lag_two: r2,
                         white: f,
                     };
-                    if let Some((ll, e)) = self.evaluate(p) {
-                        if best.as_ref().map_or(true, |b| ll > b.0) {
-                            best = Some((ll, e, p));
-                        }
-                    }
+                    grid.extend(self.evaluate(p));
                 }
             }
         }
-        let (mut ll, mut e, mut p) = best?;
+        let mut best = *grid.iter().max_by(|a, b| a.ll.total_cmp(&b.ll))?;
         let mut steps = (step / 2.0, 0.2, 0.1);
         for _ in 0..REFINE_ROUNDS {
+            let p = best.point;
             let mut trials = Vec::with_capacity(6);
             for sign in [-1.0, 1.0] {
                 let mut q = p;
@@ -215,17 +235,60 @@ impl Search<'_> {
                 }
             }
             for q in trials {
-                if let Some((l, f)) = self.evaluate(q) {
-                    if l > ll {
-                        (ll, e, p) = (l, f, q);
+                if let Some(f) = self.evaluate(q) {
+                    if f.ll > best.ll {
+                        best = f;
                     }
                 }
             }
             steps = (steps.0 / 2.0, steps.1 / 2.0, steps.2 / 2.0);
         }
-        Some((ll, e))
+        Some(ModelFit { best })
     }
 }
+
+/// Sokal's integrated autocorrelation time `1/2 + sum_{k>=1} rho_k` of the series (white part
+/// included), in elements, for the AR(2) coefficients `(phi1, phi2)` and white fraction `f`:
+/// the autoregressive part's `1 + 2 sum rho_k` is its spectrum at zero over its variance,
+/// `(1 + phi2) ((1 - phi2)^2 - phi1^2) / ((1 - phi2) (1 - phi1 - phi2)^2)`, and the white part
+/// scales its correlations by `1 - f`.
+fn integrated_time(phi1: f64, phi2: f64, f: f64) -> f64 {
+    let ar = (1.0 + phi2) * ((1.0 - phi2).powi(2) - phi1 * phi1)
+        / ((1.0 - phi2) * (1.0 - phi1 - phi2).powi(2));
+    0.5 * (f + (1.0 - f) * ar)
+}
+
+/// The two-sided quantile of Student's t with `nu` (>= 1) degrees of freedom that holds the
+/// probability `level`: with `x = sqrt(nu) tan(theta)` the density is proportional to
+/// `cos(theta)^(nu - 1)` on [0, pi/2), integrated here by the trapezoidal rule on 4096
+/// intervals (bounded for `nu >= 1`: exact for `nu = 1`, the Cauchy case). `nu` above 1000
+/// is taken as 1000, within 0.1 % of the normal quantile (the unit test).
+pub fn student_t_two_sided(nu: f64, level: f64) -> f64 {
+    const STEPS: usize = 4096;
+    let nu = nu.clamp(1.0, 1000.0);
+    let h = std::f64::consts::FRAC_PI_2 / STEPS as f64;
+    let density = |k: usize| (k as f64 * h).cos().max(0.0).powf(nu - 1.0);
+    let mut cumulative = Vec::with_capacity(STEPS + 1);
+    cumulative.push(0.0);
+    for k in 1..=STEPS {
+        let last = cumulative[k - 1];
+        cumulative.push(last + 0.5 * h * (density(k - 1) + density(k)));
+    }
+    let target = level * cumulative[STEPS];
+    let k = cumulative.partition_point(|&c| c < target).clamp(1, STEPS);
+    let (c0, c1) = (cumulative[k - 1], cumulative[k]);
+    let theta = h * ((k - 1) as f64 + (target - c0) / (c1 - c0));
+    nu.sqrt() * theta.tan()
+}
+
+/// The effective number of independent elements of a fit: the series' variance over the
+/// variance of its mean (`n` for white noise, fewer the longer the correlation).
+fn fit_elements(fit: &Fit, n: f64) -> f64 {
+    (fit.s2 / fit.var).min(n)
+}
+
+/// The probability that a normal deviate lies within 2 standard deviations, erf(sqrt(2)).
+pub const TWO_SIGMA: f64 = 0.954_499_736_103_641_6;
 
 /// The model's standard error of the mean of `series`; None for fewer than [`MIN_ELEMENTS`]
 /// elements, non-finite values or a constant series.
@@ -234,25 +297,18 @@ pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
     if n < MIN_ELEMENTS || !series.iter().all(|v| v.is_finite()) {
         return None;
     }
+    let nf = n as f64;
     // Centre and scale first, so that the likelihood's sums are of order one.
-    let mean = series.iter().sum::<f64>() / n as f64;
-    let scale = (series.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64).sqrt();
+    let mean = series.iter().sum::<f64>() / nf;
+    let scale = (series.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / nf).sqrt();
     if !(scale > 0.0) {
         return None;
     }
     let x: Vec<f64> = series.iter().map(|v| (v - mean) / scale).collect();
     let (ll_white, s2_white) = restricted_likelihood(&x, 0.0, 0.0, 1.0)?;
-    let white = CorrelatedError {
-        std_err: (s2_white / n as f64).sqrt() * scale,
-        tau: 0.0,
-        lag_two: 0.0,
-        white: 1.0,
-        lower_bound: false,
-    };
     let search = Search {
         x: &x,
-        scale,
-        ln_tau: (TAU_MIN.ln(), (n as f64).ln()),
+        ln_tau: (TAU_MIN.ln(), nf.ln()),
     };
     // Akaike's criterion: the model of the highest log-likelihood less the number of
     // parameters it adds to white noise (AR(1) plus white noise adds `tau` and `f`, AR(2)
@@ -260,26 +316,46 @@ pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
     // NOTE: without the penalty, a small slow component that a white series happens to fit (a
     // few per cent of the variance with `tau` near the window's length) doubled the error at
     // random moments.
-    let mut chosen = (ll_white, white);
-    for (best, added) in [(search.best(false), 2.0), (search.best(true), 3.0)] {
-        if let Some((ll, e)) = best {
-            if ll - added > chosen.0 - parameters(&chosen.1) {
-                chosen = (ll, e);
+    let mut chosen: Option<ModelFit> = None;
+    let mut score = ll_white;
+    for (fit, added) in [(search.best(false), 2.0), (search.best(true), 3.0)] {
+        if let Some(m) = fit {
+            if m.best.ll - added > score {
+                score = m.best.ll - added;
+                chosen = Some(m);
             }
         }
     }
-    Some(chosen.1)
-}
-
-/// Parameters a fit adds to white noise, for Akaike's criterion.
-fn parameters(e: &CorrelatedError) -> f64 {
-    if e.white >= 1.0 {
-        0.0
-    } else if e.lag_two == 0.0 {
-        2.0
-    } else {
-        3.0
-    }
+    let Some(m) = chosen else {
+        let fit = (s2_white / nf).sqrt() * scale;
+        return Some(CorrelatedError {
+            std_err: fit * student_t_two_sided(nf - 1.0, TWO_SIGMA) / 2.0,
+            std_err_fit: fit,
+            elements: nf,
+            tau_int: 0.5,
+            decay: 0.0,
+            lag_two: 0.0,
+            white: 1.0,
+            lower_bound: false,
+        });
+    };
+    let p = m.best.point;
+    let decay = p.ln_tau.exp();
+    let (phi1, phi2) = ar2_coefficients((-1.0 / decay).exp(), p.lag_two);
+    let tau_int = integrated_time(phi1, phi2, p.white);
+    let elements = fit_elements(&m.best, nf);
+    let dof = (elements - 1.0).clamp(1.0, nf - 1.0);
+    let factor = student_t_two_sided(dof, TWO_SIGMA) / 2.0;
+    Some(CorrelatedError {
+        std_err: m.best.var.sqrt() * factor * scale,
+        std_err_fit: m.best.var.sqrt() * scale,
+        elements,
+        tau_int,
+        decay,
+        lag_two: p.lag_two,
+        white: p.white,
+        lower_bound: p.ln_tau >= search.ln_tau.1 - 1e-9 || nf < SHORTEST_WINDOW * tau_int,
+    })
 }
 
 #[cfg(test)]
@@ -436,6 +512,178 @@ mod tests {
         assert!(correlated_mean_error(&x).unwrap().lower_bound);
     }
 
+    /// A stationary AR(2)-plus-white series of unit variance: `sqrt(1 - f)` times [`ar2`] plus
+    /// `sqrt(f)` times independent deviates.
+    fn ar2_white(rng: &mut ChaCha8Rng, n: usize, tau: f64, r2: f64, f: f64) -> Vec<f64> {
+        let a = ar2(rng, n, tau, r2);
+        a.into_iter()
+            .map(|v| (1.0 - f).sqrt() * v + f.sqrt() * normal(rng))
+            .collect()
+    }
+
+    /// What `reps` independent windows of one truth gave.
+    #[derive(Debug)]
+    struct Coverage {
+        /// Elements per window.
+        n: usize,
+        /// Fraction of the windows whose mean is within 2 printed errors of the truth (0).
+        all: f64,
+        /// The same over the windows not flagged `lower_bound`, and how many those are.
+        unflagged: f64,
+        unflagged_count: usize,
+        /// Mean printed error over the exact standard error.
+        mean_ratio: f64,
+    }
+
+    /// Windows of `windows` integrated correlation times of the AR(2)-plus-white truth
+    /// `(tau, r2, f)`.
+    fn coverage(
+        rng: &mut ChaCha8Rng,
+        windows: f64,
+        (tau, r2, f): (f64, f64, f64),
+        reps: usize,
+    ) -> Coverage {
+        let (phi1, phi2) = ar2_coefficients((-1.0 / tau).exp(), r2);
+        let n = (windows * integrated_time(phi1, phi2, f)).round() as usize;
+        if n < MIN_ELEMENTS {
+            return Coverage { n, all: f64::NAN, unflagged: f64::NAN, unflagged_count: 0, mean_ratio: f64::NAN };
+        }
+        let exact = ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
+        let (mut all, mut unflagged, mut count, mut ratio) = (0, 0, 0, 0.0);
+        for _ in 0..reps {
+            let x = ar2_white(rng, n, tau, r2, f);
+            let mean = x.iter().sum::<f64>() / n as f64;
+            let e = correlated_mean_error(&x).unwrap();
+            let inside = mean.abs() <= 2.0 * e.std_err;
+            all += inside as usize;
+            if !e.lower_bound {
+                count += 1;
+                unflagged += inside as usize;
+            }
+            ratio += e.std_err / exact;
+        }
+        let r = reps as f64;
+        Coverage {
+            n,
+            all: all as f64 / r,
+            unflagged: unflagged as f64 / count.max(1) as f64,
+            unflagged_count: count,
+            mean_ratio: ratio / r,
+        }
+    }
+
+    #[test]
+    #[ignore = "prints the coverage of every truth and window length, ~1 min"]
+    fn explore_coverage() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for (name, truth) in [("ar1+white", (10.0, 0.0, 0.3)), ("ar1+white fast", (3.0, 0.0, 0.3)), ("ar2", (-1.0 / 0.94f64.ln(), -0.6, 0.0)), ("ar2 fast", (-1.0 / 0.9f64.ln(), -0.5, 0.0))] {
+            for w in [1.0, 2.0, 3.0, 5.0, 10.0, 50.0] {
+                if name.ends_with("fast") && w < 10.0 || !name.ends_with("fast") && w > 10.0 {
+                    continue;
+                }
+                let t = std::time::Instant::now();
+                let c = coverage(&mut rng, w, truth, 1000);
+                println!("{name} W={w}: {c:?} {:?}", t.elapsed());
+            }
+        }
+    }
+
+    /// The truths of the coverage tests, as `(tau, r2, f)`: AR(1) plus 30 % white noise
+    /// (integrated time 7.2 elements), and an AR(2) whose correlation turns negative (lag-one
+    /// partial 0.99, lag-two -0.85: 0.99, 0.97, 0.92, ..., below zero from lag 11 to a least
+    /// -0.11 near lag 16; integrated time 8.1 elements). For windows of 50 integrated times, a
+    /// faster process of each kind (2.3 and 3.2 elements) keeps the windows short.
+    const AR1_WHITE: (f64, f64, f64) = (10.0, 0.0, 0.3);
+    const AR1_WHITE_FAST: (f64, f64, f64) = (3.0, 0.0, 0.3);
+    fn ar2_lobe() -> (f64, f64, f64) {
+        (-1.0 / 0.94f64.ln(), -0.6, 0.0)
+    }
+    fn ar2_lobe_fast() -> (f64, f64, f64) {
+        (-1.0 / 0.9f64.ln(), -0.5, 0.0)
+    }
+
+    /// Asserts the coverage of +-2 printed errors over 1000 windows of each length, against
+    /// floors set 3-4 binomial standard errors (~1.5 % each at 1000 windows) below what the
+    /// t-interval measured (docs/VALIDATION.md, section 10): 0.52 at 2 integrated times, 0.72
+    /// at 5, 0.80 at 10 (the unflagged windows 0.77, at least 850 of them) and 0.90 at 50, and
+    /// at most 0.99 at 50 (an interval that is merely wide does not pass). The goal, 0.90 from 5
+    /// integrated times on and 0.85 at 2-5, is met only at 50: short windows undercover (their
+    /// fitted correlation is too short), and these floors hold the gain of the t factor (the
+    /// best fit's error alone covers 0.83 at 10 and 0.92 at 50 for AR(1) plus white noise).
+    fn assert_coverage(rng: &mut ChaCha8Rng, slow: (f64, f64, f64), fast: (f64, f64, f64)) {
+        for (windows, least) in [(2.0, 0.52), (5.0, 0.72), (10.0, 0.80), (50.0, 0.90)] {
+            let truth = if windows > 10.0 { fast } else { slow };
+            let c = coverage(rng, windows, truth, 1000);
+            println!(
+                "{truth:?}, windows of {windows} integrated times ({} elements): coverage {:.3}, \
+                 unflagged {:.3} of {}, mean printed error / exact {:.2}",
+                c.n, c.all, c.unflagged, c.unflagged_count, c.mean_ratio
+            );
+            assert!(c.all >= least, "{windows}: {c:?}");
+            if windows >= 10.0 {
+                assert!(
+                    c.unflagged >= least - 0.03 && c.unflagged_count >= 850,
+                    "{windows}: {c:?}"
+                );
+            }
+            if windows >= 50.0 {
+                assert!(c.all <= 0.99, "{windows}: {c:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn intervals_cover_the_mean_of_ar1_plus_white_noise() {
+        assert_coverage(&mut ChaCha8Rng::seed_from_u64(31), AR1_WHITE, AR1_WHITE_FAST);
+    }
+
+    #[test]
+    fn intervals_cover_the_mean_of_ar2_with_a_negative_lobe() {
+        assert_coverage(&mut ChaCha8Rng::seed_from_u64(32), ar2_lobe(), ar2_lobe_fast());
+    }
+
+    #[test]
+    fn windows_shorter_than_two_integrated_times_are_flagged() {
+        // The flag reads the fitted integrated time, which a short window underestimates: at
+        // one integrated time most windows are flagged, at 50 almost none.
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        let (tau, r2, f) = (20.0, 0.0, 0.0);
+        let flagged = |rng: &mut ChaCha8Rng, n: usize| {
+            (0..300)
+                .filter(|_| correlated_mean_error(&ar2_white(rng, n, tau, r2, f)).unwrap().lower_bound)
+                .count()
+        };
+        let short = flagged(&mut rng, 20);
+        let long = flagged(&mut rng, 1000);
+        println!("flagged: {short} of 300 windows of 1 integrated time, {long} of 50");
+        assert!(short >= 100, "{short}");
+        assert!(long <= 6, "{long}");
+    }
+
+    #[test]
+    fn student_t_quantiles_are_the_tables() {
+        // t_{0.975}(nu) from the tables (two-sided 0.95), and the normal limit.
+        for (nu, t) in [(1.0, 12.706_205), (2.0, 4.302_653), (5.0, 2.570_582), (10.0, 2.228_139), (30.0, 2.042_272)] {
+            let q = student_t_two_sided(nu, 0.95);
+            assert!((q / t - 1.0).abs() < 2e-4, "{nu}: {q} {t}");
+        }
+        assert!((student_t_two_sided(1e5, TWO_SIGMA) - 2.0).abs() < 3e-3);
+    }
+
+    #[test]
+    fn the_integrated_time_is_the_sum_of_the_autocorrelation() {
+        // Sokal's convention, 1/2 + sum_{k>=1} rho_k, against the direct sum; AR(1) of lag-one
+        // correlation rho has (1 + rho) / (2 (1 - rho)); white noise 1/2.
+        for (r1, r2, f) in [(0.9, 0.0, 0.0), (0.99, -0.85, 0.0), (0.9, -0.5, 0.3), (0.5, 0.6, 0.5)] {
+            let (phi1, phi2) = ar2_coefficients(r1, r2);
+            let direct = 0.5 + (1.0 - f) * acf(20000, phi1, phi2)[1..].iter().sum::<f64>();
+            let t = integrated_time(phi1, phi2, f);
+            assert!((t - direct).abs() < 1e-9 * direct, "{r1} {r2} {f}: {t} {direct}");
+        }
+        assert!((integrated_time(0.9, 0.0, 0.0) - 9.5).abs() < 1e-12);
+        assert_eq!(integrated_time(0.0, 0.0, 1.0), 0.5);
+    }
+
     /// Over `reps` independent windows of `n` elements of the AR(2) series `(tau, r2)`: the
     /// mean estimated error against the exact standard error, and how many were lower bounds.
     fn mean_ratio(rng: &mut ChaCha8Rng, n: usize, tau: f64, r2: f64, reps: usize) -> (f64, usize) {
@@ -444,7 +692,7 @@ mod tests {
         let (mut sum, mut bounds) = (0.0, 0);
         for _ in 0..reps {
             let e = correlated_mean_error(&ar2(rng, n, tau, r2)).unwrap();
-            sum += e.std_err / exact;
+            sum += e.std_err_fit / exact;
             bounds += e.lower_bound as usize;
         }
         (sum / reps as f64, bounds)

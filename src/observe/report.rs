@@ -84,7 +84,7 @@ impl Estimate {
         }
         if let Some(m) = correlated_mean_error(series) {
             e.err = e.err.max(m.std_err * coverage.sqrt());
-            e.tau_samples = Some(m.tau * block_len as f64);
+            e.tau_samples = Some(m.tau_int * block_len as f64);
             e.lower_bound = m.lower_bound;
         }
         e

@@ -1,7 +1,8 @@
 //! Phi's printed error against the truth: one long run of the paper's fig. 2 one-roll scene cut
 //! into consecutive windows of 10, 50 and 200 time units, each measured on its own as a run
 //! with that window would be; the root mean square of the printed errors is set beside the
-//! scatter of the windows' Phi, which is the true error of one window's Phi.
+//! scatter of the windows' Phi, which is the true error of one window's Phi, and the fraction of
+//! the windows whose Phi lies within 2 printed errors of the mean of them all (the coverage).
 
 use anyhow::Context;
 
@@ -13,6 +14,11 @@ use crate::observe::{BoxGeometry, Measurement, ObservablesSpec};
 /// The scene: the paper's fig. 2 centre (F_r = 0.36, K = 0.071, R = 32), one roll.
 const SCENE: &str = include_str!("../../sweeps/scenes/one-roll.toml");
 
+/// The least coverage of +-2 printed errors accepted for windows of 50 and 200 time units
+/// (about 20 and 80 integrated correlation times of Phi), and for windows of 10 (2-4).
+const COVERAGE: f64 = 0.90;
+const COVERAGE_SHORT: f64 = 0.85;
+
 /// What one window printed.
 #[derive(Clone, Copy, Debug)]
 struct Window {
@@ -20,6 +26,8 @@ struct Window {
     err: f64,
     err_blocking: f64,
     lower_bound: bool,
+    /// The model's integrated correlation time, in time units (None at a plateau).
+    tau_int: Option<f64>,
 }
 
 /// Consecutive windows of one length, each its own measurement.
@@ -78,6 +86,7 @@ impl<'a> Windows<'a> {
                 err: e.err,
                 err_blocking: e.err_blocking,
                 lower_bound: e.lower_bound,
+                tau_int: e.tau_samples.map(|t| t * self.spec.dt_sample),
             });
         }
     }
@@ -106,8 +115,9 @@ impl Observer for AllWindows<'_> {
 }
 
 /// The case: windows of 10, 50 and 200 time units, as many of each as one run holds (of 8000
-/// time units at full effort, 2400 quick: 40 windows of 200, 160 of 50, 800 of 10); a check
-/// per length on ln(rms printed error / scatter of Phi), whose goal is [ln 0.8, ln 1.25].
+/// time units at full effort, 2400 quick: 40 windows of 200, 160 of 50, 800 of 10); two checks
+/// per length: ln(rms printed error / scatter of Phi), whose goal is [ln 0.8, ln 1.25], and the
+/// coverage of +-2 printed errors, at least [`COVERAGE`] ([`COVERAGE_SHORT`] at 10).
 pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
     let longest = match effort {
         Effort::Quick => 12,
@@ -171,6 +181,15 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
             0.5 * (v[(n - 1) / 2] + v[n / 2])
         };
         let (med, med_blocking) = (median(|x| x.err), median(|x| x.err_blocking));
+        let mut taus: Vec<f64> = w.done.iter().filter_map(|x| x.tau_int).collect();
+        taus.sort_by(f64::total_cmp);
+        let tau_note = match taus.len() {
+            0 => "no window fitted the model".to_string(),
+            k => format!(
+                "median integrated correlation time {:.2} over the {k} windows the model fitted",
+                0.5 * (taus[(k - 1) / 2] + taus[k / 2])
+            ),
+        };
         // The scatter of n values is known to 1 / sqrt(2 (n - 1)) relative (Gaussian values).
         let rel = 1.0 / (2.0 * (n as f64 - 1.0)).sqrt();
         checks.push(Check {
@@ -191,6 +210,29 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
                 med / scatter,
                 med_blocking / scatter,
                 100.0 * covered as f64 / n as f64
+            ),
+        });
+        // The interval's coverage: at least `bound` of the windows within 2 printed errors of
+        // the mean of them all, less 2 binomial standard errors of that many windows at the
+        // bound (so that a correct interval fails by chance in ~2 % of runs, and 71 % fails
+        // at every length at either effort).
+        let bound = if length < 50.0 { COVERAGE_SHORT } else { COVERAGE };
+        let spread = (bound * (1.0 - bound) / n as f64).sqrt();
+        let lowest = bound - 2.0 * spread;
+        let coverage = covered as f64 / n as f64;
+        checks.push(Check {
+            name: format!("phi-error coverage window {length}"),
+            measured: coverage,
+            error: (coverage * (1.0 - coverage) / n as f64).sqrt(),
+            expected: 0.5 * (1.0 + lowest),
+            tolerance: 0.5 * (1.0 - lowest),
+            note: format!(
+                "{covered} of {n} windows of {length} within 2 printed errors of the mean of all \
+                 ({:.1} %); goal at least {:.0} % ({:.1} % with 2 binomial standard errors of \
+                 {n} windows), {bounds} flagged as lower bounds; {tau_note}",
+                100.0 * coverage,
+                100.0 * bound,
+                100.0 * lowest
             ),
         });
     }

@@ -209,7 +209,8 @@ pub struct Summary {
     pub phi_err_plateau: Option<bool>,
     #[serde(default)]
     pub phi_err_blocks: Option<u64>,
-    /// Phi's correlation time as the model fitted it, in simulated time.
+    /// Phi's integrated autocorrelation time (Sokal's, `1/2 + sum_{k>=1} rho_k`) as the model
+    /// fitted it, in simulated time.
     #[serde(default)]
     pub phi_tau: Option<f64>,
     pub phi_abs: Option<f64>,

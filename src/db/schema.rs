@@ -114,7 +114,9 @@ SELECT j.id AS job_id, j.job_key, j.seed, j.chain_id, j.chain_pos,
        r.finished_at AS finished_at_unix
 FROM jobs j JOIN results r ON r.job_id = j.id;",
     // v4 -> v5: Phi's error says what kind it is: lower bound or not, blocking's value, its
-    // plateau and blocks, Phi's correlation time (issue: blocking without a plateau).
+    // plateau and blocks, Phi's correlation time (issue: blocking without a plateau). `phi_tau`
+    // is the model's integrated autocorrelation time (Sokal's, 1/2 + sum_{k>=1} rho_k), in
+    // simulated time.
     "ALTER TABLE results ADD COLUMN phi_err_lower_bound INTEGER;
 ALTER TABLE results ADD COLUMN phi_err_blocking REAL;
 ALTER TABLE results ADD COLUMN phi_err_plateau INTEGER;

@@ -13,37 +13,58 @@
 //! 20 time units), and an AR(1) model, which cannot turn negative, then overstates the error of
 //! a 50-time-unit mean by 1.3-1.6 times.
 //!
-//! The AR(2) part is parametrised by its partial autocorrelations: `exp(-1/tau)` at lag one
-//! (`tau` is the correlation time of its initial decay, in elements) and `r2` at lag two
-//! (`r2 = 0` is AR(1)); every pair with `|r| < 1` is stationary.
+//! The AR(2) part is parametrised by its partial autocorrelations: `exp(-1/decay)` at lag one
+//! (`decay` is the correlation time of its initial decay, in elements) and `r2` at lag two
+//! (`r2 = 0` is AR(1)); every pair with `|r| < 1` is stationary. The correlation time reported
+//! is Sokal's integrated autocorrelation time of the fitted model, `tau_int = 1/2 +
+//! sum_{k>=1} rho_k` (white part included; `Var(mean) ~ 2 tau_int s2 / n` for long windows, and
+//! `tau_int = decay` nearly for a slow AR(1)); windows are counted in it.
 //!
-//! Fit: for pure white noise, and for each `(tau, r2, f)` on a fixed grid, a two-state Kalman
+//! Fit: for pure white noise, and for each `(decay, r2, f)` on a fixed grid, a two-state Kalman
 //! filter gives the exact Gaussian likelihood of the series (run on the series and on a
 //! series of ones, so that the unknown mean is profiled by generalised least squares and the
 //! restricted likelihood (REML) removes the degree of freedom it uses: a maximum likelihood
 //! with the mean estimated from the same short window shrinks the variance, REML does not);
 //! `s2` is profiled in closed form. Three nested models compete by Akaike's criterion: white
-//! noise, AR(1) plus white noise (two more parameters: `tau`, `f`), AR(2) plus white noise
+//! noise, AR(1) plus white noise (two more parameters: `decay`, `f`), AR(2) plus white noise
 //! (one more: `r2`); a larger model is chosen only when its log-likelihood is higher by the
-//! number of parameters it adds. The error reported is the exact standard error of the
-//! *arithmetic* mean of `n` elements under the chosen model:
+//! number of parameters it adds. The best fit's standard error of the *arithmetic* mean of `n`
+//! elements is exact under the chosen model:
 //!
 //! `Var(mean) = s2 [ (1 - f) v_n + f / n ]`, `v_n = (1/n) [1 + 2 sum_{k<n} (1 - k/n) rho_k]`,
 //!
 //! with `rho_k` the AR(2) part's autocorrelation (`rho_k = phi1 rho_{k-1} + phi2 rho_{k-2}`).
 //!
-//! A window cannot tell a correlation time longer than itself from a trend: `tau` is searched
-//! up to `n` elements, and when the best fit sits at that end the error is flagged
-//! `lower_bound` (the true error may be larger still).
+//! The interval. That error is a plug-in: it ignores the uncertainty of the fitted parameters,
+//! and a short window fits too short a correlation. The error reported (`std_err`) is the best
+//! fit's times `t / 2`, `t` Student's two-sided quantile at the normal's 2-sigma level (0.9545)
+//! with `nu = n_eff - 1` degrees of freedom, `n_eff = s2 / Var(mean)` the fit's effective number
+//! of independent elements (clamped to [1, n - 1]): +-2 `std_err` is the t-interval of a mean of
+//! `n_eff` independent values, and `std_err` stays a standard error in the sense that +-2 of it
+//! is the interval. Its coverage on synthetic AR(1)-plus-white and AR(2) series (1000 windows per
+//! case; docs/VALIDATION.md, section 10) is 0.92-0.94 at 50 integrated times but 0.87-0.91 at
+//! 10, 0.77-0.86 at 5 and 0.58-0.68 at 2: below the goal (0.90 from 5 on, 0.85 at 2-5) in short
+//! windows, because there the fitted correlation is often far too short for any factor of the
+//! fit's own to repair.
 //!
-//! Verified on synthetic AR(1) series of known `tau`, from windows of 2 tau to 100 tau: the
-//! mean of the estimate over many windows is within [0.8, 1.25] of the exact standard error
-//! (`tests::ar1_windows_from_two_to_a_hundred_correlation_times`), and on AR(2) series whose
+//! A window cannot tell a correlation time longer than itself from a trend: `decay` is searched
+//! up to `n` elements. The error is flagged `lower_bound` when the best fit sits at that end, or
+//! when the window is shorter than [`SHORTEST_WINDOW`] (2) fitted integrated times; the
+//! classifier then decides nothing on Phi's error (`observe::classify`). As the fitted time is
+//! itself short in a short window, about half the windows of one true integrated time are
+//! flagged, and 16 % of those of two.
+//!
+//! Verified on synthetic series of known correlation: the coverage above
+//! (`tests::intervals_cover_the_mean_of_ar1_plus_white_noise`,
+//! `tests::intervals_cover_the_mean_of_ar2_with_a_negative_lobe`), and the best fit's error
+//! (without the t factor), whose mean over many windows is within [0.8, 1.25] of the exact
+//! standard error from windows of 2 to 100 correlation times of an AR(1) series
+//! (`tests::ar1_windows_from_two_to_a_hundred_correlation_times`) and on AR(2) series whose
 //! correlation turns negative (`tests::ar2_windows_with_a_negative_lobe`).
 
 use serde::{Deserialize, Serialize};
 
-/// Correlation times of the starting grid, log-spaced from [`TAU_MIN`] to the window's length.
+/// Decay times of the starting grid, log-spaced from [`TAU_MIN`] to the window's length.
 const TAU_POINTS: usize = 20;
 /// Shortest correlation time searched, in elements (shorter is white noise to the model).
 const TAU_MIN: f64 = 0.3;

@@ -30,11 +30,13 @@ pub struct Estimate {
     /// Block averaging's error alone: a lower bound where `plateau` is false.
     #[serde(default)]
     pub err_blocking: f64,
-    /// The correlation time the model fitted, in snapshots (None where the model was not used).
+    /// The model's integrated autocorrelation time (Sokal's, `1/2 + sum_{k>=1} rho_k`), in
+    /// snapshots (None where the model was not used).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tau_samples: Option<f64>,
-    /// Whether `err` is itself only a lower bound: blocking without a plateau and no model, or
-    /// a model whose correlation time is as long as the window.
+    /// Whether `err` is itself only a lower bound: blocking without a plateau and no model, a
+    /// model whose decay time is as long as the window, or a window shorter than two of the
+    /// model's integrated times.
     #[serde(default)]
     pub lower_bound: bool,
 }

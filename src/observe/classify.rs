@@ -296,8 +296,16 @@ mod tests {
         let still = ev(0.14, 0.40, 0, &[0.3, -0.5, 0.2, 0.1, -0.4, 0.6]);
         check(O, still.clone(), Some(Class::Still));
         check(O, bounded(still), None);
-        check(O, bounded(ev(1.15, 0.19, 2, &[1.0; 6])), Some(Class::Convecting));
-        check(Transition::TwoRolls, bounded(ev(-5.34, 0.16, 1, &STEADY)), None);
+        check(
+            O,
+            bounded(ev(1.15, 0.19, 2, &[1.0; 6])),
+            Some(Class::Convecting),
+        );
+        check(
+            Transition::TwoRolls,
+            bounded(ev(-5.34, 0.16, 1, &STEADY)),
+            None,
+        );
         // Too few sub-windows, missing numbers.
         check(O, ev(-5.0, 0.1, 1, &[-5.0; 3]), None);
         check(O, Evidence::default(), None);

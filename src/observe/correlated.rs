@@ -567,7 +567,13 @@ mod tests {
         let (phi1, phi2) = ar2_coefficients((-1.0 / tau).exp(), r2);
         let n = (windows * integrated_time(phi1, phi2, f)).round() as usize;
         if n < MIN_ELEMENTS {
-            return Coverage { n, all: f64::NAN, unflagged: f64::NAN, unflagged_count: 0, mean_ratio: f64::NAN };
+            return Coverage {
+                n,
+                all: f64::NAN,
+                unflagged: f64::NAN,
+                unflagged_count: 0,
+                mean_ratio: f64::NAN,
+            };
         }
         let exact = ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
         let (mut all, mut unflagged, mut count, mut ratio) = (0, 0, 0, 0.0);
@@ -597,7 +603,14 @@ mod tests {
     #[ignore = "prints the coverage of every truth and window length, ~1 min"]
     fn explore_coverage() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for (name, truth) in [("ar1+white", (10.0, 0.0, 0.3)), ("ar1+white fast", (3.0, 0.0, 0.3)), ("ar2", (-1.0 / 0.94f64.ln(), -0.6, 0.0)), ("ar2 fast", (-1.0 / 0.9f64.ln(), -0.5, 0.0))] {
+        let truths = [
+            ("ar1+white", AR1_WHITE),
+            ("ar1+white fast", AR1_WHITE_FAST),
+            ("ar2", ar2_lobe()),
+            ("ar2 fast", ar2_lobe_fast()),
+            ("ar1", (20.0, 0.0, 0.0)),
+        ];
+        for (name, truth) in truths {
             for w in [1.0, 2.0, 3.0, 5.0, 10.0, 50.0] {
                 if name.ends_with("fast") && w < 10.0 || !name.ends_with("fast") && w > 10.0 {
                     continue;
@@ -655,12 +668,20 @@ mod tests {
 
     #[test]
     fn intervals_cover_the_mean_of_ar1_plus_white_noise() {
-        assert_coverage(&mut ChaCha8Rng::seed_from_u64(31), AR1_WHITE, AR1_WHITE_FAST);
+        assert_coverage(
+            &mut ChaCha8Rng::seed_from_u64(31),
+            AR1_WHITE,
+            AR1_WHITE_FAST,
+        );
     }
 
     #[test]
     fn intervals_cover_the_mean_of_ar2_with_a_negative_lobe() {
-        assert_coverage(&mut ChaCha8Rng::seed_from_u64(32), ar2_lobe(), ar2_lobe_fast());
+        assert_coverage(
+            &mut ChaCha8Rng::seed_from_u64(32),
+            ar2_lobe(),
+            ar2_lobe_fast(),
+        );
     }
 
     #[test]
@@ -671,7 +692,11 @@ mod tests {
         let (tau, r2, f) = (20.0, 0.0, 0.0);
         let flagged = |rng: &mut ChaCha8Rng, n: usize| {
             (0..300)
-                .filter(|_| correlated_mean_error(&ar2_white(rng, n, tau, r2, f)).unwrap().lower_bound)
+                .filter(|_| {
+                    correlated_mean_error(&ar2_white(rng, n, tau, r2, f))
+                        .unwrap()
+                        .lower_bound
+                })
                 .count()
         };
         let short = flagged(&mut rng, 20);
@@ -684,7 +709,13 @@ mod tests {
     #[test]
     fn student_t_quantiles_are_the_tables() {
         // t_{0.975}(nu) from the tables (two-sided 0.95), and the normal limit.
-        for (nu, t) in [(1.0, 12.706_205), (2.0, 4.302_653), (5.0, 2.570_582), (10.0, 2.228_139), (30.0, 2.042_272)] {
+        for (nu, t) in [
+            (1.0, 12.706_205),
+            (2.0, 4.302_653),
+            (5.0, 2.570_582),
+            (10.0, 2.228_139),
+            (30.0, 2.042_272),
+        ] {
             let q = student_t_two_sided(nu, 0.95);
             assert!((q / t - 1.0).abs() < 2e-4, "{nu}: {q} {t}");
         }
@@ -695,11 +726,19 @@ mod tests {
     fn the_integrated_time_is_the_sum_of_the_autocorrelation() {
         // Sokal's convention, 1/2 + sum_{k>=1} rho_k, against the direct sum; AR(1) of lag-one
         // correlation rho has (1 + rho) / (2 (1 - rho)); white noise 1/2.
-        for (r1, r2, f) in [(0.9, 0.0, 0.0), (0.99, -0.85, 0.0), (0.9, -0.5, 0.3), (0.5, 0.6, 0.5)] {
+        for (r1, r2, f) in [
+            (0.9, 0.0, 0.0),
+            (0.99, -0.85, 0.0),
+            (0.9, -0.5, 0.3),
+            (0.5, 0.6, 0.5),
+        ] {
             let (phi1, phi2) = ar2_coefficients(r1, r2);
             let direct = 0.5 + (1.0 - f) * acf(20000, phi1, phi2)[1..].iter().sum::<f64>();
             let t = integrated_time(phi1, phi2, f);
-            assert!((t - direct).abs() < 1e-9 * direct, "{r1} {r2} {f}: {t} {direct}");
+            assert!(
+                (t - direct).abs() < 1e-9 * direct,
+                "{r1} {r2} {f}: {t} {direct}"
+            );
         }
         assert!((integrated_time(0.9, 0.0, 0.0) - 9.5).abs() < 1e-12);
         assert_eq!(integrated_time(0.0, 0.0, 1.0), 0.5);

@@ -216,7 +216,11 @@ pub fn phi_error(effort: Effort) -> anyhow::Result<Vec<Check>> {
         // the mean of them all, less 2 binomial standard errors of that many windows at the
         // bound (so that a correct interval fails by chance in ~2 % of runs, and 71 % fails
         // at every length at either effort).
-        let bound = if length < 50.0 { COVERAGE_SHORT } else { COVERAGE };
+        let bound = if length < 50.0 {
+            COVERAGE_SHORT
+        } else {
+            COVERAGE
+        };
         let spread = (bound * (1.0 - bound) / n as f64).sqrt();
         let lowest = bound - 2.0 * spread;
         let coverage = covered as f64 / n as f64;

@@ -15,7 +15,8 @@ use crate::observe::{BoxGeometry, Measurement, ObservablesSpec};
 const SCENE: &str = include_str!("../../sweeps/scenes/one-roll.toml");
 
 /// The least coverage of +-2 printed errors accepted for windows of 50 and 200 time units
-/// (about 20 and 80 integrated correlation times of Phi), and for windows of 10 (2-4).
+/// (15-35 and 60-140 integrated correlation times of Phi: `phi_tau` is 1.4-3.3 in the quick
+/// reproduction's convecting runs), and for windows of 10 (3-7).
 const COVERAGE: f64 = 0.90;
 const COVERAGE_SHORT: f64 = 0.85;
 

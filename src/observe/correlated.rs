@@ -642,8 +642,7 @@ mod tests {
     /// at 5, 0.80 at 10 (the unflagged windows 0.77, at least 850 of them) and 0.90 at 50, and
     /// at most 0.99 at 50 (an interval that is merely wide does not pass). The goal, 0.90 from 5
     /// integrated times on and 0.85 at 2-5, is met only at 50: short windows undercover (their
-    /// fitted correlation is too short), and these floors hold the gain of the t factor (the
-    /// best fit's error alone covers 0.83 at 10 and 0.92 at 50 for AR(1) plus white noise).
+    /// fitted correlation is too short), and these floors hold what the t factor gains.
     fn assert_coverage(rng: &mut ChaCha8Rng, slow: (f64, f64, f64), fast: (f64, f64, f64)) {
         for (windows, least) in [(2.0, 0.52), (5.0, 0.72), (10.0, 0.80), (50.0, 0.90)] {
             let truth = if windows > 10.0 { fast } else { slow };

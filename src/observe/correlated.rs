@@ -86,8 +86,9 @@ pub const SHORTEST_WINDOW: f64 = 2.0;
 /// The model's standard error of a series' mean.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CorrelatedError {
-    /// Standard error of the arithmetic mean, the parameters' uncertainty included: +-2
-    /// `std_err` is the interval whose coverage is tested (module doc).
+    /// Standard error of the arithmetic mean: the best fit's times the t factor of its
+    /// effective number of elements, so that +-2 `std_err` is the t-interval whose coverage is
+    /// tested (module doc).
     pub std_err: f64,
     /// Sokal's integrated autocorrelation time of the fitted model, `1/2 + sum_{k>=1} rho_k`
     /// (white part included), in elements of the series: `Var(mean) ~ 2 tau_int s2 / n` for
@@ -205,7 +206,7 @@ impl Search<'_> {
     /// The fit at `p`.
     fn evaluate(&self, p: Point) -> Option<Fit> {
         let n = self.x.len();
-        let (phi1, phi2) = ar2_coefficients((-(-p.ln_tau).exp()).exp(), p.lag_two);
+        let (phi1, phi2) = ar2_coefficients((-1.0 / p.ln_tau.exp()).exp(), p.lag_two);
         let (ll, s2) = restricted_likelihood(self.x, phi1, phi2, p.white)?;
         let v_n = ar2_mean_variance(n, phi1, phi2);
         let var = s2 * ((1.0 - p.white) * v_n + p.white / n as f64);

@@ -18,6 +18,7 @@
 
 pub mod axes;
 pub mod file;
+pub mod point;
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
@@ -32,6 +33,7 @@ use crate::engine::SceneError;
 use crate::params::{self, Dimensionless};
 pub use axes::{AxisDef, AxisId, AXES};
 pub use file::{Axis, ChainSpec, GridSpec, SweepFile, SweepSection, MAX_AXIS_POINTS};
+pub use point::{plan_point, AtPoint, KeyRefusal, PlannedPoint, Point, Refusal};
 
 /// The most jobs one sweep file may plan (grid points x variants x seeds x chain steps),
 /// checked before any point is computed.
@@ -183,7 +185,9 @@ pub fn hex_sha256(bytes: &[u8]) -> String {
     s
 }
 
-fn base_scene(spec: &SweepFile, path: &Path) -> Result<SceneFile, PlanError> {
+/// The base scene of a sweep file: its own scene tables over those of `scene = "..."` (read
+/// relative to `path`), named after the sweep.
+pub fn base_scene(spec: &SweepFile, path: &Path) -> Result<SceneFile, PlanError> {
     let from_file = match &spec.scene {
         Some(rel) => {
             let scene_path = path.parent().unwrap_or(Path::new(".")).join(rel);
@@ -258,13 +262,6 @@ struct Planner<'a> {
     seen: HashSet<String>,
 }
 
-/// A failure at one point: the key it concerns, its value, and why.
-struct PointError {
-    key: String,
-    value: String,
-    reason: String,
-}
-
 impl Planner<'_> {
     fn value_error(&self, key: &str, value: impl ToString, reason: impl Into<String>) -> PlanError {
         PlanError::Value {
@@ -322,7 +319,7 @@ impl Planner<'_> {
                 for &seed in &seeds {
                     match &chain {
                         None => {
-                            let job = self.job(base, *variant, &point, seed, None)?;
+                            let job = self.job(base, *variant, &point, seed)?;
                             self.push(job);
                         }
                         Some((param, steps)) => {
@@ -389,48 +386,12 @@ impl Planner<'_> {
         })
     }
 
-    /// Refuses, by name, base-scene values the grid's conversions divide by or allocate for,
-    /// so they are not reported as an odd value at some grid point.
+    /// Refuses, by name, base-scene values the grid's conversions divide by or allocate for
+    /// (`point::check_base`).
     fn check_base(&self, base: &SceneFile, axes: &[(AxisId, Vec<f64>)]) -> Result<(), PlanError> {
-        let on_grid = |name: &str| {
-            let id = AxisId::by_name(name).expect("an axis");
-            axes.iter().any(|(k, _)| k.def().moves == id.def().moves)
-        };
-        for (k, sp) in base.species.iter().enumerate() {
-            let d = sp.diameter;
-            let set_by_grid = k == 1 && on_grid("sigma2");
-            let valid = d.is_finite() && d > 0.0;
-            if !valid && !set_by_grid {
-                return Err(self.value_error(
-                    &format!("species[{k}].diameter"),
-                    d,
-                    "allowed: a finite number > 0",
-                ));
-            }
-        }
-        if !on_grid("N") {
-            crate::config::check_counts(&base.species).map_err(|e| match e {
-                SceneError::OutOfRange {
-                    key,
-                    value,
-                    allowed,
-                } => self.value_error(
-                    &key,
-                    show_number(value),
-                    format!("out of range: allowed {allowed}"),
-                ),
-                other => self.value_error("species", "-", other.to_string()),
-            })?;
-        }
-        let n = total_count(base);
-        if n == 0 && !base.species.is_empty() && !on_grid("N") {
-            return Err(self.value_error(
-                "species[0].count",
-                0,
-                "the scene has no disks (N = 0): give a `count` >= 1, or a `grid.N` or `grid.K` axis",
-            ));
-        }
-        Ok(())
+        let ids: Vec<AxisId> = axes.iter().map(|(k, _)| *k).collect();
+        point::check_base(base, &ids)
+            .map_err(|e| self.value_error(&e.key, e.value, e.reason))
     }
 
     fn seeds(&self, base: &SceneFile) -> Result<Vec<u64>, PlanError> {
@@ -509,55 +470,19 @@ impl Planner<'_> {
         param: AxisId,
         steps: &[f64],
     ) -> Result<(), PlanError> {
-        let chain_index = self.chains.len();
-        let mut indices = Vec::with_capacity(steps.len());
-        let mut prev: Option<usize> = None;
-        for (pos, &v) in steps.iter().enumerate() {
-            let mut p = point.to_vec();
-            // The chained key is applied with the others, in its place in the order.
-            p.push((param, v));
-            p.sort_by_key(|(k, _)| *k);
-            let mut job = self.job(
-                base,
-                variant,
-                &p,
-                seed,
-                prev.map(|i| self.jobs[i].key.as_str()),
-            )?;
-            if let Some(i) = prev {
-                let (a, b) = (&self.jobs[i].scene, &job.scene);
-                let n = |s: &SceneFile| s.species.iter().map(|s| s.count).sum::<usize>();
-                if n(a) != n(b) || a.box_ != b.box_ {
-                    return Err(PlanError::Point {
-                        path: self.path.into(),
-                        point: job.label.clone(),
-                        reason: "a chain step changes N or the box, which a chain may not do"
-                            .into(),
-                    });
-                }
-            }
-            job.chain = Some((chain_index, pos));
-            job.prev = prev;
-            let index = self.jobs.len();
+        // A variant that does not merge is named at the chain's first step.
+        let mut first = point.to_vec();
+        first.extend(steps.first().map(|&v| (param, v)));
+        first.sort_by_key(|(k, _)| *k);
+        let scene = self.variant_scene(base, variant, &first, seed)?;
+        let at = (self.chains.len(), self.jobs.len());
+        let (jobs, chain) = point::chain(&scene, point, seed, variant, (param, steps), at)
+            .map_err(|r| self.refusal(r))?;
+        for job in jobs {
             self.seen.insert(job.key.clone());
             self.jobs.push(job);
-            indices.push(index);
-            prev = Some(index);
         }
-        let mut keys = String::new();
-        for &i in &indices {
-            keys.push_str(&self.jobs[i].key);
-        }
-        self.chains.push(PlannedChain {
-            key: hex_sha256(keys.as_bytes()),
-            parameter: self
-                .spec
-                .chain
-                .as_ref()
-                .map(|c| c.parameter.clone())
-                .unwrap_or_default(),
-            jobs: indices,
-        });
+        self.chains.push(chain);
         Ok(())
     }
 
@@ -574,57 +499,56 @@ impl Planner<'_> {
         variant: Option<&toml::Table>,
         point: &[(AxisId, f64)],
         seed: u64,
-        prev_key: Option<&str>,
     ) -> Result<PlannedJob, PlanError> {
-        let mut label: Vec<String> = point
-            .iter()
-            .map(|(k, v)| format!("{} = {}", k.name(), show_number(*v)))
-            .collect();
-        if let Some(v) = variant {
-            label.push(format!("variant = {}", toml::Value::Table(v.clone())));
+        let scene = self.variant_scene(base, variant, point, seed)?;
+        let label = point::label(point, variant, seed);
+        point::job(scene, point, seed, None, label).map_err(|r| self.refusal(r))
+    }
+
+    /// The base scene with `variant` merged in (the point and seed name a failure).
+    fn variant_scene(
+        &self,
+        base: &SceneFile,
+        variant: Option<&toml::Table>,
+        point: &[(AxisId, f64)],
+        seed: u64,
+    ) -> Result<SceneFile, PlanError> {
+        match variant {
+            None => Ok(base.clone()),
+            Some(v) => merge_variant(base, v).map_err(|e| PlanError::Point {
+                path: self.path.into(),
+                point: point::label(point, variant, seed),
+                reason: format!("`{}` = {}: {}", e.key, e.value, e.reason),
+            }),
         }
-        label.push(format!("seed = {seed}"));
-        let label = label.join(", ");
-        let point_err = |e: PointError| PlanError::Point {
-            path: self.path.into(),
-            point: label.clone(),
-            reason: format!("`{}` = {}: {}", e.key, e.value, e.reason),
+    }
+
+    /// A refusal at a point, named by the sweep file's keys.
+    fn refusal(&self, r: Refusal) -> PlanError {
+        let Refusal::At { label, why } = r else {
+            unreachable!("the sweep file's own checks come first: {r:?}")
         };
-        let mut scene = base.clone();
-        if let Some(v) = variant {
-            scene = merge_variant(&scene, v).map_err(point_err)?;
+        let reason = match why {
+            AtPoint::Axis {
+                axis,
+                value,
+                reason,
+            } => format!("`grid.{}` = {}: {reason}", axis.name(), show_number(value)),
+            AtPoint::Scene(e) => format!("`{}` = {}: {}", e.key, e.value, e.reason),
+            AtPoint::ChainChangesScene => {
+                "a chain step changes N or the box, which a chain may not do".into()
+            }
+        };
+        PlanError::Point {
+            path: self.path.into(),
+            point: label,
+            reason,
         }
-        scene.init.seed = seed;
-        let mut requested = Requested::default();
-        for &(key, value) in point {
-            key.set(&mut scene, value, &mut requested)
-                .map_err(|reason| {
-                    point_err(PointError {
-                        key: format!("grid.{}", key.name()),
-                        value: show_number(value),
-                        reason,
-                    })
-                })?;
-        }
-        let run = check_scene(&scene).map_err(point_err)?;
-        let numbers = numbers(&run);
-        let key = job_key(&scene, prev_key);
-        Ok(PlannedJob {
-            key,
-            seed,
-            scene,
-            run,
-            chain: None,
-            prev: None,
-            requested,
-            numbers,
-            label,
-        })
     }
 }
 
 /// Merges a partial scene (a `grid.variants` entry) into `scene`, table by table.
-fn merge_variant(scene: &SceneFile, variant: &toml::Table) -> Result<SceneFile, PointError> {
+fn merge_variant(scene: &SceneFile, variant: &toml::Table) -> Result<SceneFile, KeyRefusal> {
     fn merge(into: &mut toml::Table, from: &toml::Table) {
         for (k, v) in from {
             match (into.get_mut(k), v) {
@@ -635,7 +559,7 @@ fn merge_variant(scene: &SceneFile, variant: &toml::Table) -> Result<SceneFile, 
             }
         }
     }
-    let err = |reason: String| PointError {
+    let err = |reason: String| KeyRefusal {
         key: "grid.variants".into(),
         value: toml::Value::Table(variant.clone()).to_string(),
         reason,
@@ -684,7 +608,7 @@ pub fn numbers(run: &RunConfig) -> Numbers {
 // but seconds a point for 10^7 disks (a grid at fixed K over a wide box). A large scene that
 // is dilute (packing below `SURE_PACKING`, far below random insertion's jamming at about 0.55 and
 // the lattice fallback's 0.9) always places, so only its engine-side checks run here.
-fn check_scene(scene: &SceneFile) -> Result<RunConfig, PointError> {
+fn check_scene(scene: &SceneFile) -> Result<RunConfig, KeyRefusal> {
     let run = scene.clone().into_run().map_err(scene_error)?;
     if run.scene.n() >= LARGE_SCENE && run.scene.area_fraction() < SURE_PACKING {
         run.scene.validate().map_err(scene_error)?;
@@ -699,23 +623,23 @@ const LARGE_SCENE: usize = 100_000;
 /// Packing fraction below which a large scene always places.
 const SURE_PACKING: f64 = 0.4;
 
-fn scene_error(e: SceneError) -> PointError {
+fn scene_error(e: SceneError) -> KeyRefusal {
     match e {
         SceneError::OutOfRange {
             key,
             value,
             allowed,
-        } => PointError {
+        } => KeyRefusal {
             key,
             value: show_number(value),
             reason: format!("out of range: allowed {allowed}"),
         },
-        SceneError::TooDense { n, .. } => PointError {
+        SceneError::TooDense { n, .. } => KeyRefusal {
             key: "N".into(),
             value: n.to_string(),
             reason: format!("packing too dense to place: {e}"),
         },
-        SceneError::Invalid(why) => PointError {
+        SceneError::Invalid(why) => KeyRefusal {
             key: "scene".into(),
             value: "-".into(),
             reason: why,

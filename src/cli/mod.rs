@@ -20,6 +20,7 @@ mod refine;
 mod reproduce;
 mod resume;
 mod run;
+mod setup;
 pub mod simulate;
 mod status;
 mod theory;

@@ -75,7 +75,7 @@ pub fn run(args: RefineArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
     }
     Db::open_with(&args.db.db, true, args.db.busy())?;
     let opts = RunOptions {
-        jobs: super::args::jobs_or_cores(args.jobs),
+        jobs: super::setup::jobs_or_cores(args.jobs),
         busy_timeout: args.db.busy(),
         ..RunOptions::default()
     };
@@ -112,11 +112,9 @@ fn drive(
     quiet: bool,
 ) -> anyhow::Result<ExitCode> {
     // A second signal exits at once; the jobs then stay `running` until `sweep resume`.
-    let cancel = super::run::catch_signals()?;
+    let cancel = super::setup::catch_signals()?;
     // Jobs of a killed run go back to pending first.
-    let mut handle = db.open()?;
-    let rec = handle.reclaim(false)?;
-    drop(handle);
+    let rec = super::setup::reclaim(db, false)?;
     if let Some(line) = rec.describe() {
         tracing::info!("{line}");
     }

@@ -61,7 +61,7 @@ pub struct ReproduceArgs {
 }
 
 pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
-    let cancel = super::run::catch_signals()?;
+    let cancel = super::setup::catch_signals()?;
     let (db, out) = if args.quick {
         ("reproduce-quick.db", "reproduction-quick")
     } else {
@@ -73,7 +73,7 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
         db: args.db.clone().unwrap_or_else(|| db.into()),
         out: args.out.clone().unwrap_or_else(|| out.into()),
         run: RunOptions {
-            jobs: super::args::jobs_or_cores(args.jobs),
+            jobs: super::setup::jobs_or_cores(args.jobs),
             ..RunOptions::default()
         },
         figures: !args.no_figures,

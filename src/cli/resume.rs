@@ -26,10 +26,8 @@ pub struct ResumeArgs {
 }
 
 pub fn run(args: ResumeArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
-    let cancel = super::run::catch_signals()?;
-    let mut db = args.db.open()?;
-    let rep = db.reclaim(args.exec.retry_failed)?;
-    drop(db);
+    let cancel = super::setup::catch_signals()?;
+    let rep = super::setup::reclaim(&args.db, args.exec.retry_failed)?;
     if !quiet {
         eprintln!(
         "resume: {} jobs of dead owners, {} with expired leases, {} interrupted{} returned to pending",

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 use clap::Args;
 use indicatif::{MultiProgress, ProgressBar};
@@ -53,7 +53,7 @@ pub enum Scope {
 
 pub fn run(args: RunArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
     // Signals are caught from the start: one during planning stops before anything is written.
-    let cancel = catch_signals()?;
+    let cancel = super::setup::catch_signals()?;
     let mut plans = Vec::new();
     if args.demo {
         plans.push(crate::plan::plan_text(
@@ -83,22 +83,6 @@ pub fn run(args: RunArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode
     execute(&args.db, &args.exec, &scope, &cancel, verbose, quiet)
 }
 
-/// SIGINT and SIGTERM set the returned flag (running jobs stop at their next epoch boundary
-/// with a checkpoint); a second signal exits at once with 130 (its jobs then stay `running`
-/// until `sweep resume`).
-pub fn catch_signals() -> anyhow::Result<Arc<AtomicBool>> {
-    let cancel = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(
-            sig,
-            EXIT_INTERRUPTED as i32,
-            Arc::clone(&cancel),
-        )?;
-        signal_hook::flag::register(sig, Arc::clone(&cancel))?;
-    }
-    Ok(cancel)
-}
-
 /// Runs the pending jobs with the engine, bars and signal handling, then prints the results of
 /// the jobs it ran and what is left of `scope`; shared with `resume`.
 pub fn execute(
@@ -109,14 +93,14 @@ pub fn execute(
     verbose: bool,
     quiet: bool,
 ) -> anyhow::Result<ExitCode> {
-    let mut handle = db.open()?;
     if exec.retry_failed {
-        let n = handle.reclaim(true)?.failed;
+        let n = super::setup::reclaim(db, true)?.failed;
         if n > 0 {
             tracing::info!("{n} failed jobs returned to pending");
         }
+    } else {
+        db.open()?;
     }
-    drop(handle);
     let opts = exec.options(db.busy());
     let bars = Bars::new(verbose || quiet);
     tracing::info!(jobs = opts.jobs, owner = %opts.owner, "running pending jobs of `{}`", db.db.display());

@@ -390,8 +390,7 @@ impl Planner<'_> {
     /// (`point::check_base`).
     fn check_base(&self, base: &SceneFile, axes: &[(AxisId, Vec<f64>)]) -> Result<(), PlanError> {
         let ids: Vec<AxisId> = axes.iter().map(|(k, _)| *k).collect();
-        point::check_base(base, &ids)
-            .map_err(|e| self.value_error(&e.key, e.value, e.reason))
+        point::check_base(base, &ids).map_err(|e| self.value_error(&e.key, e.value, e.reason))
     }
 
     fn seeds(&self, base: &SceneFile) -> Result<Vec<u64>, PlanError> {

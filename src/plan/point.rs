@@ -91,10 +91,7 @@ pub fn plan_point(p: &Point) -> Result<PlannedPoint, Refusal> {
     if !param.def().chain {
         return Err(Refusal::NotChainable(param));
     }
-    if let Some(&axis) = axes
-        .iter()
-        .find(|k| k.def().moves == param.def().moves)
-    {
+    if let Some(&axis) = axes.iter().find(|k| k.def().moves == param.def().moves) {
         return Err(Refusal::ChainOnGrid { axis });
     }
     let (jobs, chain) = chain(p.base, &point, p.seed, None, (param, steps), (0, 0))?;
@@ -165,11 +162,7 @@ pub(super) fn check_base(base: &SceneFile, axes: &[AxisId]) -> Result<(), KeyRef
 }
 
 /// A point's label: its axes (`key = value`), its variant if any, and its seed.
-pub(super) fn label(
-    point: &[(AxisId, f64)],
-    variant: Option<&toml::Table>,
-    seed: u64,
-) -> String {
+pub(super) fn label(point: &[(AxisId, f64)], variant: Option<&toml::Table>, seed: u64) -> String {
     let mut label: Vec<String> = point
         .iter()
         .map(|(k, v)| format!("{} = {}", k.name(), show_number(*v)))
@@ -197,13 +190,14 @@ pub(super) fn job(
     scene.init.seed = seed;
     let mut requested = Requested::default();
     for &(axis, value) in point {
-        axis.set(&mut scene, value, &mut requested).map_err(|reason| {
-            at(AtPoint::Axis {
-                axis,
-                value,
-                reason,
-            })
-        })?;
+        axis.set(&mut scene, value, &mut requested)
+            .map_err(|reason| {
+                at(AtPoint::Axis {
+                    axis,
+                    value,
+                    reason,
+                })
+            })?;
     }
     let run = check_scene(&scene).map_err(|e| at(AtPoint::Scene(e)))?;
     let numbers = numbers(&run);
@@ -291,7 +285,10 @@ mod tests {
         assert_eq!(p.jobs.len(), 1);
         assert!(p.chain.is_none());
         let j = &p.jobs[0];
-        assert_eq!((j.seed, j.scene.init.seed, j.requested.big_r), (7, 7, Some(2.0)));
+        assert_eq!(
+            (j.seed, j.scene.init.seed, j.requested.big_r),
+            (7, 7, Some(2.0))
+        );
         assert_eq!(j.label, "R = 2, seed = 7");
         assert_eq!(j.key, job_key(&j.scene, None));
     }

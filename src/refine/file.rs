@@ -318,10 +318,12 @@ fn typed_base(
     let mut sweep = toml::Table::new();
     sweep.insert("name".into(), name.into());
     t.insert("sweep".into(), toml::Value::Table(sweep));
-    let spec: SweepFile = t.try_into().map_err(|e: toml::de::Error| RefineError::Syntax {
-        path: path.into(),
-        message: e.message().trim().to_string(),
-    })?;
+    let spec: SweepFile = t
+        .try_into()
+        .map_err(|e: toml::de::Error| RefineError::Syntax {
+            path: path.into(),
+            message: e.message().trim().to_string(),
+        })?;
     let scene = plan::base_scene(&spec, path).map_err(RefineError::from_plan)?;
     Ok((spec, scene))
 }

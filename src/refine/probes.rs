@@ -417,7 +417,10 @@ run = { t_end = 100.0, epoch = 10.0 }
         .unwrap_err();
         match e {
             RefineError::Value { key, value, .. } => {
-                assert_eq!((key.as_str(), value.as_str()), ("refine.parameter", "\"K\""))
+                assert_eq!(
+                    (key.as_str(), value.as_str()),
+                    ("refine.parameter", "\"K\"")
+                )
             }
             other => panic!("{other}"),
         }
@@ -434,7 +437,10 @@ run = { t_end = 100.0, epoch = 10.0 }
         match e {
             RefineError::Value { key, reason, .. } => {
                 assert_eq!(key, "refine.bracket");
-                assert!(reason.contains("`refine.across.r` already moves"), "{reason}");
+                assert!(
+                    reason.contains("`refine.across.r` already moves"),
+                    "{reason}"
+                );
             }
             other => panic!("{other}"),
         }

@@ -72,7 +72,18 @@ pub fn legs(
     leg: Leg,
     quantity: &str,
 ) -> Result<(Vec<LegSteps>, Vec<JobEvidence>), DbError> {
-    let mut out = Vec::new();
+    let (mut each, all) = legs_each(cx, &[leg], quantity)?;
+    Ok((each.remove(0), all))
+}
+
+/// `legs` for several legs at once, from one load of every chain's jobs: the legs of each in
+/// the order of `legs`, and every chain job.
+pub fn legs_each(
+    cx: &Context,
+    legs: &[Leg],
+    quantity: &str,
+) -> Result<(Vec<Vec<LegSteps>>, Vec<JobEvidence>), DbError> {
+    let mut out: Vec<Vec<LegSteps>> = legs.iter().map(|_| Vec::new()).collect();
     let mut all = Vec::new();
     for ch in &cx.plan.chains {
         let jobs = cx.load(&ch.jobs, false)?;
@@ -82,24 +93,26 @@ pub fn legs(
             .map(|&i| coordinate(&cx.plan.jobs[i], &ch.parameter).unwrap_or(f64::NAN))
             .collect();
         let turn = turning_point(&param);
-        let range = match leg {
-            Leg::Out => 0..turn + 1,
-            Leg::Back => turn..param.len(),
-        };
-        let steps = range
-            .map(|k| Step {
-                q: if quantity == "R" {
-                    jobs[k].big_r
-                } else {
-                    param[k]
-                },
-                job: jobs[k].clone(),
-            })
-            .collect();
-        out.push(LegSteps {
-            seed: cx.plan.jobs[ch.jobs[0]].seed,
-            steps,
-        });
+        for (leg, out) in legs.iter().zip(&mut out) {
+            let range = match leg {
+                Leg::Out => 0..turn + 1,
+                Leg::Back => turn..param.len(),
+            };
+            let steps = range
+                .map(|k| Step {
+                    q: if quantity == "R" {
+                        jobs[k].big_r
+                    } else {
+                        param[k]
+                    },
+                    job: jobs[k].clone(),
+                })
+                .collect();
+            out.push(LegSteps {
+                seed: cx.plan.jobs[ch.jobs[0]].seed,
+                steps,
+            });
+        }
         all.extend(jobs);
     }
     Ok((out, all))

@@ -47,12 +47,12 @@ impl Kind for ChainGap {
         chain::check(plan, &self.quantity)
     }
     fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
-        let (up_legs, all) = chain::legs(cx, self.upper.leg, &self.quantity)?;
-        let (lo_legs, _) = chain::legs(cx, self.lower.leg, &self.quantity)?;
+        let (legs, all) = chain::legs_each(cx, &[self.upper.leg, self.lower.leg], &self.quantity)?;
+        let (up_legs, lo_legs) = (&legs[0], &legs[1]);
         let mut gaps = Vec::new();
         let mut missing = Vec::new();
         let (mut ups, mut los) = (Vec::new(), Vec::new());
-        for (u, l) in up_legs.iter().zip(&lo_legs) {
+        for (u, l) in up_legs.iter().zip(lo_legs) {
             match (self.upper.bracket(u), self.lower.bracket(l)) {
                 (Some(a), Some(b)) => {
                     gaps.push([a[0] - b[1], a[1] - b[0]]);

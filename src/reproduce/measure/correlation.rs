@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_point, done, finish, Context, Evaluated, KeyError, Kind};
+use super::{done, finish, point_value, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::reproduce::claims::{Expect, FieldName, PointSel};
@@ -25,13 +25,13 @@ impl Kind for Correlation {
         "correlation"
     }
     fn accepts(&self, expect: &Expect) -> bool {
-        matches!(expect, Expect::Sign(_) | Expect::Within(_))
+        point_value::accepts(expect)
     }
     fn takes(&self) -> &'static str {
-        "sign or within"
+        point_value::TAKES
     }
     fn check(&self, plan: &Plan, _: &Expect) -> Result<(), KeyError> {
-        check_point(plan, &self.point)
+        point_value::check(plan, &self.point)
     }
     fn evaluate(&self, cx: &Context, expect: &Expect) -> Result<Evaluated, DbError> {
         let jobs = cx.point(&self.point, true)?;

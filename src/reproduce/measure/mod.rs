@@ -18,6 +18,7 @@ pub mod density_ratio;
 pub mod effective_onset;
 pub mod onset_trend;
 pub mod phi;
+pub mod point_value;
 pub mod roll_change;
 pub mod roll_strength;
 pub mod rolls;

@@ -24,16 +24,38 @@ pub struct Reference {
 pub struct RollChange {
     pub point: PointSel,
     pub reference: Reference,
+    /// The reference sweep file's plan, planned once per claim (at its check or first
+    /// evaluation).
+    #[serde(skip)]
+    planned: Planned,
+}
+
+/// A plan made once, or its refusal. Not part of a claim's identity: equal to every other.
+#[derive(Clone, Debug, Default)]
+struct Planned(std::sync::OnceLock<Result<Plan, KeyError>>);
+
+impl PartialEq for Planned {
+    fn eq(&self, _: &Planned) -> bool {
+        true
+    }
 }
 
 impl RollChange {
-    fn reference_plan(&self, plan: &Plan) -> Result<Plan, KeyError> {
-        let path = plan
-            .path
-            .parent()
-            .unwrap_or(".".as_ref())
-            .join(&self.reference.file);
-        crate::plan::plan_file(&path).map_err(|e| ("measure.reference.file".into(), e.to_string()))
+    /// The reference sweep file (relative to the claim's `plan`), planned once.
+    fn reference_plan(&self, plan: &Plan) -> Result<&Plan, KeyError> {
+        self.planned
+            .0
+            .get_or_init(|| {
+                let path = plan
+                    .path
+                    .parent()
+                    .unwrap_or(".".as_ref())
+                    .join(&self.reference.file);
+                crate::plan::plan_file(&path)
+                    .map_err(|e| ("measure.reference.file".into(), e.to_string()))
+            })
+            .as_ref()
+            .map_err(Clone::clone)
     }
 }
 
@@ -57,7 +79,7 @@ impl Kind for RollChange {
                 .collect())
         };
         let ours = seeds(plan, &self.point)?;
-        let theirs = seeds(&reference, &self.reference.point)
+        let theirs = seeds(reference, &self.reference.point)
             .map_err(|(k, r)| (k.replace("measure.", "measure.reference."), r))?;
         if let Some(s) = ours.iter().find(|s| !theirs.contains(s)) {
             return Err((
@@ -75,7 +97,7 @@ impl Kind for RollChange {
             return Ok((mismatch(), false));
         };
         let jobs = cx.point(&self.point, false)?;
-        let idx = point_jobs(&reference, &self.reference.point, None).unwrap_or_default();
+        let idx = point_jobs(reference, &self.reference.point, None).unwrap_or_default();
         let refs: Vec<_> = idx
             .iter()
             .map(|&i| cx.records.job(&reference.jobs[i], false))
@@ -102,5 +124,28 @@ impl Kind for RollChange {
         let mut all = jobs.clone();
         all.extend(refs);
         Ok(finish(o, &all))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reference_is_planned_once() {
+        let m: RollChange = toml::from_str(
+            "point = { at = { R = 1.0 } }\nreference = { file = \"no-such-sweep.toml\", point = { at = { R = 1.0 } } }",
+        )
+        .expect("a roll change");
+        let plan = crate::plan::plan_text(
+            include_str!("../../../sweeps/paper/fig2_rolls.toml"),
+            std::path::Path::new("sweeps/paper/fig2_rolls.toml"),
+        )
+        .expect("the demo plans");
+        let first = m.reference_plan(&plan).unwrap_err();
+        assert_eq!(first.0, "measure.reference.file");
+        assert!(m.planned.0.get().is_some());
+        assert_eq!(m.reference_plan(&plan).unwrap_err(), first);
+        assert_eq!(m, m.clone());
     }
 }

@@ -54,11 +54,17 @@ pub struct ExecArgs {
     pub max_jobs: Option<usize>,
 }
 
+/// `--jobs`, or by default the number of cores: the jobs a pool runs at once (at least one).
+pub fn jobs_or_cores(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1)
+}
+
 impl ExecArgs {
     pub fn options(&self, busy: Duration) -> RunOptions {
         let lease = Duration::from_secs_f64(self.lease.max(1.0));
         RunOptions {
-            jobs: super::setup::jobs_or_cores(self.jobs),
+            jobs: jobs_or_cores(self.jobs),
             lease,
             heartbeat: lease / 6,
             checkpoint_every: (self.checkpoint_every > 0.0)
@@ -86,4 +92,16 @@ pub fn seconds(s: &str) -> Result<f64, String> {
         ));
     }
     Ok(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jobs_are_as_asked_and_at_least_one() {
+        assert_eq!(jobs_or_cores(Some(3)), 3);
+        assert_eq!(jobs_or_cores(Some(0)), 1);
+        assert!(jobs_or_cores(None) >= 1);
+    }
 }

@@ -75,7 +75,7 @@ pub fn run(args: RefineArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitC
     }
     Db::open_with(&args.db.db, true, args.db.busy())?;
     let opts = RunOptions {
-        jobs: super::setup::jobs_or_cores(args.jobs),
+        jobs: super::args::jobs_or_cores(args.jobs),
         busy_timeout: args.db.busy(),
         ..RunOptions::default()
     };

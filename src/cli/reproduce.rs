@@ -73,7 +73,7 @@ pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<Ex
         db: args.db.clone().unwrap_or_else(|| db.into()),
         out: args.out.clone().unwrap_or_else(|| out.into()),
         run: RunOptions {
-            jobs: super::setup::jobs_or_cores(args.jobs),
+            jobs: super::args::jobs_or_cores(args.jobs),
             ..RunOptions::default()
         },
         figures: !args.no_figures,

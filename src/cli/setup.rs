@@ -1,6 +1,6 @@
 //! The start that the commands running jobs share (`run`, `resume`, `refine`, `reproduce`):
 //! signals caught before anything is written, the jobs of dead owners, expired leases and
-//! killed runs returned to pending, and how many jobs run at once.
+//! killed runs returned to pending (the `--jobs` default is `args::jobs_or_cores`).
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -31,22 +31,9 @@ pub fn reclaim(db: &DbArgs, retry_failed: bool) -> anyhow::Result<ReclaimReport>
     Ok(db.open()?.reclaim(retry_failed)?)
 }
 
-/// `--jobs`, or by default the number of cores: the jobs a pool runs at once (at least one).
-pub fn jobs_or_cores(jobs: Option<usize>) -> usize {
-    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn jobs_are_as_asked_and_at_least_one() {
-        assert_eq!(jobs_or_cores(Some(3)), 3);
-        assert_eq!(jobs_or_cores(Some(0)), 1);
-        assert!(jobs_or_cores(None) >= 1);
-    }
 
     #[test]
     fn reclaim_needs_an_existing_database() {

@@ -20,34 +20,8 @@ use crate::observe::{Class, Transition, Verdict};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
 use crate::refine::search::Status;
-use crate::refine::{store, Outcome, Rule};
-
-struct Boundary {
-    id: i64,
-    refine: String,
-    parameter: String,
-    transition: String,
-    edge: String,
-    fixed: BTreeMap<String, f64>,
-    lo: Option<f64>,
-    hi: Option<f64>,
-    /// None: a status this build does not know (a newer database).
-    status: Option<Status>,
-    /// The ensemble fit: estimate, interval, band (None before both classes are seen).
-    fit: Option<[f64; 5]>,
-    /// Whether the interval is open on a side (`ci_open`): then it is only a bound.
-    ci_open: bool,
-    /// The refinement's `log`: the curve is a logistic in ln x.
-    log: bool,
-}
-
-/// `refine.log` of a stored refine file's text.
-fn log_of(text: &str) -> bool {
-    toml::from_str::<toml::Table>(text)
-        .ok()
-        .and_then(|t| t.get("refine")?.get("log")?.as_bool())
-        .unwrap_or(false)
-}
+use crate::refine::store::{self, BoundaryRow as Boundary};
+use crate::refine::{Outcome, Rule};
 
 /// The fitted curve P(upper) over [x0, x1], drawn from `y0` (P = 0) to `y1` (P = 1): a logistic
 /// through the estimate whose P = 0.9 falls at band_hi (in ln x when `log`).
@@ -102,36 +76,7 @@ fn fixed_label(f: &BTreeMap<String, f64>) -> String {
 /// edited refine file's earlier boundaries stay in the database and in `sweep export --what
 /// boundaries`, but are not drawn over the current ones).
 pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, FigureError> {
-    let c = db.conn();
-    let mut st = c.prepare(
-        "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
-                i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, f.text, i.ci_open
-         FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
-              JOIN refinements f ON f.id = b.refinement_id
-         WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)",
-    )?;
-    let boundaries: Vec<Boundary> = st
-        .query_map([], |r| {
-            let fixed: String = r.get(5)?;
-            Ok(Boundary {
-                id: r.get(0)?,
-                refine: r.get(1)?,
-                parameter: r.get(2)?,
-                transition: r.get(3)?,
-                edge: r.get(4)?,
-                fixed: serde_json::from_str(&fixed).unwrap_or_default(),
-                lo: r.get(6)?,
-                hi: r.get(7)?,
-                status: Status::from_name(&r.get::<_, String>(8)?),
-                fit: match (r.get(9)?, r.get(10)?, r.get(11)?, r.get(12)?, r.get(13)?) {
-                    (Some(a), Some(b), Some(c), Some(d), Some(e)) => Some([a, b, c, d, e]),
-                    _ => None,
-                },
-                log: log_of(&r.get::<_, String>(14)?),
-                ci_open: r.get::<_, Option<String>>(15)?.is_some(),
-            })
-        })?
-        .collect::<Result<_, _>>()?;
+    let boundaries = store::latest_boundaries(db)?;
     let mut drawn = Vec::new();
     for b in &boundaries {
         let Some(transition) = Transition::from_name(&b.transition) else {

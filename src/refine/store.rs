@@ -1,10 +1,12 @@
 //! The refinement's rows: `refinements`, `boundaries` and `boundary_probes` (schema.sql), read
 //! and written through the job database's connection, one transaction per write.
 
+use std::collections::BTreeMap;
+
 use rusqlite::{params, OptionalExtension};
 
 use super::amplitude::AmplitudeFit;
-use super::search::Assessment;
+use super::search::{Assessment, Status};
 use super::Refinement;
 use crate::db::{now, Db, DbError, JobStatus};
 use crate::observe::SubWindow;
@@ -19,6 +21,77 @@ pub const EXPORT_SQL: &str =
     hi_class, status, jobs, cpu_s, estimate, ci_lo, ci_hi, ci_open, band_lo, band_hi, \
     separated, runs, undecided, amplitude_estimate, amplitude_ci_lo, amplitude_ci_hi, \
     amplitude_runs, note FROM boundary_intervals";
+
+/// A boundary as stored (the `boundary_intervals` view): what its figures draw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundaryRow {
+    pub id: i64,
+    pub refine: String,
+    pub parameter: String,
+    pub transition: String,
+    pub edge: String,
+    /// The `across` coordinates.
+    pub fixed: BTreeMap<String, f64>,
+    pub lo: Option<f64>,
+    pub hi: Option<f64>,
+    /// None: a status this build does not know (a newer database).
+    pub status: Option<Status>,
+    /// The ensemble fit: estimate, interval, band (None before both classes are seen).
+    pub fit: Option<[f64; 5]>,
+    /// Whether the interval is open on a side (`ci_open`): then it is only a bound.
+    pub ci_open: bool,
+    /// The refinement's `log`: its fit is a logistic in ln x.
+    pub log: bool,
+}
+
+/// `refine.log` of a stored refine file's text.
+fn log_of(text: &str) -> bool {
+    toml::from_str::<toml::Table>(text)
+        .ok()
+        .and_then(|t| t.get("refine")?.get("log")?.as_bool())
+        .unwrap_or(false)
+}
+
+/// Every boundary of the latest refinement of each name (an edited refine file's earlier
+/// boundaries stay in the database, but are not read here).
+pub fn latest_boundaries(db: &Db) -> Result<Vec<BoundaryRow>, DbError> {
+    let e = sql(db);
+    let c = db.conn();
+    let mut st = c
+        .prepare(
+            "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
+                i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, f.text, i.ci_open
+         FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
+              JOIN refinements f ON f.id = b.refinement_id
+         WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)",
+        )
+        .map_err(&e)?;
+    let rows = st
+        .query_map([], |r| {
+            let fixed: String = r.get(5)?;
+            Ok(BoundaryRow {
+                id: r.get(0)?,
+                refine: r.get(1)?,
+                parameter: r.get(2)?,
+                transition: r.get(3)?,
+                edge: r.get(4)?,
+                fixed: serde_json::from_str(&fixed).unwrap_or_default(),
+                lo: r.get(6)?,
+                hi: r.get(7)?,
+                status: Status::from_name(&r.get::<_, String>(8)?),
+                fit: match (r.get(9)?, r.get(10)?, r.get(11)?, r.get(12)?, r.get(13)?) {
+                    (Some(a), Some(b), Some(c), Some(d), Some(e)) => Some([a, b, c, d, e]),
+                    _ => None,
+                },
+                log: log_of(&r.get::<_, String>(14)?),
+                ci_open: r.get::<_, Option<String>>(15)?.is_some(),
+            })
+        })
+        .map_err(&e)?
+        .collect::<Result<_, _>>()
+        .map_err(&e)?;
+    Ok(rows)
+}
 
 /// How a probe's job stands in the database.
 #[derive(Clone, Debug, PartialEq)]
@@ -429,4 +502,17 @@ pub fn sweep_jobs(db: &Db, sweep: &str) -> Result<Vec<SweepJob>, DbError> {
         .collect::<Result<Vec<_>, _>>()
         .map_err(&e)?;
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stored_refinement_is_logarithmic_only_when_it_says_so() {
+        assert!(log_of("[refine]\nlog = true\n"));
+        assert!(!log_of("[refine]\nlog = false\n"));
+        assert!(!log_of("[refine]\nname = \"x\"\n"));
+        assert!(!log_of("not toml ["));
+    }
 }

@@ -93,3 +93,15 @@ pub fn seconds(s: &str) -> Result<f64, String> {
     }
     Ok(x)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jobs_are_as_asked_and_at_least_one() {
+        assert_eq!(jobs_or_cores(Some(3)), 3);
+        assert_eq!(jobs_or_cores(Some(0)), 1);
+        assert!(jobs_or_cores(None) >= 1);
+    }
+}

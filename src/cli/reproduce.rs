@@ -61,7 +61,7 @@ pub struct ReproduceArgs {
 }
 
 pub fn run(args: ReproduceArgs, verbose: bool, quiet: bool) -> anyhow::Result<ExitCode> {
-    let cancel = super::run::catch_signals()?;
+    let cancel = super::setup::catch_signals()?;
     let (db, out) = if args.quick {
         ("reproduce-quick.db", "reproduction-quick")
     } else {

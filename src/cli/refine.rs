@@ -252,6 +252,9 @@ pub fn table(r: &Refinement, reports: &[BoundaryReport]) -> String {
             }
             None => {}
         }
+        if let Some(sys) = &b.systematic {
+            let _ = writeln!(s, "    {}", sys.describe(4));
+        }
         if !a.note.is_empty() {
             let _ = writeln!(s, "    note: {}", a.note);
         }

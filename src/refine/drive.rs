@@ -10,6 +10,7 @@ use std::sync::Mutex;
 use super::amplitude::{self, AmplitudeFit, NoAmplitudeFit, Realisation, Side};
 use super::search::{assess, Assessment, Status};
 use super::store::{self, JobState, ProbeRow};
+use super::systematic::{definitions, systematic, Systematic, DEFAULT_MIN_AMPLITUDE};
 use super::{per_boundary, BoundarySpec, RefineError, Refinement};
 use crate::db::Db;
 use crate::observe::{classify, Evidence, Transition};
@@ -28,6 +29,8 @@ pub struct BoundaryReport {
     pub hi_evidence: Option<Evidence>,
     /// The onset from the amplitude (`onset` boundaries only).
     pub amplitude: Option<Result<AmplitudeFit, NoAmplitudeFit>>,
+    /// Once it is no longer running: the threshold under each class definition.
+    pub systematic: Option<Systematic>,
 }
 
 /// Every finished realisation (value, seed) of a boundary at its latest segment, for the
@@ -118,9 +121,19 @@ pub fn assess_all(
             rows[i].len(),
             cpu_s,
         )?;
+        let systematic = (a.status != Status::Running).then(|| {
+            let a_min = r.section.min_amplitude.unwrap_or(DEFAULT_MIN_AMPLITUDE);
+            systematic(
+                &b.search,
+                r.transition,
+                &rows[i],
+                &definitions(r.transition, a_min),
+            )
+        });
         out.push(BoundaryReport {
             id,
             spec: b.clone(),
+            systematic,
             lo_evidence: evidence_at(&rows[i], a.lo),
             hi_evidence: evidence_at(&rows[i], a.hi),
             assessment: a,

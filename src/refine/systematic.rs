@@ -22,6 +22,10 @@ use super::search::{assess, Outcome, Probe, Search};
 use super::store::{JobState, ProbeRow};
 use crate::observe::{classify, classify_strength, Transition, Verdict};
 
+/// The amplitude of the strength criterion where a refinement sets none: the one the shipped
+/// `refine/onset_R_fig2_strong*.toml` files set.
+pub const DEFAULT_MIN_AMPLITUDE: f64 = 0.04;
+
 /// A class definition the project offers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Definition {
@@ -90,6 +94,28 @@ pub fn definitions(transition: Transition, min_amplitude: f64) -> Vec<Definition
         d.push(Definition::Strength(min_amplitude));
     }
     d
+}
+
+impl Systematic {
+    /// One line: each definition's estimate and interval, and the spread.
+    pub fn describe(&self, digits: usize) -> String {
+        let f = |x: f64| crate::plot::ticks::format_significant(x, digits);
+        let parts: Vec<String> = self
+            .readings
+            .iter()
+            .map(|r| match r.estimate {
+                Some((e, [lo, hi])) => {
+                    format!("{} {} [{}, {}]", r.definition.name(), f(e), f(lo), f(hi))
+                }
+                None => format!("{} no fit", r.definition.name()),
+            })
+            .collect();
+        format!(
+            "class definitions: {}; spread {}",
+            parts.join(", "),
+            self.spread.map_or("-".into(), f)
+        )
+    }
 }
 
 /// Reads one boundary's probes by each of `definitions`.

@@ -7,6 +7,7 @@ use crate::db::{Db, DbError, JobStatus};
 use crate::observe::{Fields, SubWindow};
 use crate::plan::PlannedJob;
 use crate::refine::search::Status;
+use crate::refine::systematic::{definitions, systematic, Systematic, DEFAULT_MIN_AMPLITUDE};
 use crate::refine::{store, Refinement};
 
 /// One job of a claim, as the database has it.
@@ -90,6 +91,8 @@ pub struct BoundaryEvidence {
     pub jobs: i64,
     pub cpu_s: f64,
     pub note: Option<String>,
+    /// Once settled: the threshold under each class definition (`refine::systematic`).
+    pub systematic: Option<Systematic>,
 }
 
 impl BoundaryEvidence {
@@ -129,6 +132,7 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
         jobs: 0,
         cpu_s: 0.0,
         note: None,
+        systematic: None,
     };
     let Some(ids) = store::registered(db, r)? else {
         return Ok(missing);
@@ -155,12 +159,24 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
     } else {
         boundary_interval(db, id)?
     };
+    let systematic = if status == Status::Running {
+        None
+    } else {
+        let a_min = r.section.min_amplitude.unwrap_or(DEFAULT_MIN_AMPLITUDE);
+        Some(systematic(
+            &r.boundaries[index].search,
+            r.transition,
+            &store::probes(db, id)?,
+            &definitions(r.transition, a_min),
+        ))
+    };
     Ok(BoundaryEvidence {
         status: Some(status),
         interval,
         jobs,
         cpu_s,
         note,
+        systematic,
     })
 }
 

@@ -68,6 +68,7 @@ impl Records for World {
             jobs: 20,
             cpu_s: 0.0,
             note: None,
+            systematic: None,
         })
     }
 }

@@ -71,6 +71,10 @@ impl Kind for Boundary {
             b.jobs,
             b.cpu_s
         );
+        // What counts as convection, as a systematic beside the statistical interval.
+        if let Some(s) = &b.systematic {
+            o.measured = format!("{}; {}", o.measured, s.describe(3));
+        }
         Ok((o, b.settled()))
     }
 }

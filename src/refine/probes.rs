@@ -321,7 +321,9 @@ mod tests {
     }
 
     /// The shipped refine files' probes plan to the identities recorded from planning each
-    /// probe's sweep file with `plan::plan_text` (tests/data/refine_probe_identities.txt).
+    /// probe's sweep file with `plan::plan_text` (tests/data/refine_probe_identities.txt). A new
+    /// refine file is added to the record with `SWEEP_RECORD_IDENTITIES=1`; a diff of the record
+    /// that changes an existing line is a change of job identities.
     #[test]
     fn probes_plan_to_the_recorded_identities() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -338,8 +340,12 @@ mod tests {
             out.push_str(&format!("# {}\n", f.file_name().unwrap().to_string_lossy()));
             out.push_str(&identities(&r));
         }
-        let recorded =
-            std::fs::read_to_string(root.join("tests/data/refine_probe_identities.txt")).unwrap();
+        let record = root.join("tests/data/refine_probe_identities.txt");
+        if std::env::var_os("SWEEP_RECORD_IDENTITIES").is_some() {
+            // A new refine file's probes are recorded as the present code plans them.
+            std::fs::write(&record, &out).unwrap();
+        }
+        let recorded = std::fs::read_to_string(&record).unwrap();
         assert!(out.lines().filter(|l| l.starts_with('#')).count() >= 10);
         for (got, want) in out.lines().zip(recorded.lines()) {
             assert_eq!(got, want);

@@ -117,9 +117,9 @@ pub trait Monitor: Sync {
 pub struct LogMonitor;
 impl Monitor for LogMonitor {}
 
-/// Plans more jobs when the workers find none to claim: the next round of a search whose
-/// previous round has ended. Called by one worker at a time, and only after a job has ended
-/// since its last call.
+/// Plans more jobs as the run goes: the next round of a search whose previous round has ended.
+/// Called once before the workers start, then by one worker at a time after a job has ended
+/// (and when a worker finds nothing to claim), at most once per ended job.
 pub trait Replenish: Sync {
     /// Plans what can be planned now; returns how many jobs it added.
     fn replenish(&self, db: &mut Db) -> anyhow::Result<usize>;
@@ -214,7 +214,14 @@ pub fn run_pending_with(
     monitor: &dyn Monitor,
     more: Option<&dyn Replenish>,
 ) -> anyhow::Result<RunStats> {
-    let todo = Db::open_with(db_path, false, opts.busy_timeout)?.pending_workload()?;
+    let mut db = Db::open_with(db_path, false, opts.busy_timeout)?;
+    // The first jobs `more` has (a refinement's first round), planned before anything runs.
+    let planned = match more {
+        Some(m) => m.replenish(&mut db)?,
+        None => 0,
+    };
+    let todo = db.pending_workload()?;
+    drop(db);
     monitor.begin(&workload(&todo));
     let shared = Shared {
         db_path: db_path.into(),
@@ -229,8 +236,8 @@ pub fn run_pending_with(
         stats: Mutex::new(RunStats::default()),
         more,
         ended: AtomicUsize::new(0),
-        planned: AtomicUsize::new(0),
-        replenished_at: Mutex::new(None),
+        planned: AtomicUsize::new(planned),
+        replenished_at: Mutex::new(more.map(|_| 0)),
         known: Mutex::new(todo.iter().map(|j| j.0).collect()),
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -399,6 +406,11 @@ fn worker(shared: &Shared<'_>) -> anyhow::Result<()> {
         shared.local.lock().unwrap().remove(&job.id);
         let ended = r?;
         shared.ended.fetch_add(1, Ordering::SeqCst);
+        // A refinement's round may have ended with this job: its next one is planned now, not
+        // only once the workers run out of other jobs.
+        if let Some(more) = shared.more {
+            replenish(shared, more, &mut db, 0)?;
+        }
         {
             let mut st = shared.stats.lock().unwrap();
             match ended {

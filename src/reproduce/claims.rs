@@ -6,17 +6,16 @@
 //! text, states the finding, and each number of its `expect` is written in that quote or derived
 //! in its `note`; otherwise it is the project's (`source = "project"`) and reported apart.
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::observe::Class;
-use crate::plan::{AxisId, Plan, PlannedJob};
-use crate::refine::{self, Refinement};
+use crate::plan::Plan;
 
+pub use super::expect::{expect_name, Expect, Expected, FieldName, Parity, PointSel, Sign, Trend};
+use super::lookup::relative_to;
 pub use super::measure::chain::Leg;
-use super::measure::KeyError;
 pub use super::measure::Measure;
 
 /// The paper's figures, numbered as the paper numbers them (in the order of its `\label`s).
@@ -71,96 +70,6 @@ pub struct ClaimSpec {
     pub note: Option<String>,
 }
 
-/// A point of the sweep: its grid coordinates (as written in `[grid]`), and where the sweep has
-/// them, its variant (index into `grid.variants`) and chain step (0-based). Every seed of the
-/// point is used.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PointSel {
-    #[serde(default)]
-    pub at: BTreeMap<String, f64>,
-    #[serde(default)]
-    pub variant: Option<usize>,
-    #[serde(default)]
-    pub step: Option<usize>,
-}
-
-/// A field a correlation is taken of.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FieldName {
-    /// The number density of species 1.
-    Density,
-    /// The granular temperature of species 1.
-    Temperature,
-    /// The number density of all species.
-    TotalDensity,
-    /// The vertical component of the mass-weighted mean velocity (positive upwards).
-    VerticalVelocity,
-    /// |gamma - 1|, gamma = n_2 / n_1: how far a cell is from the mixture's even composition.
-    Segregation,
-}
-
-/// An expected count or class.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum Expected {
-    Count(i64),
-    Class(Class),
-}
-
-/// The sign a value is expected to have.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Sign {
-    Negative,
-    Positive,
-}
-
-/// Whether a count is expected even or odd.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Parity {
-    Even,
-    Odd,
-}
-
-/// The shape a sequence of intervals is expected to have.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Trend {
-    Increasing,
-    Decreasing,
-    NonMonotone,
-}
-
-/// How a claim compares what was measured.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields)]
-pub enum Expect {
-    /// A count or class, by majority of at least `MIN_SEEDS` seeds.
-    Equals(Expected),
-    /// A count of at least this, by majority of at least `MIN_SEEDS` seeds.
-    AtLeast(i64),
-    /// A count's parity, by majority of at least `MIN_SEEDS` seeds.
-    Parity(Parity),
-    /// The sign of a value with an uncertainty (decided at 2 standard errors).
-    Sign(Sign),
-    /// A value above a threshold.
-    Above(f64),
-    /// A value below a threshold.
-    Below(f64),
-    /// A value (at 2 standard errors) or an interval inside [lo, hi].
-    Within([f64; 2]),
-    /// An interval that contains the paper's value.
-    Contains(f64),
-    /// A sequence of intervals ordered so.
-    Trend(Trend),
-    /// A sequence of intervals that is not constant: two of them disjoint (it disagrees when
-    /// all of them lie within this span of each other).
-    Changes(f64),
-}
-
 /// Why a claim is refused. Each message names the file, the claim and the key.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("`{path}`: claim `{id}`: `{key}`: {reason}")]
@@ -184,10 +93,6 @@ pub fn refine_paths(plan: &Plan, claims: &[ClaimSpec]) -> Vec<PathBuf> {
         }
     }
     out
-}
-
-fn relative_to(file: &Path, rel: &str) -> PathBuf {
-    file.parent().unwrap_or(Path::new(".")).join(rel)
 }
 
 /// Reads the `[[claim]]` tables of a plan's file and checks every claim against the plan: the
@@ -363,168 +268,4 @@ fn check_expect(m: &Measure, e: &Expect) -> Result<(), String> {
 /// The measure's `kind`, as written.
 pub fn measure_name(m: &Measure) -> &'static str {
     m.kind().name()
-}
-
-pub fn expect_name(e: &Expect) -> String {
-    match e {
-        Expect::Equals(Expected::Count(n)) => format!("equals = {n}"),
-        Expect::Equals(Expected::Class(c)) => format!("equals = \"{}\"", c.name()),
-        Expect::Sign(_) => "sign".into(),
-        Expect::Parity(_) => "parity".into(),
-        Expect::AtLeast(n) => format!("at-least = {n}"),
-        Expect::Above(_) => "above".into(),
-        Expect::Below(_) => "below".into(),
-        Expect::Within(_) => "within".into(),
-        Expect::Contains(_) => "contains".into(),
-        Expect::Trend(_) => "trend".into(),
-        Expect::Changes(_) => "changes".into(),
-    }
-}
-
-pub fn read_refine(plan: &Plan, rel: &str) -> Result<Refinement, KeyError> {
-    refine::refine_file(&relative_to(&plan.path, rel))
-        .map_err(|e| ("measure.refine".to_string(), e.to_string()))
-}
-
-/// The index of the boundary of `r` with this edge and `across` point.
-pub fn boundary_index(
-    r: &Refinement,
-    edge: &str,
-    at: &BTreeMap<String, f64>,
-) -> Result<usize, String> {
-    let same = |fixed: &[(String, f64)]| {
-        fixed.len() == at.len()
-            && fixed
-                .iter()
-                .all(|(k, v)| at.get(k).is_some_and(|w| close(*v, *w)))
-    };
-    r.boundaries
-        .iter()
-        .position(|b| b.edge.name() == edge && same(&b.fixed))
-        .ok_or_else(|| {
-            let have: Vec<String> = r
-                .boundaries
-                .iter()
-                .map(|b| format!("{} at {}", b.edge.name(), b.fixed_json()))
-                .collect();
-            format!(
-                "{at:?} with edge \"{edge}\": `{}` has no such boundary; it has {}",
-                r.path.display(),
-                have.join(", ")
-            )
-        })
-}
-
-pub fn grid_axis(plan: &Plan, name: &str) -> Result<(), String> {
-    let id = AxisId::by_name(name).ok_or_else(|| format!("\"{name}\" is not a grid axis"))?;
-    if plan.spec.grid.axes.iter().any(|(k, _)| *k == id) {
-        Ok(())
-    } else {
-        Err(format!("\"{name}\" is not an axis of this sweep's [grid]"))
-    }
-}
-
-/// Two coordinates as the same grid value (written by hand against computed ones).
-fn close(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300)
-}
-
-/// The coordinate `key = value` of a job, read back from its label (`plan` writes each grid
-/// coordinate there with `show_number`, which round-trips).
-pub fn coordinate(job: &PlannedJob, key: &str) -> Option<f64> {
-    job.label.split(", ").find_map(|part| {
-        let (k, v) = part.split_once(" = ")?;
-        (k == key).then(|| v.parse().ok()).flatten()
-    })
-}
-
-/// The indices of the plan's jobs at `point` (every seed; with `free`, every value of that
-/// axis); an error naming the key when there are none.
-pub fn point_jobs(
-    plan: &Plan,
-    point: &PointSel,
-    free: Option<&str>,
-) -> Result<Vec<usize>, KeyError> {
-    for key in point.at.keys() {
-        grid_axis(plan, key).map_err(|r| (format!("measure.point.at.{key}"), r))?;
-    }
-    let variants = plan.spec.grid.variants.as_ref().map_or(0, |v| v.len());
-    let variant_label = match point.variant {
-        Some(v) if v >= variants => {
-            return Err((
-                "measure.point.variant".into(),
-                format!("{v}: the sweep has {variants} variants (0-based)"),
-            ))
-        }
-        Some(v) => {
-            let table = plan.spec.grid.variants.as_ref().expect("variants")[v].clone();
-            Some(format!("variant = {}", toml::Value::Table(table)))
-        }
-        None if variants > 1 => {
-            return Err((
-                "measure.point.variant".into(),
-                format!("missing: the sweep has {variants} variants; name one (0-based)"),
-            ))
-        }
-        None => None,
-    };
-    let chained = !plan.chains.is_empty();
-    match (point.step, chained) {
-        (None, true) => {
-            return Err((
-                "measure.point.step".into(),
-                "missing: the sweep is a chain; name its step (0-based)".into(),
-            ))
-        }
-        (Some(_), false) => {
-            return Err(("measure.point.step".into(), "the sweep has no chain".into()))
-        }
-        _ => {}
-    }
-    let axes: Vec<&str> = plan.spec.grid.axes.iter().map(|(k, _)| k.name()).collect();
-    let unnamed: Vec<&&str> = axes
-        .iter()
-        .filter(|a| !point.at.contains_key(**a) && Some(**a) != free)
-        .filter(|a| {
-            // An axis of one value needs no naming.
-            plan.spec.grid.axis(a).is_some_and(|x| x.points() > 1)
-        })
-        .collect();
-    if let Some(a) = unnamed.first() {
-        return Err((
-            "measure.point.at".into(),
-            format!("names no value of the grid axis \"{a}\""),
-        ));
-    }
-    let jobs: Vec<usize> = plan
-        .jobs
-        .iter()
-        .enumerate()
-        .filter(|(_, j)| {
-            point
-                .at
-                .iter()
-                .all(|(k, v)| coordinate(j, k).is_some_and(|c| close(c, *v)))
-                // The variant's table may hold ", " itself; `seed = ` always follows it.
-                && variant_label
-                    .as_ref()
-                    .map_or(true, |l| j.label.contains(&format!("{l}, seed = ")))
-                && point
-                    .step
-                    .map_or(true, |s| j.chain.is_some_and(|(_, p)| p == s))
-        })
-        .map(|(i, _)| i)
-        .collect();
-    if jobs.is_empty() {
-        let at: Vec<String> = point.at.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        return Err((
-            "measure.point".into(),
-            format!(
-                "({}{}): the sweep has no such point",
-                at.join(", "),
-                point.step.map_or(String::new(), |s| format!(", step {s}"))
-            ),
-        ));
-    }
-    Ok(jobs)
 }

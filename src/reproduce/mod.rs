@@ -3,6 +3,10 @@
 //!
 //! - `claims`: the `[[claim]]` tables (typed measures and comparisons) and their check against
 //!   a plan, at plan time;
+//! - `expect`: the comparison vocabulary (`Expect`, `PointSel`), which claims, measures and
+//!   verdicts share and which knows none of them;
+//! - `lookup`: what a claim names, looked up in a plan (a point's jobs, a refine file and its
+//!   boundary);
 //! - `measure`: one module per kind of measure (`measure::Kind`): what it checks at plan time
 //!   and how it reads its evidence into an outcome;
 //! - `evidence`: what the database holds for a claim (the one reader of the database here);
@@ -13,6 +17,8 @@
 
 pub mod claims;
 pub mod evidence;
+pub mod expect;
+pub mod lookup;
 pub mod measure;
 pub mod pipeline;
 pub mod record;

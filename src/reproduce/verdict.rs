@@ -13,10 +13,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::claims::{Expect, Expected, FieldName, Parity, Sign, Trend};
 use super::evidence::{BoundaryInterval, JobEvidence};
 use crate::observe::{classify, Class, Evidence, Transition, Verdict as ClassVerdict};
 use crate::plot::ticks::format_significant;
+use crate::reproduce::expect::{Expect, Expected, FieldName, Parity, Sign, Trend};
 
 /// The fewest seeds a verdict on a count or a class rests on.
 pub const MIN_SEEDS: usize = 3;

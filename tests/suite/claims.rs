@@ -18,6 +18,7 @@ use sweep::reproduce::claims::{
     self, ClaimSpec, Expect, Expected, FieldName, Leg, Measure, Parity, Sign, Trend,
 };
 use sweep::reproduce::evidence::{BoundaryEvidence, BoundaryInterval, JobEvidence};
+use sweep::reproduce::lookup;
 use sweep::reproduce::verdict::{class_of, Verdict};
 use sweep::reproduce::{evaluate, ClaimedPlan, Records, Refinements};
 
@@ -132,7 +133,7 @@ fn chains_world(
         let param: Vec<f64> = ch
             .jobs
             .iter()
-            .map(|&i| claims::coordinate(&plan.jobs[i], &ch.parameter).unwrap())
+            .map(|&i| lookup::coordinate(&plan.jobs[i], &ch.parameter).unwrap())
             .collect();
         let turn = sweep::reproduce::measure::chain::turning_point(&param);
         for (k, &i) in ch.jobs.iter().enumerate() {
@@ -288,7 +289,7 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
     };
     match (&c.measure, &c.expect) {
         (Measure::Rolls(m), e) => {
-            let jobs = claims::point_jobs(plan, &m.point, None).map_err(|e| e.1)?;
+            let jobs = lookup::point_jobs(plan, &m.point, None).map_err(|e| e.1)?;
             let candidates: Vec<i64> = (0..12).filter(|&n| countable(plan, &jobs, n)).collect();
             let fits = |n: i64| match e {
                 Expect::Equals(Expected::Count(m)) => n == *m,
@@ -372,7 +373,7 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
         }
         (Measure::Boundary(m), e) => {
             let r = refinement(plan, refines, &m.refine);
-            let i = claims::boundary_index(r, &m.edge, &m.at)?;
+            let i = lookup::boundary_index(r, &m.edge, &m.at)?;
             let (lo, hi) = bracket(r, i);
             let ci = boundary_interval(lo, hi, e, agree)?;
             w.boundaries.insert((r.path.clone(), i), ensemble(ci));
@@ -381,8 +382,8 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             let r = refinement(plan, refines, &m.refine);
             let none = BTreeMap::new();
             let (il, iu) = (
-                claims::boundary_index(r, &m.lower, &none)?,
-                claims::boundary_index(r, &m.upper, &none)?,
+                lookup::boundary_index(r, &m.lower, &none)?,
+                lookup::boundary_index(r, &m.upper, &none)?,
             );
             let (ll, lh) = bracket(r, il);
             let (ul, uh) = bracket(r, iu);
@@ -514,7 +515,7 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             // disagree (an even step, as a periodic counter would take).
             w.job = rolls_evidence(4);
             let ours = 4 + change + if agree { 0 } else { 2 };
-            for i in claims::point_jobs(plan, &m.point, None).map_err(|e| e.1)? {
+            for i in lookup::point_jobs(plan, &m.point, None).map_err(|e| e.1)? {
                 w.by_key
                     .insert(plan.jobs[i].key.clone(), rolls_evidence(ours));
             }
@@ -537,7 +538,7 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
                         .big_r_eff
                 });
                 let fixed: BTreeMap<String, f64> = b.fixed.iter().cloned().collect();
-                let j = claims::boundary_index(pr, &m.pure.edge, &fixed)?;
+                let j = lookup::boundary_index(pr, &m.pure.edge, &fixed)?;
                 let mid = 0.5 * (r_eff[0] + r_eff[1]) / one;
                 let rc = if agree {
                     [0.9 * mid, 1.1 * mid]

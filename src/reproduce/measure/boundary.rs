@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use super::{Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
-use crate::reproduce::claims::{boundary_index, read_refine, Expect};
+use crate::reproduce::expect::Expect;
+use crate::reproduce::lookup::{boundary_index, read_refine};
 use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -6,8 +6,9 @@ use serde::{Deserialize, Serialize};
 use super::{mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
-use crate::reproduce::claims::{read_refine, Expect};
 use crate::reproduce::evidence::BoundaryInterval;
+use crate::reproduce::expect::Expect;
+use crate::reproduce::lookup::read_refine;
 use crate::reproduce::verdict::{self, Verdict};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,7 +54,7 @@ impl Kind for BoundaryTrend {
                     self.along,
                     r.path.display(),
                     self.edge,
-                    crate::reproduce::claims::expect_name(expect),
+                    crate::reproduce::expect::expect_name(expect),
                 ),
             ));
         }

@@ -10,8 +10,8 @@ use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
 use crate::refine::amplitude::student_t_975;
-use crate::reproduce::claims::coordinate;
 use crate::reproduce::evidence::JobEvidence;
+use crate::reproduce::lookup::coordinate;
 use crate::reproduce::verdict;
 
 /// Which leg of a chain that goes out and back (the turning point is where the chained

@@ -10,7 +10,7 @@ use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
-use crate::reproduce::claims::Expect;
+use crate::reproduce::expect::Expect;
 use crate::reproduce::verdict::{self, Outcome, Verdict, MIN_SEEDS};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -11,7 +11,7 @@ use super::chain_edge::{decided, show, LegEdge};
 use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
-use crate::reproduce::claims::Expect;
+use crate::reproduce::expect::Expect;
 use crate::reproduce::verdict::{self, Outcome};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -98,8 +98,8 @@ impl Kind for ChainGap {
 /// The gap's sign against `expect`, decided by its interval.
 fn gap_outcome(est: f64, ci: [f64; 2], n: usize, expect: &Expect) -> Outcome {
     let within = match expect {
-        Expect::Sign(crate::reproduce::claims::Sign::Positive) => [0.0, f64::INFINITY],
-        Expect::Sign(crate::reproduce::claims::Sign::Negative) => [f64::NEG_INFINITY, 0.0],
+        Expect::Sign(crate::reproduce::expect::Sign::Positive) => [0.0, f64::INFINITY],
+        Expect::Sign(crate::reproduce::expect::Sign::Negative) => [f64::NEG_INFINITY, 0.0],
         _ => [f64::NAN, f64::NAN],
     };
     let mut o = verdict::interval([Some(ci[0]), Some(ci[1])], n, &Expect::Within(within), "");

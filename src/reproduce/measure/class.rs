@@ -7,7 +7,7 @@ use super::{check_point, done, finish, mismatch, Context, Evaluated, KeyError, K
 use crate::db::DbError;
 use crate::observe::Transition;
 use crate::plan::Plan;
-use crate::reproduce::claims::{Expect, Expected, PointSel};
+use crate::reproduce::expect::{Expect, Expected, PointSel};
 use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -14,8 +14,9 @@ use super::{mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::refine::Refinement;
-use crate::reproduce::claims::{boundary_index, read_refine, Expect};
 use crate::reproduce::evidence::BoundaryInterval;
+use crate::reproduce::expect::Expect;
+use crate::reproduce::lookup::{boundary_index, read_refine};
 use crate::reproduce::verdict::{self, Outcome, Verdict};
 
 /// One boundary of a refine file: its path (relative to the claim's file) and edge.

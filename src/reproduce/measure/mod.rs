@@ -29,16 +29,16 @@ pub mod window;
 
 use serde::{Deserialize, Serialize};
 
-use super::claims::{point_jobs, Expect, PointSel};
 use super::evidence::JobEvidence;
 use super::verdict::{Outcome, Verdict};
 use super::{Records, Refinements};
 use crate::db::DbError;
 use crate::plan::Plan;
 use crate::refine::Refinement;
+use crate::reproduce::expect::{Expect, PointSel};
+use crate::reproduce::lookup::point_jobs;
 
-/// A refusal at plan time: the key (`measure.along`, `expect`) and why.
-pub type KeyError = (String, String);
+pub use super::lookup::KeyError;
 
 /// A claim's outcome, and whether everything it rests on is done.
 pub type Evaluated = (Outcome, bool);

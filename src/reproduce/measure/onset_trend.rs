@@ -9,8 +9,9 @@ use super::{finish, mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::Transition;
 use crate::plan::Plan;
-use crate::reproduce::claims::{coordinate, grid_axis, Expect};
 use crate::reproduce::evidence::JobEvidence;
+use crate::reproduce::expect::Expect;
+use crate::reproduce::lookup::{coordinate, grid_axis};
 use crate::reproduce::verdict::{self, Verdict};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -4,7 +4,7 @@
 
 use super::{check_point, KeyError};
 use crate::plan::Plan;
-use crate::reproduce::claims::{Expect, PointSel};
+use crate::reproduce::expect::{Expect, PointSel};
 
 /// The comparisons, in words, for the refusal.
 pub const TAKES: &str = "sign or within";
@@ -22,7 +22,7 @@ pub fn check(plan: &Plan, point: &PointSel) -> Result<(), KeyError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reproduce::claims::{Expected, Parity, Sign};
+    use crate::reproduce::expect::{Expected, Parity, Sign};
 
     #[test]
     fn a_value_takes_a_sign_or_a_range_only() {

@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 use super::{check_point, done, finish, mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
-use crate::reproduce::claims::{point_jobs, Expect, Expected, PointSel};
+use crate::reproduce::expect::{Expect, Expected, PointSel};
+use crate::reproduce::lookup::point_jobs;
 use crate::reproduce::verdict;
 
 /// The point a change is taken from, in another sweep file.

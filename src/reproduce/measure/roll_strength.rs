@@ -14,7 +14,7 @@ use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
-use crate::reproduce::claims::Expect;
+use crate::reproduce::expect::Expect;
 use crate::reproduce::verdict::{self, Outcome, Verdict, MIN_SEEDS, Z_DECIDE};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

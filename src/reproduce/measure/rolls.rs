@@ -6,7 +6,8 @@ use super::{check_point, done, finish, mismatch, Context, Evaluated, KeyError, K
 use crate::db::DbError;
 use crate::engine::Lateral;
 use crate::plan::Plan;
-use crate::reproduce::claims::{point_jobs, Expect, Expected, PointSel};
+use crate::reproduce::expect::{Expect, Expected, PointSel};
+use crate::reproduce::lookup::point_jobs;
 use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -19,7 +19,7 @@ use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
-use crate::reproduce::claims::Expect;
+use crate::reproduce::expect::Expect;
 
 /// The fewest sub-windows on each side of a cut.
 pub const MIN_SIDE: usize = 2;

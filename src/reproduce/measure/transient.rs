@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::{check_point, done, finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
-use crate::reproduce::claims::{Expect, PointSel};
+use crate::reproduce::expect::{Expect, PointSel};
 use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -7,8 +7,9 @@ use super::{finish, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::observe::{Class, Transition};
 use crate::plan::Plan;
-use crate::reproduce::claims::{coordinate, grid_axis, point_jobs, Expect, PointSel};
 use crate::reproduce::evidence::JobEvidence;
+use crate::reproduce::expect::{Expect, PointSel};
+use crate::reproduce::lookup::{coordinate, grid_axis, point_jobs};
 use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -20,19 +20,19 @@ use crate::observe::{Class, Transition, Verdict};
 use crate::plot::colormap::category_color;
 use crate::plot::{LinePlot, LineStyle, Marker, Point, Series};
 use crate::refine::search::Status;
-use crate::refine::store::{self, BoundaryRow as Boundary};
+use crate::refine::store::{self, BoundaryRow as Boundary, StoredFit};
 use crate::refine::{Outcome, Rule};
 
 /// The fitted curve P(upper) over [x0, x1], drawn from `y0` (P = 0) to `y1` (P = 1): a logistic
 /// through the estimate whose P = 0.9 falls at band_hi (in ln x when `log`).
 fn fitted_curve(
-    fit: &[f64; 5],
+    estimate: f64,
+    band_hi: f64,
     log: bool,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
 ) -> Vec<Point> {
     let u = |x: f64| if log { x.ln() } else { x };
-    let [estimate, _, _, _, band_hi] = *fit;
     let s = 9f64.ln() / (u(band_hi) - u(estimate));
     (0..=80)
         .map(|i| {
@@ -165,25 +165,27 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             let x_range = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
                 (a.0.min(x), a.1.max(x))
             });
-            series.push(
-                Series::new(
-                    "fit P(upper): 0 at the bottom, 1 at the top",
-                    fitted_curve(fit, b.log, x_range, (y_lo, y_hi)),
-                )
-                .with_line(LineStyle::Solid)
-                .with_marker(Marker::None)
-                .with_color(category_color(4)),
-            );
+            if let Some([_, band_hi]) = fit.band {
+                series.push(
+                    Series::new(
+                        "fit P(upper): 0 at the bottom, 1 at the top",
+                        fitted_curve(fit.estimate, band_hi, b.log, x_range, (y_lo, y_hi)),
+                    )
+                    .with_line(LineStyle::Solid)
+                    .with_marker(Marker::None)
+                    .with_color(category_color(4)),
+                );
+            }
             series.push(
                 Series::new(
                     "ensemble estimate",
-                    vec![Point::new(fit[0], y_lo), Point::new(fit[0], y_hi)],
+                    vec![Point::new(fit.estimate, y_lo), Point::new(fit.estimate, y_hi)],
                 )
                 .with_line(LineStyle::Solid)
                 .with_marker(Marker::None)
                 .with_color(category_color(5)),
             );
-            for (i, x) in [fit[1], fit[2]].into_iter().enumerate() {
+            for (i, x) in fit.ci.into_iter().enumerate() {
                 series.push(
                     Series::new(
                         if i == 0 { "its 95 % interval" } else { "" },
@@ -213,9 +215,9 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
         if let Some(f) = &b.fit {
             title.push_str(&format!(
                 "; ensemble {} [{}, {}] (95 %)",
-                num(f[0]),
-                num(f[1]),
-                num(f[2])
+                num(f.estimate),
+                num(f.ci[0]),
+                num(f.ci[1])
             ));
         }
         let mut plot = LinePlot::new(series)
@@ -275,8 +277,12 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                 }
             };
             match b.fit {
-                Some([estimate, ci_lo, ci_hi, _, _]) => {
-                    let (what, line) = if b.ci_open {
+                Some(StoredFit {
+                    estimate,
+                    ci: [ci_lo, ci_hi],
+                    ..
+                }) => {
+                    let (what, line) = if b.ci_open.is_some() {
                         ("95 % interval, open (a bound)", LineStyle::Dotted)
                     } else {
                         ("95 % interval", LineStyle::Solid)

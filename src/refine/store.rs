@@ -22,7 +22,8 @@ pub const EXPORT_SQL: &str =
     separated, runs, undecided, amplitude_estimate, amplitude_ci_lo, amplitude_ci_hi, \
     amplitude_runs, note FROM boundary_intervals";
 
-/// A boundary as stored (the `boundary_intervals` view): what its figures draw.
+/// A boundary as stored (the `boundary_intervals` view): the one reading of a boundary's row,
+/// for its claims (`reproduce::evidence`) and its figures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BoundaryRow {
     pub id: i64,
@@ -36,12 +37,63 @@ pub struct BoundaryRow {
     pub hi: Option<f64>,
     /// None: a status this build does not know (a newer database).
     pub status: Option<Status>,
-    /// The ensemble fit: estimate, interval, band (None before both classes are seen).
-    pub fit: Option<[f64; 5]>,
-    /// Whether the interval is open on a side (`ci_open`): then it is only a bound.
-    pub ci_open: bool,
+    /// The ensemble fit (None before both classes are seen).
+    pub fit: Option<StoredFit>,
+    /// The side of the interval the bracket cut (`ci_open`): that side is only a bound.
+    pub ci_open: Option<OpenSide>,
+    /// Jobs and summed CPU seconds the boundary's probes took.
+    pub jobs: i64,
+    pub cpu_s: f64,
+    pub note: Option<String>,
     /// The refinement's `log`: its fit is a logistic in ln x.
     pub log: bool,
+}
+
+/// A boundary's stored ensemble fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StoredFit {
+    pub estimate: f64,
+    /// The 95 % interval.
+    pub ci: [f64; 2],
+    /// The transition band, P = 0.1 to 0.9 (None where the fit left it undefined).
+    pub band: Option<[f64; 2]>,
+    /// Realisations the fit rests on.
+    pub runs: i64,
+}
+
+/// The side of an interval that the bracket's end cut (`boundaries.ci_open`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OpenSide {
+    Lo,
+    Hi,
+    Both,
+}
+
+impl OpenSide {
+    /// The side open for a fit open below (`lo`) and above (`hi`); None when closed.
+    pub fn of(lo: bool, hi: bool) -> Option<Self> {
+        match (lo, hi) {
+            (true, true) => Some(Self::Both),
+            (true, false) => Some(Self::Lo),
+            (false, true) => Some(Self::Hi),
+            (false, false) => None,
+        }
+    }
+
+    /// The name stored in `boundaries.ci_open`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lo => "lo",
+            Self::Hi => "hi",
+            Self::Both => "both",
+        }
+    }
+
+    fn from_name(name: &str) -> Option<Self> {
+        [Self::Lo, Self::Hi, Self::Both]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
 }
 
 /// `refine.log` of a stored refine file's text.
@@ -52,45 +104,78 @@ fn log_of(text: &str) -> bool {
         .unwrap_or(false)
 }
 
+/// The columns [`boundary_row`] reads, from `boundary_intervals` and the refinement's text.
+const BOUNDARY_ROW_SQL: &str =
+    "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
+            i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, i.runs, i.ci_open,
+            i.jobs, i.cpu_s, i.note, f.text
+     FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
+          JOIN refinements f ON f.id = b.refinement_id";
+
+fn boundary_row(r: &rusqlite::Row) -> rusqlite::Result<BoundaryRow> {
+    let fixed: String = r.get(5)?;
+    let fit = match (r.get(9)?, r.get(10)?, r.get(11)?, r.get(14)?) {
+        (Some(estimate), Some(lo), Some(hi), Some(runs)) => Some(StoredFit {
+            estimate,
+            ci: [lo, hi],
+            band: match (r.get(12)?, r.get(13)?) {
+                (Some(a), Some(b)) => Some([a, b]),
+                _ => None,
+            },
+            runs,
+        }),
+        _ => None,
+    };
+    Ok(BoundaryRow {
+        id: r.get(0)?,
+        refine: r.get(1)?,
+        parameter: r.get(2)?,
+        transition: r.get(3)?,
+        edge: r.get(4)?,
+        fixed: serde_json::from_str(&fixed).unwrap_or_default(),
+        lo: r.get(6)?,
+        hi: r.get(7)?,
+        status: Status::from_name(&r.get::<_, String>(8)?),
+        fit,
+        ci_open: r
+            .get::<_, Option<String>>(15)?
+            .and_then(|s| OpenSide::from_name(&s)),
+        jobs: r.get(16)?,
+        cpu_s: r.get(17)?,
+        note: r.get(18)?,
+        log: log_of(&r.get::<_, String>(19)?),
+    })
+}
+
 /// Every boundary of the latest refinement of each name (an edited refine file's earlier
 /// boundaries stay in the database, but are not read here).
 pub fn latest_boundaries(db: &Db) -> Result<Vec<BoundaryRow>, DbError> {
     let e = sql(db);
     let c = db.conn();
     let mut st = c
-        .prepare(
-            "SELECT i.boundary_id, i.refine, i.parameter, i.transition, i.edge, i.fixed, i.lo, i.hi,
-                i.status, i.estimate, i.ci_lo, i.ci_hi, i.band_lo, i.band_hi, f.text, i.ci_open
-         FROM boundary_intervals i JOIN boundaries b ON b.id = i.boundary_id
-              JOIN refinements f ON f.id = b.refinement_id
-         WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)",
-        )
+        .prepare(&format!(
+            "{BOUNDARY_ROW_SQL}
+             WHERE b.refinement_id = (SELECT max(f.id) FROM refinements f WHERE f.name = i.refine)"
+        ))
         .map_err(&e)?;
     let rows = st
-        .query_map([], |r| {
-            let fixed: String = r.get(5)?;
-            Ok(BoundaryRow {
-                id: r.get(0)?,
-                refine: r.get(1)?,
-                parameter: r.get(2)?,
-                transition: r.get(3)?,
-                edge: r.get(4)?,
-                fixed: serde_json::from_str(&fixed).unwrap_or_default(),
-                lo: r.get(6)?,
-                hi: r.get(7)?,
-                status: Status::from_name(&r.get::<_, String>(8)?),
-                fit: match (r.get(9)?, r.get(10)?, r.get(11)?, r.get(12)?, r.get(13)?) {
-                    (Some(a), Some(b), Some(c), Some(d), Some(e)) => Some([a, b, c, d, e]),
-                    _ => None,
-                },
-                log: log_of(&r.get::<_, String>(14)?),
-                ci_open: r.get::<_, Option<String>>(15)?.is_some(),
-            })
-        })
+        .query_map([], boundary_row)
         .map_err(&e)?
         .collect::<Result<_, _>>()
         .map_err(&e)?;
     Ok(rows)
+}
+
+/// The boundary row `id` (None: no such row).
+pub fn boundary(db: &Db, id: i64) -> Result<Option<BoundaryRow>, DbError> {
+    db.conn()
+        .query_row(
+            &format!("{BOUNDARY_ROW_SQL} WHERE i.boundary_id = ?1"),
+            [id],
+            boundary_row,
+        )
+        .optional()
+        .map_err(sql(db))
 }
 
 /// How a probe's job stands in the database.
@@ -398,12 +483,7 @@ pub fn update(
     cpu_s: f64,
 ) -> Result<(), DbError> {
     let f = a.fit.as_ref();
-    let ci_open = f.and_then(|f| match (f.open_lo, f.open_hi) {
-        (true, true) => Some("both"),
-        (true, false) => Some("lo"),
-        (false, true) => Some("hi"),
-        (false, false) => None,
-    });
+    let ci_open = f.and_then(|f| OpenSide::of(f.open_lo, f.open_hi).map(OpenSide::name));
     db.conn()
         .execute(
             "UPDATE boundaries SET lo = ?2, hi = ?3, lo_class = ?4, hi_class = ?5, status = ?6,

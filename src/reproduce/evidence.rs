@@ -8,7 +8,8 @@ use crate::observe::{Fields, SubWindow};
 use crate::plan::PlannedJob;
 use crate::refine::search::Status;
 use crate::refine::systematic::{definitions, systematic, Systematic, DEFAULT_MIN_AMPLITUDE};
-use crate::refine::{store, Refinement};
+use crate::refine::store::{self, BoundaryRow, OpenSide};
+use crate::refine::Refinement;
 
 /// One job of a claim, as the database has it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -140,24 +141,18 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
     let Some(&id) = ids.get(index) else {
         return Ok(missing);
     };
-    let e = |e| DbError::from_sqlite(db.path(), e);
-    let (name, jobs, cpu_s, note): (String, i64, f64, Option<String>) = db
-        .conn()
-        .query_row(
-            "SELECT status, jobs, cpu_s, note FROM boundaries WHERE id = ?1",
-            [id],
-            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
-        )
-        .map_err(e)?;
-    let status = Status::from_name(&name).ok_or_else(|| DbError::NotSweep {
+    let Some(row) = store::boundary(db, id)? else {
+        return Ok(missing);
+    };
+    let status = row.status.ok_or_else(|| DbError::NotSweep {
         path: db.path().into(),
-        why: format!("boundary {id} has the unknown status `{name}`"),
+        why: format!("boundary {id} has a status this build does not know"),
     })?;
     // An unbracketed boundary's [lo, hi] holds no threshold: both ends fell in one class.
     let interval = if status == Status::Unbracketed {
         BoundaryInterval::None
     } else {
-        boundary_interval(db, id)?
+        interval(&row)
     };
     let systematic = if status == Status::Running {
         None
@@ -173,61 +168,37 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
     Ok(BoundaryEvidence {
         status: Some(status),
         interval,
-        jobs,
-        cpu_s,
-        note,
+        jobs: row.jobs,
+        cpu_s: row.cpu_s,
+        note: row.note,
         systematic,
     })
 }
 
-/// The threshold of boundary row `id`: the ensemble estimate and its 95 % interval where the
-/// refinement fitted one with a closed interval (`estimate`, `ci_lo`, `ci_hi`, `runs`,
-/// `ci_open`), else the one-realisation bracket `[lo, hi]` (on which no verdict rests).
-fn boundary_interval(db: &Db, id: i64) -> Result<BoundaryInterval, DbError> {
-    let e = |e| DbError::from_sqlite(db.path(), e);
-    let row: (
-        Option<f64>,
-        Option<f64>,
-        Option<f64>,
-        Option<i64>,
-        Option<String>,
-    ) = db
-        .conn()
-        .query_row(
-            "SELECT estimate, ci_lo, ci_hi, runs, ci_open FROM boundaries WHERE id = ?1",
-            [id],
-            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
-        )
-        .map_err(e)?;
-    // An interval open on a side (`ci_open` = lo, hi or both) is only a bound there.
-    match row {
-        (Some(estimate), Some(lo), Some(hi), Some(runs), None) => {
-            return Ok(BoundaryInterval::Ensemble {
-                estimate,
-                ci: [lo, hi],
-                runs,
-            })
-        }
-        (Some(estimate), Some(lo), Some(hi), Some(runs), Some(open)) if open != "both" => {
-            let ci = if open == "lo" {
-                [None, Some(hi)]
+/// The threshold a boundary row gives: the ensemble estimate and its 95 % interval where the
+/// refinement fitted one with a closed interval, a bound where the bracket cut one side, else
+/// the one-realisation bracket `[lo, hi]` (on which no verdict rests).
+fn interval(row: &BoundaryRow) -> BoundaryInterval {
+    match (row.fit, row.ci_open) {
+        (Some(f), None) => BoundaryInterval::Ensemble {
+            estimate: f.estimate,
+            ci: f.ci,
+            runs: f.runs,
+        },
+        (Some(f), Some(side)) if side != OpenSide::Both => BoundaryInterval::Bound {
+            estimate: f.estimate,
+            ci: if side == OpenSide::Lo {
+                [None, Some(f.ci[1])]
             } else {
-                [Some(lo), None]
-            };
-            return Ok(BoundaryInterval::Bound { estimate, ci, runs });
-        }
-        _ => {}
+                [Some(f.ci[0]), None]
+            },
+            runs: f.runs,
+        },
+        _ => match (row.lo, row.hi) {
+            (Some(lo), Some(hi)) => BoundaryInterval::Bracket([lo, hi]),
+            _ => BoundaryInterval::None,
+        },
     }
-    let (lo, hi): (Option<f64>, Option<f64>) = db
-        .conn()
-        .query_row("SELECT lo, hi FROM boundaries WHERE id = ?1", [id], |r| {
-            Ok((r.get(0)?, r.get(1)?))
-        })
-        .map_err(e)?;
-    Ok(match (lo, hi) {
-        (Some(lo), Some(hi)) => BoundaryInterval::Bracket([lo, hi]),
-        _ => BoundaryInterval::None,
-    })
 }
 
 /// Wall and CPU time of a set of jobs: (first start to last finish, summed run walls).

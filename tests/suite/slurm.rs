@@ -643,25 +643,8 @@ fn a_drained_node_and_a_requeued_array_give_each_result_exactly_once() {
     );
 
     // Each result once: the ingest adds them all, a second adds none, nothing is missing.
-    let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(
-        out.contains(&format!("{} results added, 0 already", all.len())),
-        "{out}"
-    );
-    let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(
-        out.contains(&format!("0 results added, {} already", all.len())),
-        "{out}"
-    );
-    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
-    assert!(out.contains("nothing to export"), "{out}");
-    let d = sweep::db::Db::open(&db).unwrap();
-    crate::files::assert_consistent(&d);
-    let n: i64 = d
-        .conn()
-        .query_row("SELECT count(*) FROM results", [], |r| r.get(0))
-        .unwrap();
-    assert_eq!(n as usize, all.len());
+    ingest_twice(dir_s, &db, all.len(), 0);
+    nothing_missing(dir_s, &db, all.len());
     eprintln!("drain and requeue: {:.1} s", t0.elapsed().as_secs_f64());
 }
 
@@ -681,6 +664,34 @@ fn planned_with_chain(dir: &Path) -> PathBuf {
     }
     ok(c);
     db
+}
+
+/// Ingests `dir_s` twice: the first adds `added` results beside `already` ones, the second adds
+/// none (each result is ingested once).
+fn ingest_twice(dir_s: &str, db: &Path, added: usize, already: usize) {
+    let out = sweep_ok(&["ingest", dir_s], db);
+    assert!(
+        out.contains(&format!("{added} results added, {already} already")),
+        "{out}"
+    );
+    let out = sweep_ok(&["ingest", dir_s], db);
+    assert!(
+        out.contains(&format!("0 results added, {} already", added + already)),
+        "{out}"
+    );
+}
+
+/// Nothing is left to export, the database is consistent and holds `results` results.
+fn nothing_missing(dir_s: &str, db: &Path, results: usize) {
+    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], db);
+    assert!(out.contains("nothing to export"), "{out}");
+    let d = sweep::db::Db::open(db).unwrap();
+    crate::files::assert_consistent(&d);
+    let n: i64 = d
+        .conn()
+        .query_row("SELECT count(*) FROM results", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(n as usize, results);
 }
 
 /// The keys of the results in `dir`, sorted.
@@ -840,16 +851,7 @@ fn a_task_past_its_time_limit_is_exported_again_and_completed_each_result_once()
     );
 
     // Each finished result once; `--missing` exports exactly the timed-out steps.
-    let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(
-        out.contains(&format!("{} results added, 0 already", finished.len())),
-        "{out}"
-    );
-    let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(
-        out.contains(&format!("0 results added, {} already", finished.len())),
-        "{out}"
-    );
+    ingest_twice(dir_s, &db, finished.len(), 0);
     sweep_ok(
         &[
             "export",
@@ -1033,28 +1035,7 @@ fn a_node_drained_while_a_task_runs_finishes_it_holds_the_rest_and_loses_nothing
     drop(drained);
     wait_gone(&job, Duration::from_secs(180), &dir);
     assert_eq!(result_keys(&dir), all, "logs:\n{}", logs(&dir));
-    let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(
-        out.contains(&format!(
-            "{} results added, {} already",
-            all.len() - chain.len(),
-            chain.len()
-        )),
-        "{out}"
-    );
-    let out = sweep_ok(&["ingest", dir_s], &db);
-    assert!(
-        out.contains(&format!("0 results added, {} already", all.len())),
-        "{out}"
-    );
-    let out = sweep_ok(&["export", "--slurm", dir_s, "--missing"], &db);
-    assert!(out.contains("nothing to export"), "{out}");
-    let d = sweep::db::Db::open(&db).unwrap();
-    crate::files::assert_consistent(&d);
-    let n: i64 = d
-        .conn()
-        .query_row("SELECT count(*) FROM results", [], |r| r.get(0))
-        .unwrap();
-    assert_eq!(n as usize, all.len());
+    ingest_twice(dir_s, &db, all.len() - chain.len(), chain.len());
+    nothing_missing(dir_s, &db, all.len());
     eprintln!("drain while running: {:.1} s", t0.elapsed().as_secs_f64());
 }

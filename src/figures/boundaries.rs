@@ -179,7 +179,10 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             series.push(
                 Series::new(
                     "ensemble estimate",
-                    vec![Point::new(fit.estimate, y_lo), Point::new(fit.estimate, y_hi)],
+                    vec![
+                        Point::new(fit.estimate, y_lo),
+                        Point::new(fit.estimate, y_hi),
+                    ],
                 )
                 .with_line(LineStyle::Solid)
                 .with_marker(Marker::None)

@@ -620,7 +620,11 @@ mod tests {
     #[test]
     fn an_open_side_is_stored_and_read_as_the_schema_names_it() {
         assert_eq!(OpenSide::of(false, false), None);
-        for (lo, hi, name) in [(true, false, "lo"), (false, true, "hi"), (true, true, "both")] {
+        for (lo, hi, name) in [
+            (true, false, "lo"),
+            (false, true, "hi"),
+            (true, true, "both"),
+        ] {
             let side = OpenSide::of(lo, hi).unwrap();
             assert_eq!(side.name(), name);
             assert_eq!(OpenSide::from_name(name), Some(side));

@@ -7,8 +7,8 @@ use crate::db::{Db, DbError, JobStatus};
 use crate::observe::{Fields, SubWindow};
 use crate::plan::PlannedJob;
 use crate::refine::search::Status;
-use crate::refine::systematic::{definitions, systematic, Systematic, DEFAULT_MIN_AMPLITUDE};
 use crate::refine::store::{self, BoundaryRow, OpenSide};
+use crate::refine::systematic::{definitions, systematic, Systematic, DEFAULT_MIN_AMPLITUDE};
 use crate::refine::Refinement;
 
 /// One job of a claim, as the database has it.

@@ -76,7 +76,7 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<ExitCode> {
         .into_iter()
         .filter(|c| !args.quick || c.quick)
         .filter(|c| args.long || !c.long)
-        .filter(|c| args.only.as_deref().map_or(true, |f| c.name.contains(f)))
+        .filter(|c| args.only.as_deref().is_none_or(|f| c.name.contains(f)))
         .collect();
     if cases.is_empty() {
         anyhow::bail!("no validation case matches the selection");

@@ -791,8 +791,8 @@ impl Db {
         for (id, owner, lease) in running {
             let dead = owner
                 .as_deref()
-                .map_or(true, |o| super::owner_is_dead(o, &host));
-            let expired = lease.map_or(true, |l| l < t);
+                .is_none_or(|o| super::owner_is_dead(o, &host));
+            let expired = lease.is_none_or(|l| l < t);
             if dead || expired {
                 if dead {
                     report.dead_owner += 1;

@@ -347,7 +347,7 @@ impl Db {
                     let owner = owner.as_deref().unwrap_or("-");
                     if super::owner_is_dead(owner, &host) {
                         out.dead_owner += 1;
-                    } else if lease.map_or(true, |l| l < t) {
+                    } else if lease.is_none_or(|l| l < t) {
                         out.expired += 1;
                     } else {
                         out.elsewhere += 1;
@@ -357,9 +357,8 @@ impl Db {
                     }
                 }
                 JobStatus::Pending => {
-                    let prev_done = prev.map_or(true, |p| {
-                        all.get(&p).map_or(true, |p| p.0 == JobStatus::Done)
-                    });
+                    let prev_done =
+                        prev.is_none_or(|p| all.get(&p).is_none_or(|p| p.0 == JobStatus::Done));
                     if prev_done {
                         out.runnable += 1;
                     } else if behind_failure(id) {

@@ -66,7 +66,7 @@ pub fn initial_state(scene: &Scene, seed: u64, temperature: f64) -> Result<State
         .counts
         .iter()
         .enumerate()
-        .flat_map(|(s, &c)| std::iter::repeat(s as u8).take(c))
+        .flat_map(|(s, &c)| std::iter::repeat_n(s as u8, c))
         .collect();
     for i in (1..n).rev() {
         species.swap(i, rng.gen_range(0..=i));
@@ -305,7 +305,7 @@ mod tests {
         let sc = scene(30.0, 30.0, 300, false);
         let a = initial_state(&sc, 5, 2.0).unwrap();
         assert!(min_distance(&a, &sc) >= 1.0);
-        assert!(a.z.iter().all(|&z| z >= 1.0 && z <= 29.5));
+        assert!(a.z.iter().all(|&z| (1.0..=29.5).contains(&z)));
         assert_eq!(a, initial_state(&sc, 5, 2.0).unwrap());
         assert_ne!(a.x, initial_state(&sc, 6, 2.0).unwrap().x);
     }

@@ -522,7 +522,7 @@ mod tests {
     fn degenerate_series_have_no_estimate() {
         assert!(correlated_mean_error(&[1.0; 3]).is_none());
         assert!(correlated_mean_error(&[2.0; 100]).is_none());
-        let mut x = vec![0.0, 1.0].repeat(10);
+        let mut x = [0.0, 1.0].repeat(10);
         x[3] = f64::NAN;
         assert!(correlated_mean_error(&x).is_none());
     }

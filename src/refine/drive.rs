@@ -44,7 +44,7 @@ pub fn realisations(rows: &[ProbeRow], transition: Transition) -> Vec<Realisatio
         let key = (r.value.to_bits(), r.seed);
         if latest
             .get(&key)
-            .map_or(true, |o| (o.segment, o.job_id) < (r.segment, r.job_id))
+            .is_none_or(|o| (o.segment, o.job_id) < (r.segment, r.job_id))
         {
             latest.insert(key, r);
         }

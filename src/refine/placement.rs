@@ -151,7 +151,7 @@ pub fn next_probes(
                     expected += mass * h;
                 }
             }
-            if best.map_or(true, |(e, _, _)| expected < e) {
+            if best.is_none_or(|(e, _, _)| expected < e) {
                 best = Some((expected, c, seed));
             }
         }

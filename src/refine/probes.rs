@@ -77,9 +77,9 @@ impl Refinement {
     pub fn plan_need(&self, b: &BoundarySpec, n: &Need) -> Result<Plan, RefineError> {
         let mut prefix = Vec::new();
         if let Some((end, segments)) = n.from {
-            prefix.extend(std::iter::repeat(end).take(segments));
+            prefix.extend(std::iter::repeat_n(end, segments));
         }
-        prefix.extend(std::iter::repeat(n.value).take(n.segment));
+        prefix.extend(std::iter::repeat_n(n.value, n.segment));
         self.plan_probe(&b.fixed, n.value, Some(n.seed), &prefix)
     }
 

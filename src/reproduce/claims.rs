@@ -144,7 +144,7 @@ pub fn parse(plan: &Plan) -> Result<Vec<ClaimSpec>, ClaimError> {
             ));
         }
         check_expect(&c.measure, &c.expect).map_err(|r| err("expect", r))?;
-        if c.source == Source::Paper && c.note.as_deref().map_or(true, |n| n.trim().is_empty()) {
+        if c.source == Source::Paper && c.note.as_deref().is_none_or(|n| n.trim().is_empty()) {
             if let Some(x) = expect_numbers(&c.expect)
                 .into_iter()
                 .find(|x| !quote_has_number(&c.quote, *x))

@@ -143,10 +143,10 @@ pub fn point_jobs(
                 // The variant's table may hold ", " itself; `seed = ` always follows it.
                 && variant_label
                     .as_ref()
-                    .map_or(true, |l| j.label.contains(&format!("{l}, seed = ")))
+                    .is_none_or(|l| j.label.contains(&format!("{l}, seed = ")))
                 && point
                     .step
-                    .map_or(true, |s| j.chain.is_some_and(|(_, p)| p == s))
+                    .is_none_or(|s| j.chain.is_some_and(|(_, p)| p == s))
         })
         .map(|(i, _)| i)
         .collect();

@@ -173,7 +173,7 @@ fn chebyshev(n: usize, h: f64) -> Grid {
         .map(|j| (std::f64::consts::PI * j as f64 / n as f64).cos())
         .collect();
     let c = |j: usize| -> f64 {
-        let s = if j % 2 == 0 { 1.0 } else { -1.0 };
+        let s = if j.is_multiple_of(2) { 1.0 } else { -1.0 };
         if j == 0 || j == n {
             2.0 * s
         } else {
@@ -203,7 +203,7 @@ fn chebyshev(n: usize, h: f64) -> Grid {
     let mut w = vec![0.0; n + 1];
     let nf = n as f64;
     let mut v = vec![1.0; n + 1];
-    if n % 2 == 0 {
+    if n.is_multiple_of(2) {
         w[0] = 1.0 / (nf * nf - 1.0);
         w[n] = w[0];
         for k in 1..n / 2 {

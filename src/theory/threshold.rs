@@ -150,7 +150,7 @@ pub fn threshold(layer: &Layer, opts: Options) -> Result<Threshold, TheoryError>
         modes.push(Neutral { mode, k, r });
         if let Some(r) = r {
             guess = r;
-            if best.map_or(true, |(_, b)| r < b) {
+            if best.is_none_or(|(_, b)| r < b) {
                 best = Some((mode, r));
             }
         }

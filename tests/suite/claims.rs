@@ -188,7 +188,7 @@ fn fields(
     for c in 0..cells {
         let (row, col) = (c / nx, c % nx);
         let z = (row as f64 + 0.5) * grid.dz;
-        let p = if below.map_or(true, |h| z < h) {
+        let p = if below.is_none_or(|h| z < h) {
             if col % 2 == 0 {
                 1.0
             } else {
@@ -411,7 +411,7 @@ fn world(plan: &Plan, refines: &Refinements, c: &ClaimSpec, agree: bool) -> Resu
             idx.sort_by(|a, b| a.0.total_cmp(&b.0));
             let n = idx.len();
             let rising = |k: usize| (k as f64 + 0.2) / n as f64;
-            let zigzag = |k: usize| if k % 2 == 0 { 0.1 } else { 0.7 };
+            let zigzag = |k: usize| if k.is_multiple_of(2) { 0.1 } else { 0.7 };
             for (k, &(_, i)) in idx.iter().enumerate() {
                 let f = match (t, agree) {
                     (Trend::Increasing, true)

@@ -21,7 +21,7 @@ fn coverage(scale: Scale, values: &[f64], seeds: usize, m: f64, s: f64, reps: us
     for _ in 0..reps {
         let trials: Vec<Trial> = values
             .iter()
-            .flat_map(|&x| std::iter::repeat(x).take(seeds))
+            .flat_map(|&x| std::iter::repeat_n(x, seeds))
             .map(|x| Trial {
                 x,
                 upper: rng.gen::<f64>() < truth(x, m, s, scale.log),

@@ -689,7 +689,7 @@ fn with(section: &str, key: &str, value: &str) -> String {
             continue;
         }
         out.push(line.to_string());
-        let next_is_section = lines.get(k + 1).map_or(true, |l| l.trim().starts_with('['));
+        let next_is_section = lines.get(k + 1).is_none_or(|l| l.trim().starts_with('['));
         if !done && current == section && next_is_section {
             out.push(format!("{key} = {value}"));
             done = true;

@@ -116,7 +116,7 @@ fn value() -> impl Strategy<Value = Value> {
         "[a-z0-9_./]{0,70}".prop_map(Value::from),
         Just(Value::Array(vec![])),
         Just(Value::Object(Default::default())),
-        prop::collection::vec(any::<i32>(), 0..5).prop_map(|v| Value::from(v)),
+        prop::collection::vec(any::<i32>(), 0..5).prop_map(Value::from),
     ]
 }
 

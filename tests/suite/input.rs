@@ -181,8 +181,7 @@ fn disks_beyond_the_densest_packing_are_refused_before_placement() {
     let text = TINY_SCENE.replace("count = 60", "count = 100000000");
     let run = SceneFile::parse(&text).unwrap().into_run().unwrap();
     let e = sweep::engine::initial_state(&run.scene, run.seed, run.temperature)
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(
         e.contains("cannot place 100000000 disks") && e.contains("at most 0.9069"),

@@ -88,7 +88,7 @@ impl Runner for Threshold {
         let wobble = ((r.to_bits() ^ config.seed.wrapping_mul(0x9e37_79b9)) % 1000) as f64 / 1e4;
         let r_c = self.r_c * (self.spread * (config.seed as f64 - 2.0)).exp();
         let near = (r / r_c).ln().abs() < self.band;
-        let this_seed = self.undecided_seed.map_or(true, |s| s == config.seed);
+        let this_seed = self.undecided_seed.is_none_or(|s| s == config.seed);
         let runs_on = config.observe.as_ref().is_some_and(|o| {
             o.until_decided.is_some() && o.t_max.is_some_and(|t| t > config.t_end)
         });

@@ -115,11 +115,10 @@ fn base_profile_csv_is_barometric_for_elastic_disks() {
     let mut lines = out.lines();
     assert_eq!(lines.next(), Some("z,density,temperature,pressure"));
     // T_0 = m (A omega)^2 / 2 = 312.5; n = N F / (L_x L_z (1 - e^-F)) e^(-F z / L_z).
-    let f = 2.0 * 113.0 / (25.0 * 25.0);
+    let f: f64 = 2.0 * 113.0 / (25.0 * 25.0);
     for line in lines {
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        let exact =
-            1800.0 / (113.0 * 113.0) * f / -(-f as f64).exp_m1() * (-f * v[0] / 113.0).exp();
+        let exact = 1800.0 / (113.0 * 113.0) * f / -(-f).exp_m1() * (-f * v[0] / 113.0).exp();
         assert!((v[2] - 312.5).abs() < 1e-8 * 312.5, "{line}");
         assert!((v[1] - exact).abs() < 1e-8 * exact, "{line}: {exact}");
     }

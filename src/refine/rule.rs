@@ -23,23 +23,31 @@ impl Rule {
 
     /// A stored probe as the search reads it: its job's outcome, classified by this rule.
     pub fn probe(&self, row: &store::ProbeRow) -> Probe {
-        Probe {
-            value: row.value,
-            seed: row.seed,
-            segment: row.segment,
-            end: row.end,
-            outcome: match &row.job {
-                store::JobState::Done => Outcome::Done(self.verdict(&row.evidence, row.strength)),
-                store::JobState::Failed(e) => Outcome::Failed(e.clone()),
-                store::JobState::Unfinished => Outcome::Unfinished,
-            },
-        }
+        classified(row, |r| self.verdict(&r.evidence, r.strength))
     }
 
     /// Whether the strength criterion made this probe's significant flow the lower class.
     pub fn weak(&self, e: &Evidence, strength: Option<Strength>) -> bool {
         self.min_amplitude
             .is_some_and(|a| crate::observe::is_weak(self.transition, e, strength, a))
+    }
+}
+
+/// A stored probe as the search reads it, a finished job's class given by `verdict`.
+pub fn classified(
+    row: &store::ProbeRow,
+    verdict: impl FnOnce(&store::ProbeRow) -> Verdict,
+) -> Probe {
+    Probe {
+        value: row.value,
+        seed: row.seed,
+        segment: row.segment,
+        end: row.end,
+        outcome: match &row.job {
+            store::JobState::Done => Outcome::Done(verdict(row)),
+            store::JobState::Failed(e) => Outcome::Failed(e.clone()),
+            store::JobState::Unfinished => Outcome::Unfinished,
+        },
     }
 }
 

@@ -18,9 +18,10 @@
 //! built for it (its interval may be wider); where a definition leaves one class empty on the
 //! probes there is no estimate.
 
-use super::search::{assess, Outcome, Probe, Search};
-use super::store::{JobState, ProbeRow};
-use crate::observe::{classify, classify_strength, Transition, Verdict};
+use super::rule::{classified, Rule};
+use super::search::{assess, Probe, Search};
+use super::store::ProbeRow;
+use crate::observe::{Transition, Verdict};
 
 /// The amplitude of the strength criterion where a refinement sets none: the one the shipped
 /// `refine/onset_R_fig2_strong*.toml` files set.
@@ -46,9 +47,13 @@ impl Definition {
     /// A finished probe's class under this definition.
     pub fn verdict(self, transition: Transition, row: &ProbeRow) -> Verdict {
         let e = &row.evidence;
+        let rule = |min_amplitude| Rule {
+            transition,
+            min_amplitude,
+        };
         match self {
-            Definition::Flow => classify(transition, e),
-            Definition::Strength(a) => classify_strength(transition, e, row.strength, a),
+            Definition::Flow => rule(None).verdict(e, row.strength),
+            Definition::Strength(a) => rule(Some(a)).verdict(e, row.strength),
             Definition::CountedRoll => {
                 let needed = match transition {
                     Transition::Onset => 1,
@@ -130,17 +135,7 @@ pub fn systematic(
         .map(|&d| {
             let probes: Vec<Probe> = rows
                 .iter()
-                .map(|r| Probe {
-                    value: r.value,
-                    seed: r.seed,
-                    segment: r.segment,
-                    end: r.end,
-                    outcome: match &r.job {
-                        JobState::Done => Outcome::Done(d.verdict(transition, r)),
-                        JobState::Failed(e) => Outcome::Failed(e.clone()),
-                        JobState::Unfinished => Outcome::Unfinished,
-                    },
-                })
+                .map(|r| classified(r, |r| d.verdict(transition, r)))
                 .collect();
             let a = assess(search, &probes, rows.len(), 1);
             Reading {
@@ -166,6 +161,7 @@ mod tests {
     use super::*;
     use crate::observe::{Class, Evidence};
     use crate::refine::search::{Goal, ProbeStart};
+    use crate::refine::store::JobState;
 
     fn row(value: f64, seed: u64, phi: f64, rolls: i64) -> ProbeRow {
         ProbeRow {

@@ -69,52 +69,42 @@ fn open_faulty(path: &Path) -> Db {
     Db::open_vfs(path, false, Duration::from_secs(1), Some(vfs::NAME)).unwrap()
 }
 
-/// An I/O error at each write (and fsync, and truncate) of an ingest in turn, once or from then
-/// on: the ingest stops with an error naming the database, what it committed before is intact,
-/// and an ingest afterwards adds exactly the rest.
-#[test]
-fn an_io_error_at_any_write_of_an_ingest_loses_nothing_and_half_writes_nothing() {
+/// Runs an ingest of the fixture once for every I/O operation of the kind `arm` counts (writes
+/// or reads) that an undisturbed ingest reaches, the `n`th failing once and then from then on;
+/// `outcome` checks what each returned (true: it stopped with an error). After each the database
+/// is consistent, every done job's state is its record's, and a second ingest adds exactly the
+/// rest, blaming no file. Returns the operations counted; asserts that most faults stop the ingest.
+fn each_ingest_fault(
+    arm: fn(u64, bool),
+    outcome: impl Fn(u64, &Copy, i64, anyhow::Result<slurm::IngestReport>) -> bool,
+) -> u64 {
     let total = {
         let c = copy();
         let db = open_faulty(&c.db);
-        vfs::arm(u64::MAX, false);
+        arm(u64::MAX, false);
         let r = slurm::ingest(&db, &c.dir).unwrap();
         let seen = vfs::disarm();
         assert_eq!(r.added, result_keys(&c.dir).len());
         seen
     };
-    assert!(total > 10, "the ingest writes ({total} writes and syncs)");
     let mut failed = 0;
     for n in 1..=total {
         for sticky in [false, true] {
             let c = copy();
             let all = result_keys(&c.dir).len() as i64;
             let db = open_faulty(&c.db);
-            vfs::arm(n, sticky);
+            arm(n, sticky);
             let out = slurm::ingest(&db, &c.dir);
             vfs::disarm();
             drop(db);
-            match out {
-                Ok(r) => assert_eq!(r.added as i64, all, "write {n}: no error, all added"),
-                Err(e) => {
-                    failed += 1;
-                    let msg = format!("{e:#}");
-                    assert!(
-                        msg.contains(&*c.db.to_string_lossy()) && msg.contains("I/O error"),
-                        "write {n}: the error names the database and the fault: {msg}"
-                    );
-                }
-            }
+            failed += usize::from(outcome(n, &c, all, out));
             let db = Db::open(&c.db).unwrap();
             files::assert_consistent(&db);
             assert_states_are_the_records(&db, &c.dir);
             let before = count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'");
             let again = slurm::ingest(&db, &c.dir).unwrap();
-            assert_eq!(
-                again.added as i64,
-                all - before,
-                "write {n}: the rest is added"
-            );
+            assert!(again.damaged.is_empty(), "{n}: {:?}", again.damaged);
+            assert_eq!(again.added as i64, all - before, "{n}: the rest is added");
             assert_eq!(
                 count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'"),
                 all
@@ -125,10 +115,33 @@ fn an_io_error_at_any_write_of_an_ingest_loses_nothing_and_half_writes_nothing()
         }
     }
     assert!(
-        failed > total,
+        failed as u64 > total,
         "most faults stop the ingest ({failed} of {})",
         2 * total
     );
+    total
+}
+
+/// An I/O error at each write (and fsync, and truncate) of an ingest in turn, once or from then
+/// on: the ingest stops with an error naming the database, what it committed before is intact,
+/// and an ingest afterwards adds exactly the rest.
+#[test]
+fn an_io_error_at_any_write_of_an_ingest_loses_nothing_and_half_writes_nothing() {
+    let total = each_ingest_fault(vfs::arm, |n, c, all, out| match out {
+        Ok(r) => {
+            assert_eq!(r.added as i64, all, "write {n}: no error, all added");
+            false
+        }
+        Err(e) => {
+            let msg = format!("{e:#}");
+            assert!(
+                msg.contains(&*c.db.to_string_lossy()) && msg.contains("I/O error"),
+                "write {n}: the error names the database and the fault: {msg}"
+            );
+            true
+        }
+    });
+    assert!(total > 10, "the ingest writes ({total} writes and syncs)");
     eprintln!(
         "ingest: {} faults at {total} writes, none lost or half-written",
         2 * total
@@ -606,66 +619,28 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
 /// reports a result file as damaged for it; an ingest afterwards adds exactly the rest.
 #[test]
 fn an_io_error_at_any_read_of_an_ingest_is_the_databases_and_blames_no_file() {
-    let total = {
-        let c = copy();
-        let db = open_faulty(&c.db);
-        vfs::arm_reads(u64::MAX, false);
-        let r = slurm::ingest(&db, &c.dir).unwrap();
-        let seen = vfs::disarm();
-        assert_eq!(r.added, result_keys(&c.dir).len());
-        seen
-    };
-    assert!(total > 5, "the ingest reads ({total} reads)");
-    let mut failed = 0;
-    for n in 1..=total {
-        for sticky in [false, true] {
-            let c = copy();
-            let all = result_keys(&c.dir).len() as i64;
-            let db = open_faulty(&c.db);
-            vfs::arm_reads(n, sticky);
-            let out = slurm::ingest(&db, &c.dir);
-            vfs::disarm();
-            drop(db);
-            match out {
-                Ok(r) => {
-                    assert!(
-                        r.damaged.is_empty(),
-                        "read {n}: no result file is blamed: {:?}",
-                        r.damaged
-                    );
-                    assert_eq!(r.added as i64, all, "read {n}: no error, all added");
-                }
-                Err(e) => {
-                    failed += 1;
-                    let msg = format!("{e:#}");
-                    assert!(
-                        msg.contains(&format!("database `{}`", c.db.display()))
-                            && msg.contains("I/O error")
-                            && !msg.contains(slurm::RESULTS),
-                        "read {n}: the error is the database's, naming it: {msg}"
-                    );
-                }
-            }
-            let db = Db::open(&c.db).unwrap();
-            files::assert_consistent(&db);
-            assert_states_are_the_records(&db, &c.dir);
-            let before = count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'");
-            let again = slurm::ingest(&db, &c.dir).unwrap();
-            assert!(again.damaged.is_empty(), "{:?}", again.damaged);
-            assert_eq!(
-                again.added as i64,
-                all - before,
-                "read {n}: the rest is added"
+    let total = each_ingest_fault(vfs::arm_reads, |n, c, all, out| match out {
+        Ok(r) => {
+            assert!(
+                r.damaged.is_empty(),
+                "read {n}: no result file is blamed: {:?}",
+                r.damaged
             );
-            files::assert_consistent(&db);
-            drop(c.tmp);
+            assert_eq!(r.added as i64, all, "read {n}: no error, all added");
+            false
         }
-    }
-    assert!(
-        failed > total,
-        "most faults stop the ingest ({failed} of {})",
-        2 * total
-    );
+        Err(e) => {
+            let msg = format!("{e:#}");
+            assert!(
+                msg.contains(&format!("database `{}`", c.db.display()))
+                    && msg.contains("I/O error")
+                    && !msg.contains(slurm::RESULTS),
+                "read {n}: the error is the database's, naming it: {msg}"
+            );
+            true
+        }
+    });
+    assert!(total > 5, "the ingest reads ({total} reads)");
     eprintln!(
         "ingest: {} read faults among {total} reads, no file blamed",
         2 * total

@@ -45,7 +45,9 @@
 //! case; docs/VALIDATION.md, section 10) is 0.92-0.94 at 50 integrated times but 0.87-0.91 at
 //! 10, 0.77-0.86 at 5 and 0.58-0.68 at 2: below the goal (0.90 from 5 on, 0.85 at 2-5) in short
 //! windows, because there the fitted correlation is often far too short for any factor of the
-//! fit's own to repair.
+//! fit's own to repair. An interval over the model's parameters (a quantile of the restricted
+//! likelihood's posterior over the grid) meets the goal and was not adopted: it is 1.4-1.7
+//! times too wide at 20 integrated times (`tests::explore_posterior_quantile`, docs/VALIDATION.md).
 //!
 //! A window cannot tell a correlation time longer than itself from a trend: `decay` is searched
 //! up to `n` elements. The error is flagged `lower_bound` when the best fit sits at that end, or
@@ -795,6 +797,150 @@ mod tests {
             let (mean, _) = mean_ratio(&mut rng, n, tau, -0.5, 300);
             println!("AR(2) with a negative lobe, {n} elements: mean error / exact {mean:.3}");
             assert!((0.8..=1.25).contains(&mean), "{n} elements: {mean:.3}");
+        }
+    }
+
+    #[test]
+    fn the_restricted_likelihood_falls_slowly_toward_long_decays() {
+        // Why an interval over the model's parameters comes out wide (docs/VALIDATION.md,
+        // section 10): ten times the true decay costs little likelihood and multiplies the
+        // error, a tenth of it costs much.
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let x = ar2_white(&mut rng, 200, 20.0, 0.0, 0.0);
+        let search = Search {
+            x: &x,
+            ln_tau: (TAU_MIN.ln(), 200f64.ln()),
+        };
+        let at = |decay: f64| {
+            let p = Point {
+                ln_tau: decay.ln(),
+                lag_two: 0.0,
+                white: 0.0,
+            };
+            search.evaluate(p).unwrap()
+        };
+        let (short, truth, long) = (at(2.0), at(20.0), at(200.0));
+        println!(
+            "log-likelihood below the truth's and error over the truth's: decay 2: {:.1}, {:.2}; \
+             decay 200: {:.1}, {:.2}",
+            truth.ll - short.ll,
+            (short.var / truth.var).sqrt(),
+            truth.ll - long.ll,
+            (long.var / truth.var).sqrt()
+        );
+        assert!(truth.ll - long.ll < 4.0 && long.var > 16.0 * truth.var);
+        assert!(truth.ll - short.ll > 20.0);
+    }
+
+    /// The decay (in elements) of the AR(2)-plus-white truth `(r2, f)` whose integrated time
+    /// is `tau_int`, by bisection in `ln decay`.
+    fn decay_for(tau_int: f64, r2: f64, f: f64) -> f64 {
+        let (mut lo, mut hi) = (0.05f64.ln(), 1e5f64.ln());
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            let (phi1, phi2) = ar2_coefficients((-1.0 / mid.exp()).exp(), r2);
+            if integrated_time(phi1, phi2, f) < tau_int {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo.exp()
+    }
+
+    /// An interval explored and not adopted (docs/VALIDATION.md, section 10): the restricted
+    /// likelihood on a grid of 30 decays (log-spaced from [`TAU_MIN`] to 8 `n`), 9 lag-two
+    /// partials (-0.8 to 0.8) and 10 white fractions (0 to 0.9), flat in each, over the models
+    /// whose integrated time is at most `n / 2` (shorter windows are flagged anyway); the
+    /// variance of the mean at the posterior's quantile `q`, with the t factor of its effective
+    /// elements.
+    fn posterior_quantile_error(series: &[f64], q: f64) -> f64 {
+        let nf = series.len() as f64;
+        let mean = series.iter().sum::<f64>() / nf;
+        let scale = (series.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / nf).sqrt();
+        let x: Vec<f64> = series.iter().map(|v| (v - mean) / scale).collect();
+        let search = Search {
+            x: &x,
+            ln_tau: (TAU_MIN.ln(), (8.0 * nf).ln()),
+        };
+        let (lo, hi) = search.ln_tau;
+        let mut fits = Vec::new();
+        for i in 0..30 {
+            for r2 in (-4..=4).map(|k| k as f64 * 0.2) {
+                for white in (0..10).map(|k| k as f64 * 0.1) {
+                    let p = Point {
+                        ln_tau: lo + (hi - lo) * i as f64 / 29.0,
+                        lag_two: r2,
+                        white,
+                    };
+                    let (phi1, phi2) = ar2_coefficients((-1.0 / p.ln_tau.exp()).exp(), r2);
+                    if integrated_time(phi1, phi2, white) <= nf / 2.0 {
+                        fits.extend(search.evaluate(p));
+                    }
+                }
+            }
+        }
+        let top = fits.iter().map(|f| f.ll).fold(f64::NEG_INFINITY, f64::max);
+        fits.sort_by(|a, b| a.var.total_cmp(&b.var));
+        let weights: Vec<f64> = fits.iter().map(|f| (f.ll - top).exp()).collect();
+        let total: f64 = weights.iter().sum();
+        let mut below = 0.0;
+        let at = fits
+            .iter()
+            .zip(&weights)
+            .find(|(_, w)| {
+                below += *w / total;
+                below >= q
+            })
+            .map_or(fits[fits.len() - 1], |(f, _)| *f);
+        let dof = ((at.s2 / at.var).min(nf) - 1.0).clamp(1.0, nf - 1.0);
+        at.var.sqrt() * scale * student_t_two_sided(dof, TWO_SIGMA) / 2.0
+    }
+
+    #[test]
+    #[ignore = "prints the coverage of the posterior-quantile interval beside the t-interval, ~2 min"]
+    fn explore_posterior_quantile() {
+        // Windows of 128 and 256 elements, as Phi's per-block series has (128-256 blocks), and
+        // 2-100 integrated times: each truth's decay is set from the window.
+        let mut rng = ChaCha8Rng::seed_from_u64(34);
+        let reps = 400;
+        for n in [128usize, 256] {
+            for (name, r2, f) in [
+                ("AR(1) + 30 % white", 0.0, 0.3),
+                ("AR(2), lag two -0.6", -0.6, 0.0),
+                ("AR(2), lag two -0.3, + 20 % white", -0.3, 0.2),
+            ] {
+                for windows in [2.0, 5.0, 20.0, 100.0] {
+                    let tau = decay_for(n as f64 / windows, r2, f);
+                    let (phi1, phi2) = ar2_coefficients((-1.0 / tau).exp(), r2);
+                    let exact = ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
+                    let mut inside = [0usize; 3];
+                    let mut ratios = vec![Vec::with_capacity(reps); 3];
+                    for _ in 0..reps {
+                        let x = ar2_white(&mut rng, n, tau, r2, f);
+                        let mean = x.iter().sum::<f64>() / n as f64;
+                        let errors = [
+                            correlated_mean_error(&x).unwrap().std_err,
+                            posterior_quantile_error(&x, 0.6),
+                            posterior_quantile_error(&x, 0.7),
+                        ];
+                        for (k, e) in errors.iter().enumerate() {
+                            inside[k] += (mean.abs() <= 2.0 * e) as usize;
+                            ratios[k].push(e / exact);
+                        }
+                    }
+                    let mut line = format!("n = {n}, {name}, {windows} integrated times:");
+                    for (k, label) in ["t", "q = 0.6", "q = 0.7"].iter().enumerate() {
+                        ratios[k].sort_by(f64::total_cmp);
+                        line += &format!(
+                            " {label} {:.3} (median error / exact {:.2})",
+                            inside[k] as f64 / reps as f64,
+                            ratios[k][reps / 2]
+                        );
+                    }
+                    println!("{line}");
+                }
+            }
         }
     }
 }

@@ -20,15 +20,18 @@ fn main() {
     let Some(rev) = git(&["rev-parse", "--short", "HEAD"]) else {
         return;
     };
-    // Build again when HEAD moves: a commit, a checkout, or a branch's ref (loose or packed).
-    for path in ["HEAD", "packed-refs"] {
+    // Build again when HEAD moves: a commit, a checkout, a reset. HEAD names the branch, the
+    // branch's commit is a loose file under refs/heads (watched as a directory, so that a ref
+    // written there for the first time counts) or a line of packed-refs.
+    // NOTE: only paths that exist are named: cargo counts a missing one as changed, and would run
+    // this script, and build the library again, at every cargo command (a clone whose refs were
+    // never packed has no packed-refs).
+    for path in ["HEAD", "refs/heads", "packed-refs"] {
         if let Some(p) = git(&["rev-parse", "--git-path", path]) {
-            println!("cargo:rerun-if-changed={}", absolute(&p));
-        }
-    }
-    if let Some(head_ref) = git(&["symbolic-ref", "-q", "HEAD"]) {
-        if let Some(p) = git(&["rev-parse", "--git-path", &head_ref]) {
-            println!("cargo:rerun-if-changed={}", absolute(&p));
+            let p = absolute(&p);
+            if Path::new(&p).exists() {
+                println!("cargo:rerun-if-changed={p}");
+            }
         }
     }
     // NOTE: no "modified" mark: the script reruns when HEAD moves, not on every edit, so such a

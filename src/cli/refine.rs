@@ -119,7 +119,15 @@ fn drive(
         tracing::info!("{line}");
     }
     let bars = Bars::new(verbose || quiet);
-    let rep = refine::drive(&db.db, r, &EngineRunner, opts, &cancel, &bars, plan_only)?;
+    let rep = refine::drive(
+        &mut db.open()?,
+        r,
+        &EngineRunner,
+        opts,
+        &cancel,
+        &bars,
+        plan_only,
+    )?;
     bars.finish();
     print_stdout(&table(r, &rep.boundaries))?;
     if !quiet {

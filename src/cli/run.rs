@@ -104,10 +104,10 @@ pub fn execute(
     let opts = exec.options(db.busy());
     let bars = Bars::new(verbose || quiet);
     tracing::info!(jobs = opts.jobs, owner = %opts.owner, "running pending jobs of `{}`", db.db.display());
-    let stats = orchestrate::run_pending(&db.db, &EngineRunner, &opts, cancel, &bars);
+    let mut handle = db.open()?;
+    let stats = orchestrate::run_pending(&mut handle, &EngineRunner, &opts, cancel, &bars);
     bars.finish();
     let stats = stats?;
-    let handle = db.open()?;
     let ran = bars.ended_jobs();
     if !quiet {
         match scope {

@@ -913,7 +913,8 @@ mod tests {
                 for windows in [2.0, 5.0, 20.0, 100.0] {
                     let tau = decay_for(n as f64 / windows, r2, f);
                     let (phi1, phi2) = ar2_coefficients((-1.0 / tau).exp(), r2);
-                    let exact = ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
+                    let exact =
+                        ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
                     let mut inside = [0usize; 3];
                     let mut ratios = vec![Vec::with_capacity(reps); 3];
                     for _ in 0..reps {

@@ -10,7 +10,7 @@ mod job;
 mod runner;
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -192,39 +192,39 @@ struct Shared<'a> {
     known: Mutex<std::collections::HashSet<i64>>,
 }
 
-/// Runs pending jobs until none is runnable, `cancel` is set, or an error stops the run. On
-/// cancel, running jobs are checkpointed and marked interrupted before this returns.
+/// Runs the pending jobs of `db` until none is runnable, `cancel` is set, or an error stops the
+/// run. On cancel, running jobs are checkpointed and marked interrupted before this returns.
+/// `db` plans and counts; each worker and the lease keeper open their own connection to the
+/// same file (a connection is not shared between threads), with `opts.busy_timeout`.
 pub fn run_pending(
-    db_path: &Path,
+    db: &mut Db,
     runner: &dyn Runner,
     opts: &RunOptions,
     cancel: &AtomicBool,
     monitor: &dyn Monitor,
 ) -> anyhow::Result<RunStats> {
-    run_pending_with(db_path, runner, opts, cancel, monitor, None)
+    run_pending_with(db, runner, opts, cancel, monitor, None)
 }
 
 /// `run_pending`, and when no job is left to claim, `more` plans the next ones: the run ends
 /// when nothing is runnable, nothing runs, and `more` plans nothing.
 pub fn run_pending_with(
-    db_path: &Path,
+    db: &mut Db,
     runner: &dyn Runner,
     opts: &RunOptions,
     cancel: &AtomicBool,
     monitor: &dyn Monitor,
     more: Option<&dyn Replenish>,
 ) -> anyhow::Result<RunStats> {
-    let mut db = Db::open_with(db_path, false, opts.busy_timeout)?;
     // The first jobs `more` has (a refinement's first round), planned before anything runs.
     let planned = match more {
-        Some(m) => m.replenish(&mut db)?,
+        Some(m) => m.replenish(db)?,
         None => 0,
     };
     let todo = db.pending_workload()?;
-    drop(db);
     monitor.begin(&workload(&todo));
     let shared = Shared {
-        db_path: db_path.into(),
+        db_path: db.path().to_path_buf(),
         runner,
         monitor,
         opts,

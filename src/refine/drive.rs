@@ -3,7 +3,6 @@
 //! running. Each pass starts from the database alone, so a loop killed anywhere continues
 //! where it stopped and repeats no finished probe.
 
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
@@ -171,10 +170,10 @@ pub fn plan_round(
     Ok(planned.len())
 }
 
-/// Runs a refinement to its end (or for one planning step with `plan_only`). The database at
-/// `db_path` must exist; the refinement is registered in it if new.
+/// Runs a refinement to its end (or for one planning step with `plan_only`) in `db`, where it
+/// is registered if new.
 pub fn drive(
-    db_path: &Path,
+    db: &mut Db,
     r: &Refinement,
     runner: &dyn Runner,
     opts: &RunOptions,
@@ -182,9 +181,8 @@ pub fn drive(
     monitor: &dyn Monitor,
     plan_only: bool,
 ) -> anyhow::Result<DriveReport> {
-    let mut db = Db::open_with(db_path, false, opts.busy_timeout)?;
-    let ids = store::register(&db, r)?;
-    let reports = assess_all(&db, r, &ids)?;
+    let ids = store::register(db, r)?;
+    let reports = assess_all(db, r, &ids)?;
     let running = reports
         .iter()
         .any(|b| b.assessment.status == Status::Running);
@@ -193,15 +191,14 @@ pub fn drive(
         // planning step.
         let mut rep = DriveReport::default();
         if running {
-            rep.planned = plan_round(&mut db, r, &reports)?;
-            rep.boundaries = assess_all(&db, r, &ids)?;
+            rep.planned = plan_round(db, r, &reports)?;
+            rep.boundaries = assess_all(db, r, &ids)?;
         } else {
             rep.boundaries = reports;
         }
         return Ok(rep);
     }
-    drop(db);
-    let (_, mut reps) = drive_all(db_path, &[r], runner, opts, cancel, monitor)?;
+    let (_, mut reps) = drive_all(db, &[r], runner, opts, cancel, monitor)?;
     Ok(reps.pop().expect("one report per refinement"))
 }
 
@@ -212,32 +209,31 @@ pub fn drive(
 /// own finished probes only, so its result does not depend on what ran beside it. Returns what
 /// the run did (every job it ran) and each refinement's report (its `stats` the run's).
 pub fn drive_all(
-    db_path: &Path,
+    db: &mut Db,
     rs: &[&Refinement],
     runner: &dyn Runner,
     opts: &RunOptions,
     cancel: &AtomicBool,
     monitor: &dyn Monitor,
 ) -> anyhow::Result<(RunStats, Vec<DriveReport>)> {
-    let db = Db::open_with(db_path, false, opts.busy_timeout)?;
     let rounds = Rounds {
         items: rs
             .iter()
             .map(|&r| {
                 Ok(Item {
                     r,
-                    ids: store::register(&db, r)?,
+                    ids: store::register(db, r)?,
                     state: Mutex::new(ItemState::default()),
                 })
             })
             .collect::<Result<_, RefineError>>()?,
     };
-    let stats = run_pending_with(db_path, runner, opts, cancel, monitor, Some(&rounds))?;
+    let stats = run_pending_with(db, runner, opts, cancel, monitor, Some(&rounds))?;
     let cancelled = cancel.load(Ordering::SeqCst);
     let mut out = Vec::with_capacity(rounds.items.len());
     for it in rounds.items {
         let st = it.state.into_inner().unwrap();
-        let boundaries = assess_all(&db, it.r, &it.ids)?;
+        let boundaries = assess_all(db, it.r, &it.ids)?;
         let running = boundaries
             .iter()
             .any(|b| b.assessment.status == Status::Running);

@@ -92,7 +92,6 @@ pub fn run(
     if let Some(line) = rec.describe() {
         monitor.note(&line);
     }
-    drop(db);
     monitor.note(&format!(
         "reproduce ({}): {} sweeps, {} jobs, {} refinements",
         opts.mode(),
@@ -106,10 +105,9 @@ pub fn run(
     // The sweeps' jobs and every refinement's rounds on one pool: a refinement's next round
     // is planned as soon as its last one ends, the probes claimed before the sweeps' jobs.
     let rs: Vec<&crate::refine::Refinement> = refines.values().collect();
-    let (stats, _) = crate::refine::drive_all(&opts.db, &rs, runner, &opts.run, cancel, monitor)?;
+    let (stats, _) = crate::refine::drive_all(&mut db, &rs, runner, &opts.run, cancel, monitor)?;
     let failed = stats.failed > 0;
     let interrupted = cancel.load(Ordering::SeqCst);
-    let db = Db::open_with(&opts.db, false, opts.run.busy_timeout)?;
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("creating `{}`", opts.out.display()))?;
     if opts.figures && !interrupted {

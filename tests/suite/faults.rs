@@ -501,7 +501,8 @@ fn done_rows(db: &Db) -> Vec<(String, String, String)> {
 /// database's path only.
 #[test]
 fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_completes_the_rest() {
-    use sweep::orchestrate::{run_pending, EngineRunner, LogMonitor, RunOptions};
+    use crate::run_pending_at;
+    use sweep::orchestrate::{EngineRunner, LogMonitor, RunOptions};
     vfs::make_default();
     let never = std::sync::atomic::AtomicBool::new(false);
     let opts = |owner: String| RunOptions {
@@ -524,7 +525,7 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
         let (_tmp, p) = planned();
         let counting = vfs::arm_path(&p, u64::MAX, false);
         let stats =
-            run_pending(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor).unwrap();
+            run_pending_at(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor).unwrap();
         let total = counting.seen();
         drop(counting);
         (stats.done, total)
@@ -548,7 +549,7 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
         for sticky in [false, true] {
             let (tmp, p) = planned();
             let fault = vfs::arm_path(&p, n, sticky);
-            let out = run_pending(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor);
+            let out = run_pending_at(&p, &EngineRunner, &opts(dead_owner()), &never, &LogMonitor);
             drop(fault);
             let mut db = Db::open(&p).unwrap();
             files::assert_consistent(&db);
@@ -575,7 +576,7 @@ fn an_io_error_at_a_random_write_of_a_run_stops_it_by_name_and_a_resume_complete
             );
             db.reclaim(false).unwrap();
             drop(db);
-            let again = run_pending(
+            let again = run_pending_at(
                 &p,
                 &EngineRunner,
                 &opts(sweep::db::this_owner()),

@@ -28,6 +28,19 @@ mod theory;
 mod validate;
 mod vfs;
 
+/// `orchestrate::run_pending` on the database at `path`, opened as `sweep run` opens it (with
+/// the run's busy timeout): the tests hold paths, the library takes an open database.
+pub fn run_pending_at(
+    path: &std::path::Path,
+    runner: &dyn sweep::orchestrate::Runner,
+    opts: &sweep::orchestrate::RunOptions,
+    cancel: &std::sync::atomic::AtomicBool,
+    monitor: &dyn sweep::orchestrate::Monitor,
+) -> anyhow::Result<sweep::orchestrate::RunStats> {
+    let mut db = sweep::db::Db::open_with(path, false, opts.busy_timeout)?;
+    sweep::orchestrate::run_pending(&mut db, runner, opts, cancel, monitor)
+}
+
 /// The `sweep` binary under test, without the caller's `RUST_LOG` (so its stderr is the
 /// default one the tests read).
 pub fn sweep() -> std::process::Command {

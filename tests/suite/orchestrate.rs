@@ -11,10 +11,10 @@ use serde_json::json;
 use sweep::config::RunConfig;
 use sweep::db::{Db, Finished, ResultFields};
 use sweep::engine::StateError;
-use sweep::orchestrate::{
-    run_pending, Hooks, JobOutcome, JobStart, LogMonitor, RunOptions, Runner,
-};
+use sweep::orchestrate::{Hooks, JobOutcome, JobStart, LogMonitor, RunOptions, Runner};
 use sweep::plan::plan_file;
+
+use crate::run_pending_at;
 
 /// A deterministic stand-in for the engine, for these tests only: its state is (epoch, word),
 /// the word hashed forward once per epoch; its bytes carry a CRC like the engine's states.
@@ -220,7 +220,7 @@ fn snapshot(path: &Path) -> Vec<(String, String, Vec<u8>)> {
 fn reference(sweeps: &[&str]) -> (tempfile::TempDir, Vec<(String, String, Vec<u8>)>) {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), sweeps);
-    run_pending(
+    run_pending_at(
         &path,
         &toy(),
         &opts(2, "ref:1"),
@@ -236,7 +236,7 @@ fn reference(sweeps: &[&str]) -> (tempfile::TempDir, Vec<(String, String, Vec<u8
 fn every_job_runs_once_and_its_result_is_stored() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["mono.toml"]);
-    let stats = run_pending(
+    let stats = run_pending_at(
         &path,
         &toy(),
         &opts(2, "a:1"),
@@ -279,7 +279,7 @@ fn every_job_runs_once_and_its_result_is_stored() {
         0
     );
     // A second run finds nothing to do.
-    let again = run_pending(
+    let again = run_pending_at(
         &path,
         &toy(),
         &opts(2, "a:1"),
@@ -310,7 +310,7 @@ fn two_runners_on_one_database_never_run_a_job_twice() {
         for owner in ["p:1", "p:2"] {
             let (path, slow) = (&path, &slow);
             s.spawn(move || {
-                run_pending(
+                run_pending_at(
                     path,
                     slow,
                     &opts(2, owner),
@@ -336,7 +336,7 @@ fn two_runners_on_one_database_never_run_a_job_twice() {
 fn chain_steps_run_in_order_each_from_the_previous_final_state() {
     let dir = tempfile::tempdir().unwrap();
     let path = planned(dir.path(), &["chain.toml"]);
-    run_pending(
+    run_pending_at(
         &path,
         &toy(),
         &opts(2, "a:1"),
@@ -392,8 +392,8 @@ fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
     };
     let cancel = AtomicBool::new(false);
     let stats = std::thread::scope(|s| {
-        let h =
-            s.spawn(|| run_pending(&path, &slow, &opts(2, "a:1"), &cancel, &LogMonitor).unwrap());
+        let h = s
+            .spawn(|| run_pending_at(&path, &slow, &opts(2, "a:1"), &cancel, &LogMonitor).unwrap());
         while count(&path, "SELECT count(*) FROM jobs WHERE status = 'done'") < 3 {
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -418,7 +418,7 @@ fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
     // Resume: interrupted jobs go back to pending with their checkpoints.
     let rep = Db::open(&path).unwrap().reclaim(false).unwrap();
     assert_eq!(rep.interrupted, stats.interrupted);
-    let stats = run_pending(
+    let stats = run_pending_at(
         &path,
         &slow,
         &opts(2, "a:2"),
@@ -430,7 +430,7 @@ fn cancel_checkpoints_running_jobs_and_resume_gives_the_same_bits() {
     let reference = {
         let d = tempfile::tempdir().unwrap();
         let p = planned(d.path(), &["mono.toml", "chain.toml"]);
-        run_pending(
+        run_pending_at(
             &p,
             &slow,
             &opts(2, "ref:1"),
@@ -455,7 +455,7 @@ fn child_worker() {
         epoch_sleep: Duration::from_millis(5),
         ..toy()
     };
-    run_pending(
+    run_pending_at(
         Path::new(&db),
         &slow,
         &opts(2, &sweep::db::this_owner()),
@@ -508,7 +508,7 @@ fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
         epoch_sleep: Duration::from_millis(5),
         ..toy()
     };
-    run_pending(
+    run_pending_at(
         &path,
         &slow,
         &opts(2, "resumer:1"),
@@ -519,7 +519,7 @@ fn kill_9_then_resume_gives_the_database_of_an_uninterrupted_run() {
     let reference = {
         let d = tempfile::tempdir().unwrap();
         let p = planned(d.path(), &["mono.toml", "chain.toml"]);
-        run_pending(
+        run_pending_at(
             &p,
             &slow,
             &opts(2, "ref:1"),
@@ -551,7 +551,7 @@ fn a_failed_job_keeps_its_message_until_retried() {
         fail_seed: Some(2),
         ..toy()
     };
-    let stats = run_pending(
+    let stats = run_pending_at(
         &path,
         &failing,
         &opts(2, "a:1"),
@@ -573,7 +573,7 @@ fn a_failed_job_keeps_its_message_until_retried() {
     let mut db = Db::open(&path).unwrap();
     assert_eq!(db.reclaim(false).unwrap().failed, 0);
     assert_eq!(
-        run_pending(
+        run_pending_at(
             &path,
             &toy(),
             &opts(2, "a:1"),
@@ -586,7 +586,7 @@ fn a_failed_job_keeps_its_message_until_retried() {
     );
     assert_eq!(db.reclaim(true).unwrap().failed, 6);
     assert_eq!(
-        run_pending(
+        run_pending_at(
             &path,
             &toy(),
             &opts(2, "a:1"),
@@ -618,7 +618,7 @@ fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
     };
     let cancel = AtomicBool::new(false);
     std::thread::scope(|s| {
-        let h = s.spawn(|| run_pending(&path, &slow, &one, &cancel, &LogMonitor).unwrap());
+        let h = s.spawn(|| run_pending_at(&path, &slow, &one, &cancel, &LogMonitor).unwrap());
         while count(
             &path,
             "SELECT count(*) FROM states WHERE kind = 'checkpoint'",
@@ -640,7 +640,7 @@ fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
         .unwrap();
     db.damage_state(ck).unwrap();
     db.reclaim(false).unwrap();
-    run_pending(
+    run_pending_at(
         &path,
         &slow,
         &opts(2, "a:2"),
@@ -651,7 +651,7 @@ fn a_damaged_checkpoint_restarts_the_job_with_the_same_result() {
     let reference = {
         let d = tempfile::tempdir().unwrap();
         let p = planned(d.path(), &["mono.toml"]);
-        run_pending(
+        run_pending_at(
             &p,
             &slow,
             &opts(2, "ref:1"),
@@ -672,7 +672,7 @@ fn a_damaged_final_state_fails_the_next_chain_step_with_a_clear_message() {
         max_jobs: Some(2),
         ..opts(2, "a:1")
     };
-    run_pending(&path, &toy(), &one, &AtomicBool::new(false), &LogMonitor).unwrap();
+    run_pending_at(&path, &toy(), &one, &AtomicBool::new(false), &LogMonitor).unwrap();
     let db = Db::open(&path).unwrap();
     let first: i64 = db
         .conn()
@@ -683,7 +683,7 @@ fn a_damaged_final_state_fails_the_next_chain_step_with_a_clear_message() {
         )
         .unwrap();
     db.damage_state(first).unwrap();
-    run_pending(
+    run_pending_at(
         &path,
         &toy(),
         &opts(2, "a:1"),
@@ -722,7 +722,7 @@ fn a_job_whose_lease_is_taken_writes_nothing() {
     };
     let stats = std::thread::scope(|s| {
         let h = s.spawn(|| {
-            run_pending(&path, &slow, &one, &AtomicBool::new(false), &LogMonitor).unwrap()
+            run_pending_at(&path, &slow, &one, &AtomicBool::new(false), &LogMonitor).unwrap()
         });
         while count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'") < 1 {
             std::thread::sleep(Duration::from_millis(2));
@@ -758,7 +758,7 @@ fn a_panicking_run_fails_its_job_and_the_others_go_on() {
         panic_seed: Some(1),
         ..toy()
     };
-    let stats = run_pending(
+    let stats = run_pending_at(
         &path,
         &panicky,
         &opts(2, "a:1"),
@@ -812,7 +812,8 @@ fn a_heartbeat_racing_the_finish_of_a_job_reports_no_lost_lease() {
         let dir = tempfile::tempdir().unwrap();
         let path = planned(dir.path(), &["mono.toml", "chain.toml"]);
         let watch = LeaseWatch::default();
-        let stats = run_pending(&path, &quick, &racing, &AtomicBool::new(false), &watch).unwrap();
+        let stats =
+            run_pending_at(&path, &quick, &racing, &AtomicBool::new(false), &watch).unwrap();
         assert_eq!((stats.done, stats.lost), (22, 0));
         assert_eq!(watch.lost.load(Ordering::SeqCst), 0, "no lease was lost");
     }
@@ -835,7 +836,7 @@ fn a_lease_taken_by_another_process_is_reported_by_the_heartbeat() {
     };
     let watch = LeaseWatch::default();
     std::thread::scope(|s| {
-        let h = s.spawn(|| run_pending(&path, &slow, &one, &AtomicBool::new(false), &watch));
+        let h = s.spawn(|| run_pending_at(&path, &slow, &one, &AtomicBool::new(false), &watch));
         while count(&path, "SELECT count(*) FROM jobs WHERE status = 'running'") < 1 {
             std::thread::sleep(Duration::from_millis(2));
         }
@@ -884,7 +885,7 @@ fn what_is_left_names_dead_owners_live_owners_and_failures() {
         fail_seed: Some(2),
         ..toy()
     };
-    let stats = run_pending(
+    let stats = run_pending_at(
         &path,
         &failing,
         &opts(2, "a:1"),
@@ -934,7 +935,7 @@ fn a_real_run_stores_its_typed_summary_column_by_column() {
         max_jobs: Some(1),
         ..opts(1, "a:1")
     };
-    let stats = run_pending(
+    let stats = run_pending_at(
         &path,
         &sweep::orchestrate::EngineRunner,
         &one,

@@ -171,11 +171,13 @@ fn opts(jobs: usize) -> RunOptions {
 }
 
 fn run_refine(db: &Path, r: &Refinement, runner: &dyn Runner, jobs: usize) -> refine::DriveReport {
-    if !db.exists() {
-        Db::create(db).unwrap();
-    }
+    let mut db = if db.exists() {
+        Db::open(db).unwrap()
+    } else {
+        Db::create(db).unwrap()
+    };
     let cancel = AtomicBool::new(false);
-    drive(db, r, runner, &opts(jobs), &cancel, &LogMonitor, false).unwrap()
+    drive(&mut db, r, runner, &opts(jobs), &cancel, &LogMonitor, false).unwrap()
 }
 
 fn count(db: &Path, sql: &str) -> i64 {
@@ -897,7 +899,16 @@ fn a_refinement_interrupted_mid_round_continues_and_repeats_no_finished_probe() 
     Db::create(&db).unwrap();
     let mut toy = Threshold::new(13.7, 0.0);
     toy.cancel_after = Some((5, &CANCEL));
-    let first = drive(&db, &r, &toy, &opts(2), &CANCEL, &LogMonitor, false).unwrap();
+    let first = drive(
+        &mut Db::open(&db).unwrap(),
+        &r,
+        &toy,
+        &opts(2),
+        &CANCEL,
+        &LogMonitor,
+        false,
+    )
+    .unwrap();
     assert!(first.cancelled);
     assert_eq!(first.boundaries[0].assessment.status, Status::Running);
     let done_before: Vec<i64> = {
@@ -941,7 +952,16 @@ fn plan_round_adds_the_next_jobs_without_running_them() {
     Db::create(&db).unwrap();
     let toy = Threshold::new(13.7, 0.0);
     let cancel = AtomicBool::new(false);
-    let rep = drive(&db, &r, &toy, &opts(2), &cancel, &LogMonitor, true).unwrap();
+    let rep = drive(
+        &mut Db::open(&db).unwrap(),
+        &r,
+        &toy,
+        &opts(2),
+        &cancel,
+        &LogMonitor,
+        true,
+    )
+    .unwrap();
     assert_eq!(rep.planned, 2);
     assert_eq!(toy.runs.load(Ordering::SeqCst), 0);
     assert_eq!(
@@ -949,7 +969,16 @@ fn plan_round_adds_the_next_jobs_without_running_them() {
         2
     );
     // Planning again before they ran adds nothing.
-    let rep = drive(&db, &r, &toy, &opts(2), &cancel, &LogMonitor, true).unwrap();
+    let rep = drive(
+        &mut Db::open(&db).unwrap(),
+        &r,
+        &toy,
+        &opts(2),
+        &cancel,
+        &LogMonitor,
+        true,
+    )
+    .unwrap();
     assert_eq!(rep.planned, 0);
 }
 
@@ -1336,8 +1365,15 @@ fn refinements_driven_together_end_as_each_alone_with_their_rounds_overlapped() 
     let db = dir.path().join("both.db");
     Db::create(&db).unwrap();
     let cancel = AtomicBool::new(false);
-    let (stats, both) =
-        refine::drive_all(&db, &[&a, &b], &toy, &opts(2), &cancel, &LogMonitor).unwrap();
+    let (stats, both) = refine::drive_all(
+        &mut Db::open(&db).unwrap(),
+        &[&a, &b],
+        &toy,
+        &opts(2),
+        &cancel,
+        &LogMonitor,
+    )
+    .unwrap();
     for (alone, together) in [(&alone_a, &both[0]), (&alone_b, &both[1])] {
         assert_eq!(
             together.boundaries[0].assessment,
@@ -1388,7 +1424,16 @@ fn a_refinements_probes_are_claimed_before_a_sweeps_older_jobs() {
     let r = refine::refine_file(&write(dir.path(), "onset.toml", ONSET)).unwrap();
     let toy = Threshold::new(13.7, 0.0);
     let cancel = AtomicBool::new(false);
-    drive(&db, &r, &toy, &opts(1), &cancel, &LogMonitor, true).unwrap();
+    drive(
+        &mut Db::open(&db).unwrap(),
+        &r,
+        &toy,
+        &opts(1),
+        &cancel,
+        &LogMonitor,
+        true,
+    )
+    .unwrap();
     let mut d = Db::open(&db).unwrap();
     let oldest_probe = count(&db, "SELECT min(job_id) FROM boundary_probes");
     assert!(oldest_probe > 3, "the sweep's jobs come first by id");

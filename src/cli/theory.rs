@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::config::SceneFile;
 use crate::observe::RowAverage;
 use crate::theory::{
-    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold,
+    compare, threshold, BaseModel, Layer, Lid, Method, Options, Resolution, Threshold, Transport,
     TransportModel, DEFAULT_CUT,
 };
 
@@ -57,6 +57,11 @@ pub struct ModelArgs {
     /// The top of the layer: the scene's elastic lid at L_z, or none.
     #[arg(long, value_enum, default_value_t = LidArg::Elastic)]
     pub lid: LidArg,
+    /// Multiply the Enskog heat-flux coefficients (kappa* and mu*) by FACTOR: a diagnostic,
+    /// not a model, of how far R_c moves with a heat flux as the simulation measures it
+    /// (docs/THEORY.md, "The energy budget"). Only with `--transport enskog`.
+    #[arg(long, value_name = "FACTOR", default_value_t = 1.0)]
+    pub heat_flux_factor: f64,
     /// Discretisation of the height.
     #[arg(long, value_enum, default_value_t = MethodArg::Chebyshev)]
     pub method: MethodArg,
@@ -250,13 +255,25 @@ fn layer_of(
     scene: &SceneFile,
     path: &Path,
     (base, transport): (BaseModel, TransportModel),
-    lid: Lid,
+    model: &ModelArgs,
 ) -> anyhow::Result<Layer> {
     let run = scene
         .clone()
         .into_run()
         .with_context(|| format!("in `{}`", path.display()))?;
-    Layer::of(&run.scene, base, transport, lid).with_context(|| format!("in `{}`", path.display()))
+    let mut layer = Layer::of(&run.scene, base, transport, model.lid())
+        .with_context(|| format!("in `{}`", path.display()))?;
+    let factor = model.heat_flux_factor;
+    if factor != 1.0 {
+        if !(factor.is_finite() && factor > 0.0) {
+            bail!("--heat-flux-factor {factor}: must be finite and > 0");
+        }
+        match &mut layer.transport {
+            Transport::Enskog { heat_flux, .. } => *heat_flux = factor,
+            Transport::Dilute => bail!("--heat-flux-factor applies to `--transport enskog` only"),
+        }
+    }
+    Ok(layer)
 }
 
 /// The horizontally averaged fields of species 1 in a `sweep simulate --report-out` report.
@@ -459,7 +476,7 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
         let enskog = models[0].1 == TransportModel::Enskog;
         return print_terms(&scene, &args.scene, report, md, enskog, args.format);
     }
-    let layer = layer_of(&scene, &args.scene, models[0], args.model.lid())?;
+    let layer = layer_of(&scene, &args.scene, models[0], &args.model)?;
     let opts = args.model.options(1e4)?;
     if !(2..=100_000).contains(&args.rows) {
         bail!("`--rows` = {}: allowed 2 to 100000", args.rows);
@@ -629,7 +646,7 @@ fn threshold_cmd(args: ThresholdArgs) -> anyhow::Result<ExitCode> {
     let mut results: Vec<Threshold> = Vec::new();
     for scene in &scenes {
         for &model in &models {
-            let layer = layer_of(scene, &args.file, model, args.model.lid())?;
+            let layer = layer_of(scene, &args.file, model, &args.model)?;
             let t = threshold::threshold(&layer, opts)
                 .with_context(|| format!("in `{}`", args.file.display()))?;
             results.push(t);

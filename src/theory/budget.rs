@@ -37,6 +37,7 @@ impl Gas {
             Transport::Enskog {
                 area_fraction: std::f64::consts::PI * self.diameter * self.diameter / 4.0,
                 restitution: self.restitution,
+                heat_flux: 1.0,
             }
         } else {
             Transport::Dilute

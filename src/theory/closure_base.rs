@@ -229,6 +229,7 @@ mod tests {
         let tr = Transport::Enskog {
             area_fraction: 0.11,
             restitution: 0.99,
+            heat_flux: 1.0,
         };
         let b = solve(tr, 0.36, 5.0, 1.0, Method::Chebyshev, 48).unwrap();
         let (q, d) = (b.base_heat_flux(), b.dissipation_rate());

@@ -204,6 +204,7 @@ mod tests {
         let tr = Transport::Enskog {
             area_fraction: 0.11,
             restitution: 1.0,
+            heat_flux: 1.0,
         };
         let b = closure_base::solve(tr, 0.5, 0.0, 1.0, Method::Chebyshev, 32).unwrap();
         let flux = BaseCondition::Flux {

@@ -154,6 +154,7 @@ mod tests {
             Transport::Enskog {
                 area_fraction: 0.11,
                 restitution: 0.9992,
+                heat_flux: 1.0,
             },
         ] {
             let p = problem(tr);
@@ -183,6 +184,7 @@ mod tests {
         let tr = Transport::Enskog {
             area_fraction: 0.11,
             restitution: 0.99,
+            heat_flux: 1.0,
         };
         let p = FluxProblem {
             dissipation: 5.0,

@@ -271,6 +271,7 @@ impl Layer {
             TransportModel::Enskog => Transport::Enskog {
                 area_fraction: std::f64::consts::PI * n_mean * sigma * sigma / 4.0,
                 restitution: scene.r(0, 0),
+                heat_flux: 1.0,
             },
         };
         let layer = Layer {

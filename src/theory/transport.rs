@@ -25,7 +25,16 @@ pub enum Transport {
         area_fraction: f64,
         /// The disk-disk restitution r.
         restitution: f64,
+        /// The factor on the heat-flux coefficients (kappa* and mu*): 1 is Enskog's own. Other
+        /// values are a diagnostic (`theory threshold --heat-flux-factor`), not a model: how far
+        /// R_c moves with a heat flux as the simulation measures it (docs/THEORY.md).
+        #[serde(skip_serializing_if = "is_one")]
+        heat_flux: f64,
     },
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 impl Transport {
@@ -91,6 +100,7 @@ impl Transport {
             Transport::Enskog {
                 area_fraction,
                 restitution: r,
+                heat_flux: g,
             } => {
                 let phi = area_fraction * nu;
                 let chi = enskog::contact_value(phi);
@@ -105,18 +115,18 @@ impl Transport {
                 let span = phi + h - (phi - h).max(0.0);
                 let dk = (cp.conductivity - cm.conductivity) / span;
                 let dm = (cp.density_heat - cm.density_heat) / span;
-                let b = t32 * c.density_heat / nu;
+                let b = g * t32 * c.density_heat / nu;
                 Local {
                     p: nu * theta * z,
                     p_n: theta * (z + phi * dz),
                     p_t: nu * z,
                     shear: st * c.shear,
                     bulk: st * c.bulk,
-                    a: st * c.conductivity,
-                    a_n: st * area_fraction * dk,
-                    a_t: 0.5 * c.conductivity / st,
+                    a: g * st * c.conductivity,
+                    a_n: g * st * area_fraction * dk,
+                    a_t: g * 0.5 * c.conductivity / st,
                     b,
-                    b_n: t32 * (area_fraction * dm / nu - c.density_heat / (nu * nu)),
+                    b_n: g * t32 * (area_fraction * dm / nu - c.density_heat / (nu * nu)),
                     b_t: 1.5 * b / theta,
                     loss: nu * nu * t32 * chi,
                     loss_n: t32 * (2.0 * nu * chi + nu * nu * area_fraction * dchi),
@@ -150,6 +160,7 @@ mod tests {
         let e = Transport::Enskog {
             area_fraction: 0.0,
             restitution: 1.0,
+            heat_flux: 1.0,
         };
         for (nu, th) in [(1.0, 1.0), (0.3, 2.5), (2.0, 0.4)] {
             let (a, b) = (e.local(nu, th), Transport::Dilute.local(nu, th));
@@ -168,6 +179,7 @@ mod tests {
         let e = Transport::Enskog {
             area_fraction: 0.15,
             restitution: 0.9,
+            heat_flux: 1.0,
         };
         let (nu, th) = (1.7, 0.8);
         let d = 1e-6;
@@ -184,5 +196,33 @@ mod tests {
         assert!(close(l.loss_n, (hi.loss - lo.loss) / (2.0 * d)));
         assert!(close(l.loss_t, (up.loss - dn.loss) / (2.0 * d)));
         assert!(close(l.wall_n, (hi.wall - lo.wall) / (2.0 * d)));
+    }
+
+    /// The heat-flux factor scales the heat flux's coefficients and their derivatives, and
+    /// nothing else.
+    #[test]
+    fn the_heat_flux_factor_scales_the_heat_flux_alone() {
+        let at = |g: f64| {
+            Transport::Enskog {
+                area_fraction: 0.15,
+                restitution: 0.95,
+                heat_flux: g,
+            }
+            .local(1.3, 0.7)
+        };
+        let (one, g) = (at(1.0), at(1.16));
+        let heat = |l: &Local| [l.a, l.a_n, l.a_t, l.b, l.b_n, l.b_t];
+        for (x, y) in heat(&g).iter().zip(heat(&one)) {
+            assert!(
+                (x - 1.16 * y).abs() <= 1e-12 * y.abs(),
+                "{x} against 1.16 x {y}"
+            );
+        }
+        let rest = |l: &Local| {
+            [
+                l.p, l.p_n, l.p_t, l.shear, l.bulk, l.loss, l.loss_n, l.loss_t, l.wall, l.wall_n,
+            ]
+        };
+        assert_eq!(rest(&g), rest(&one));
     }
 }

@@ -73,6 +73,51 @@ fn threshold_across_froude_gives_one_row_per_value() {
     );
 }
 
+/// The heat-flux diagnostic: a layer that conducts better is more stable, and the flux base's
+/// threshold grows about in proportion to the factor; the flag refuses the dilute closure and
+/// a factor that is not positive, naming itself.
+#[test]
+fn a_larger_heat_flux_raises_the_threshold_and_the_flag_names_its_misuse() {
+    let r_c = |factor: &str| {
+        let (ok, out, err) = theory(&[
+            "threshold",
+            "sweeps/scenes/no-roll.toml",
+            "--base",
+            "flux",
+            "--transport",
+            "enskog",
+            "--heat-flux-factor",
+            factor,
+            "--json",
+            "--no-check",
+        ]);
+        assert!(ok, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v[0]["r_c"].as_f64().unwrap()
+    };
+    let (one, more) = (r_c("1"), r_c("1.1"));
+    let ratio = more / one;
+    assert!((1.05..1.15).contains(&ratio), "{one} -> {more}");
+    for (args, says) in [
+        (
+            &["--transport", "dilute", "--heat-flux-factor", "1.1"][..],
+            "enskog",
+        ),
+        (
+            &["--transport", "enskog", "--heat-flux-factor", "0"][..],
+            "> 0",
+        ),
+    ] {
+        let mut all = vec!["threshold", "sweeps/scenes/no-roll.toml", "--base", "flux"];
+        all.extend_from_slice(args);
+        let (ok, _, err) = theory(&all);
+        assert!(
+            !ok && err.contains("--heat-flux-factor") && err.contains(says),
+            "{err}"
+        );
+    }
+}
+
 /// A refine file stands for one scene per boundary: its `across` values of F_r, in order.
 #[test]
 fn threshold_of_a_refine_file_gives_one_row_per_boundary() {

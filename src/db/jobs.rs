@@ -422,8 +422,11 @@ impl Db {
     /// then chain jobs (the longest serial work of a sweep), then the rest in order.
     pub fn claim(&mut self, owner: &str, lease: Duration) -> Result<Option<Claimed>, DbError> {
         let e = |e| self.err(e);
-        let t = now();
         let tx = self.immediate()?;
+        // NOTE: the time is read once the write lock is held: read before, while another
+        // worker's `finish` held the lock, a chain step's `started_at` came out earlier than its
+        // predecessor's `finished_at`, which that `finish` wrote after it.
+        let t = now();
         let row = tx
             .query_row(
                 &format!(
@@ -579,8 +582,9 @@ impl Db {
         lease: Duration,
     ) -> Result<Vec<i64>, DbError> {
         let e = |e| self.err(e);
-        let t = now();
         let tx = self.immediate()?;
+        // Read under the write lock (see `claim`): a lease counts from when it is written.
+        let t = now();
         let mut lost = Vec::new();
         for &(id, progress) in jobs {
             let n = tx
@@ -774,8 +778,9 @@ impl Db {
     pub fn reclaim(&mut self, retry_failed: bool) -> Result<ReclaimReport, DbError> {
         let host = hostname();
         let e = |e| self.err(e);
-        let t = now();
         let tx = self.immediate()?;
+        // Read under the write lock (see `claim`): a lease that ran out while this waited counts.
+        let t = now();
         let mut report = ReclaimReport::default();
         let running: Vec<(i64, Option<String>, Option<f64>)> = {
             let mut st = tx

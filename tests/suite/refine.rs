@@ -952,34 +952,18 @@ fn plan_round_adds_the_next_jobs_without_running_them() {
     Db::create(&db).unwrap();
     let toy = Threshold::new(13.7, 0.0);
     let cancel = AtomicBool::new(false);
-    let rep = drive(
-        &mut Db::open(&db).unwrap(),
-        &r,
-        &toy,
-        &opts(2),
-        &cancel,
-        &LogMonitor,
-        true,
-    )
-    .unwrap();
-    assert_eq!(rep.planned, 2);
+    let plan_one_round = || {
+        let mut handle = Db::open(&db).unwrap();
+        drive(&mut handle, &r, &toy, &opts(2), &cancel, &LogMonitor, true).unwrap()
+    };
+    assert_eq!(plan_one_round().planned, 2);
     assert_eq!(toy.runs.load(Ordering::SeqCst), 0);
     assert_eq!(
         count(&db, "SELECT count(*) FROM jobs WHERE status = 'pending'"),
         2
     );
     // Planning again before they ran adds nothing.
-    let rep = drive(
-        &mut Db::open(&db).unwrap(),
-        &r,
-        &toy,
-        &opts(2),
-        &cancel,
-        &LogMonitor,
-        true,
-    )
-    .unwrap();
-    assert_eq!(rep.planned, 0);
+    assert_eq!(plan_one_round().planned, 0);
 }
 
 /// Reads the boundary's `jobs` from the database at the start of every run, then runs `inner`.

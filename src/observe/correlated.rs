@@ -916,7 +916,8 @@ mod tests {
                     let exact =
                         ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
                     let mut inside = [0usize; 3];
-                    let mut ratios = vec![Vec::with_capacity(reps); 3];
+                    let mut ratios: Vec<Vec<f64>> =
+                        (0..3).map(|_| Vec::with_capacity(reps)).collect();
                     for _ in 0..reps {
                         let x = ar2_white(&mut rng, n, tau, r2, f);
                         let mean = x.iter().sum::<f64>() / n as f64;

@@ -473,6 +473,9 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
         bail!("`theory base` computes one model: give one `--base` and one `--transport`");
     }
     if let (true, Some(report), Some(md)) = (args.terms, args.compare.as_deref(), md.as_deref()) {
+        if args.model.heat_flux_factor != 1.0 {
+            bail!("--heat-flux-factor changes the threshold's model; `--terms` prints Enskog's own terms");
+        }
         let enskog = models[0].1 == TransportModel::Enskog;
         return print_terms(&scene, &args.scene, report, md, enskog, args.format);
     }

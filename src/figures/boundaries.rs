@@ -213,7 +213,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
             b.parameter,
             b.lo.map_or("-".into(), num),
             b.hi.map_or("-".into(), num),
-            b.status.map_or("unknown", |s| s.name())
+            b.status.as_ref().map_or_else(String::as_str, |s| s.name())
         ));
         if let Some(f) = &b.fit {
             title.push_str(&format!(
@@ -311,7 +311,7 @@ pub fn boundary_figures(db: &Db, with_theory: bool) -> Result<Vec<Drawn>, Figure
                         continue;
                     };
                     // An unbracketed boundary's ends fell in one class: no threshold between.
-                    let (what, line) = if b.status == Some(Status::Unbracketed) {
+                    let (what, line) = if b.status == Ok(Status::Unbracketed) {
                         ("unbracketed: both ends in one class", LineStyle::Dotted)
                     } else {
                         ("bracket [lo, hi], no ensemble fit", LineStyle::Dashed)

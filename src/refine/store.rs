@@ -35,8 +35,8 @@ pub struct BoundaryRow {
     pub fixed: BTreeMap<String, f64>,
     pub lo: Option<f64>,
     pub hi: Option<f64>,
-    /// None: a status this build does not know (a newer database).
-    pub status: Option<Status>,
+    /// Err: a status this build does not know (a newer database), by its stored name.
+    pub status: Result<Status, String>,
     /// The ensemble fit (None before both classes are seen).
     pub fit: Option<StoredFit>,
     /// The side of the interval the bracket cut (`ci_open`): that side is only a bound.
@@ -135,7 +135,10 @@ fn boundary_row(r: &rusqlite::Row) -> rusqlite::Result<BoundaryRow> {
         fixed: serde_json::from_str(&fixed).unwrap_or_default(),
         lo: r.get(6)?,
         hi: r.get(7)?,
-        status: Status::from_name(&r.get::<_, String>(8)?),
+        status: {
+            let name: String = r.get(8)?;
+            Status::from_name(&name).ok_or(name)
+        },
         fit,
         ci_open: r
             .get::<_, Option<String>>(15)?

@@ -144,9 +144,9 @@ pub fn boundary(db: &Db, r: &Refinement, index: usize) -> Result<BoundaryEvidenc
     let Some(row) = store::boundary(db, id)? else {
         return Ok(missing);
     };
-    let status = row.status.ok_or_else(|| DbError::NotSweep {
+    let status = row.status.clone().map_err(|name| DbError::NotSweep {
         path: db.path().into(),
-        why: format!("boundary {id} has a status this build does not know"),
+        why: format!("boundary {id} has the unknown status `{name}`"),
     })?;
     // An unbracketed boundary's [lo, hi] holds no threshold: both ends fell in one class.
     let interval = if status == Status::Unbracketed {

@@ -1006,6 +1006,31 @@ fn the_boundary_row_counts_the_probes_of_the_round_it_is_running() {
     }
 }
 
+/// A boundary whose stored status a newer build wrote is read with that status's name: the
+/// figures print it, and a claim's evidence refuses it by name.
+#[test]
+fn a_status_this_build_does_not_know_is_read_by_its_stored_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = refine::refine_file(&write(dir.path(), "onset.toml", ONSET)).unwrap();
+    let db = dir.path().join("r.db");
+    let toy = Threshold::new(13.7, 0.0);
+    run_refine(&db, &r, &toy, 1);
+    let handle = Db::open(&db).unwrap();
+    // This build's schema allows only the statuses it knows; a newer one's would allow more.
+    handle
+        .conn()
+        .execute_batch(
+            "PRAGMA ignore_check_constraints = ON;
+             UPDATE boundaries SET status = 'reconsidered';
+             PRAGMA ignore_check_constraints = OFF;",
+        )
+        .unwrap();
+    let rows = refine::store::latest_boundaries(&handle).unwrap();
+    assert_eq!(rows[0].status, Err("reconsidered".to_string()));
+    let err = sweep::reproduce::evidence::boundary(&handle, &r, 0).unwrap_err();
+    assert!(err.to_string().contains("`reconsidered`"), "{err}");
+}
+
 #[test]
 fn a_version_1_database_is_migrated_to_hold_boundaries() {
     let dir = tempfile::tempdir().unwrap();

@@ -314,6 +314,18 @@ fn fit_elements(fit: &Fit, n: f64) -> f64 {
 /// The probability that a normal deviate lies within 2 standard deviations, erf(sqrt(2)).
 pub const TWO_SIGMA: f64 = 0.954_499_736_103_641_6;
 
+/// `series` centred and scaled to unit variance, so that the likelihood's sums are of order
+/// one, with the scale (the standard deviation); None for a constant series.
+fn standardised(series: &[f64]) -> Option<(f64, Vec<f64>)> {
+    let n = series.len() as f64;
+    let mean = series.iter().sum::<f64>() / n;
+    let scale = (series.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt();
+    if !(scale > 0.0) {
+        return None;
+    }
+    Some((scale, series.iter().map(|v| (v - mean) / scale).collect()))
+}
+
 /// The model's standard error of the mean of `series`; None for fewer than [`MIN_ELEMENTS`]
 /// elements, non-finite values or a constant series.
 pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
@@ -322,13 +334,7 @@ pub fn correlated_mean_error(series: &[f64]) -> Option<CorrelatedError> {
         return None;
     }
     let nf = n as f64;
-    // Centre and scale first, so that the likelihood's sums are of order one.
-    let mean = series.iter().sum::<f64>() / nf;
-    let scale = (series.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / nf).sqrt();
-    if !(scale > 0.0) {
-        return None;
-    }
-    let x: Vec<f64> = series.iter().map(|v| (v - mean) / scale).collect();
+    let (scale, x) = standardised(series)?;
     let (ll_white, s2_white) = restricted_likelihood(&x, 0.0, 0.0, 1.0)?;
     let search = Search {
         x: &x,
@@ -856,9 +862,7 @@ mod tests {
     /// elements.
     fn posterior_quantile_error(series: &[f64], q: f64) -> f64 {
         let nf = series.len() as f64;
-        let mean = series.iter().sum::<f64>() / nf;
-        let scale = (series.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / nf).sqrt();
-        let x: Vec<f64> = series.iter().map(|v| (v - mean) / scale).collect();
+        let (scale, x) = standardised(series).unwrap();
         let search = Search {
             x: &x,
             ln_tau: (TAU_MIN.ln(), (8.0 * nf).ln()),

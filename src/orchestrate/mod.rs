@@ -9,7 +9,7 @@ mod engine;
 mod job;
 mod runner;
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -189,7 +189,7 @@ struct Shared<'a> {
     /// The count of `ended` at `more`'s last call; held while it plans.
     replenished_at: Mutex<Option<usize>>,
     /// The jobs the monitor has heard of (pending at the start, or added since).
-    known: Mutex<std::collections::HashSet<i64>>,
+    known: Mutex<HashSet<i64>>,
 }
 
 /// Runs the pending jobs of `db` until none is runnable, `cancel` is set, or an error stops the
@@ -218,7 +218,10 @@ pub fn run_pending_with(
 ) -> anyhow::Result<RunStats> {
     // The first jobs `more` has (a refinement's first round), planned before anything runs.
     let planned = match more {
-        Some(m) => m.replenish(db)?,
+        Some(m) => {
+            let mut known = db.pending_workload()?.iter().map(|j| j.0).collect();
+            plan_more(m, db, &mut known)?.0
+        }
         None => 0,
     };
     let todo = db.pending_workload()?;
@@ -436,19 +439,37 @@ fn replenish(
     let ended = shared.ended.load(Ordering::SeqCst);
     if *at != Some(ended) {
         *at = Some(ended);
-        let n = more.replenish(db)?;
-        if n > 0 {
-            let mut known = shared.known.lock().unwrap();
-            let new: Vec<_> = db
-                .pending_workload()?
-                .into_iter()
-                .filter(|j| known.insert(j.0))
-                .collect();
+        let (n, new) = plan_more(more, db, &mut shared.known.lock().unwrap())?;
+        if !new.is_empty() {
             shared.monitor.added(&workload(&new));
         }
         shared.planned.fetch_add(n, Ordering::SeqCst);
     }
     Ok(shared.planned.load(Ordering::SeqCst) != planned_before)
+}
+
+/// Asks `more` for jobs until it plans some that are pending and not `known`, or plans
+/// nothing: the jobs it plans may have run already (the same jobs planned earlier, by a sweep or
+/// by an earlier version of a refine file), and then no job ends to ask it again. Returns the
+/// jobs planned and the new pending ones, which join `known`.
+fn plan_more(
+    more: &dyn Replenish,
+    db: &mut Db,
+    known: &mut HashSet<i64>,
+) -> anyhow::Result<(usize, Vec<(i64, f64, Option<f64>)>)> {
+    let mut planned = 0;
+    loop {
+        let n = more.replenish(db)?;
+        planned += n;
+        let new: Vec<_> = db
+            .pending_workload()?
+            .into_iter()
+            .filter(|j| known.insert(j.0))
+            .collect();
+        if n == 0 || !new.is_empty() {
+            return Ok((planned, new));
+        }
+    }
 }
 
 /// Run -> store for one claimed job, through the one job loop (`job::run_job`). Errors

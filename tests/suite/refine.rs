@@ -1343,21 +1343,19 @@ fn walkdir(dir: &Path) -> Vec<String> {
 /// its tolerance).
 #[test]
 fn shipped_refine_files_validate() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/refine");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
     let mut checked = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let path = entry.unwrap().path();
-        let text = std::fs::read_to_string(&path).unwrap();
-        if text.contains("\n[refine]") {
-            refine::refine_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            checked += 1;
+    for dir in [root.join("refine"), root.join("studies")] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let text = std::fs::read_to_string(&path).unwrap();
+            if text.contains("\n[refine]") {
+                refine::refine_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                checked += 1;
+            }
         }
     }
-    assert!(
-        checked >= 5,
-        "only {checked} refine files in {}",
-        dir.display()
-    );
+    assert!(checked >= 6, "only {checked} refine files under {}", root.display());
 }
 
 #[test]
@@ -1459,4 +1457,39 @@ fn a_refinements_probes_are_claimed_before_a_sweeps_older_jobs() {
     }
     let job = d.claim("test:1", Duration::from_secs(60)).unwrap().unwrap();
     assert_eq!(job.id, 1, "then the sweep's jobs, in order");
+}
+
+/// A refinement whose probes all ran already, under an earlier version of its file (an edit
+/// that moves no probe, here of `max_jobs`, registers a new refinement with the same jobs), ends
+/// where the earlier one ended and runs nothing: each round's probes are found done and the
+/// next round is planned at once, though no job ends to ask for it.
+#[test]
+fn a_refinement_whose_probes_ran_already_ends_without_running_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("r.db");
+    let a = refine::refine_file(&write(dir.path(), "a.toml", ONSET)).unwrap();
+    let first = run_refine(&db, &a, &Threshold::new(13.7, 0.0), 2);
+    let edited = ONSET.replace("max_jobs = 30", "max_jobs = 31");
+    let b = refine::refine_file(&write(dir.path(), "a.toml", &edited)).unwrap();
+    let toy = Threshold::new(13.7, 0.0);
+    let cancel = AtomicBool::new(false);
+    let (stats, reports) = refine::drive_all(
+        &mut Db::open(&db).unwrap(),
+        &[&b],
+        &toy,
+        &opts(2),
+        &cancel,
+        &LogMonitor,
+    )
+    .unwrap();
+    assert_eq!(toy.runs.load(Ordering::SeqCst), 0);
+    assert_eq!(stats.done, 0);
+    let (was, now) = (&first.boundaries[0], &reports[0].boundaries[0]);
+    assert!(!reports[0].stalled, "{:?}", now.assessment);
+    assert_eq!(now.assessment.status, Status::Located);
+    assert_eq!(
+        (now.assessment.lo, now.assessment.hi, now.jobs),
+        (was.assessment.lo, was.assessment.hi, was.jobs)
+    );
+    assert!(reports[0].rounds >= 2, "rounds: {}", reports[0].rounds);
 }

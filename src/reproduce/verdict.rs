@@ -1171,6 +1171,25 @@ mod tests {
         assert_eq!(trend(&open, Trend::NonMonotone), Verdict::Agrees);
     }
 
+    /// An unknown point (a boundary with a bracket only, [None, None]) leaves standing only a
+    /// verdict that no value of it could overturn: a peak elsewhere, a fall, two disjoint
+    /// intervals.
+    #[test]
+    fn an_unknown_point_leaves_only_the_verdicts_it_cannot_overturn() {
+        let i = |a: f64, b: f64| [Some(a), Some(b)];
+        let unknown = [None, None];
+        let peak = [unknown, i(1.0, 2.0), i(5.0, 6.0), i(2.0, 3.0)];
+        assert_eq!(trend(&peak, Trend::NonMonotone), Verdict::Agrees);
+        assert_eq!(trend(&peak, Trend::Increasing), Verdict::Disagrees);
+        let rising = [unknown, i(1.0, 2.0), i(2.0, 3.0), i(5.0, 6.0)];
+        assert_eq!(trend(&rising, Trend::Increasing), Verdict::Undecided);
+        assert_eq!(trend(&rising, Trend::NonMonotone), Verdict::Undecided);
+        assert_eq!(trend(&rising, Trend::Decreasing), Verdict::Disagrees);
+        assert_eq!(changes(&rising, 0.01), Verdict::Agrees);
+        let flat = [unknown, [Some(0.500), Some(0.505)], [Some(0.502), Some(0.508)]];
+        assert_eq!(changes(&flat, 0.01), Verdict::Undecided);
+    }
+
     #[test]
     fn a_bracket_alone_leaves_a_boundary_undecided() {
         let b = BoundaryInterval::Bracket([10.0, 12.0]);

@@ -9,7 +9,8 @@ use crate::plan::Plan;
 use crate::reproduce::evidence::BoundaryInterval;
 use crate::reproduce::expect::Expect;
 use crate::reproduce::lookup::read_refine;
-use crate::reproduce::verdict::{self, Verdict};
+use crate::plot::ticks::format_significant;
+use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -68,8 +69,8 @@ impl Kind for BoundaryTrend {
             Ok(r) => r,
             Err(not_run) => return Ok(not_run),
         };
+        // (value along the axis, the interval shown, the interval the verdict uses)
         let mut seq = Vec::new();
-        let mut bracket_only = false;
         let mut evaluated = true;
         for (i, b) in r.boundaries.iter().enumerate() {
             if b.edge.name() != self.edge {
@@ -80,30 +81,45 @@ impl Kind for BoundaryTrend {
             };
             let ev = cx.records.boundary(r, i)?;
             evaluated &= ev.settled();
-            let iv = match ev.interval {
-                BoundaryInterval::Ensemble { ci, .. } => [Some(ci[0]), Some(ci[1])],
-                // The open side unbounded: a trend rests on the closed side alone.
-                BoundaryInterval::Bound { ci, .. } => ci,
-                BoundaryInterval::Bracket([lo, hi]) => {
-                    bracket_only = true;
-                    [Some(lo), Some(hi)]
+            let (shown, used) = match ev.interval {
+                BoundaryInterval::Ensemble { ci, .. } => {
+                    let iv = [Some(ci[0]), Some(ci[1])];
+                    (iv, iv)
                 }
-                BoundaryInterval::None => [None, None],
+                // The open side unbounded: a trend rests on the closed side alone.
+                BoundaryInterval::Bound { ci, .. } => (ci, ci),
+                // A bracket is no interval of the threshold: the point is unknown, and only
+                // a verdict that no value of it could overturn stands (`verdict::trend`).
+                BoundaryInterval::Bracket([lo, hi]) => ([Some(lo), Some(hi)], [None, None]),
+                BoundaryInterval::None => ([None, None], [None, None]),
             };
-            seq.push((x, iv));
+            seq.push((x, shown, used, matches!(ev.interval, BoundaryInterval::Bracket(_))));
         }
         seq.sort_by(|a, b| a.0.total_cmp(&b.0));
         let what = format!("threshold against {}", self.along);
-        let intervals: Vec<_> = seq.iter().map(|s| s.1).collect();
+        let intervals: Vec<_> = seq.iter().map(|s| s.2).collect();
         let v = match expect {
             Expect::Trend(t) => verdict::trend(&intervals, *t),
             Expect::Changes(span) => verdict::changes(&intervals, *span),
             _ => unreachable!("accepted above"),
         };
-        let mut o = verdict::sequence_outcome(&seq, v, &what);
-        if bracket_only {
-            o.verdict = Verdict::Undecided;
-            o.note = Some("bracket only".into());
+        let shown: Vec<_> = seq.iter().map(|s| (s.0, s.1)).collect();
+        let mut o = verdict::sequence_outcome(&shown, v, &what);
+        let bracketed: Vec<String> = seq
+            .iter()
+            .filter(|s| s.3)
+            .map(|s| format_significant(s.0, 3))
+            .collect();
+        if !bracketed.is_empty() {
+            let unused = format!(
+                "bracket only at {} = {}, not used",
+                self.along,
+                bracketed.join(", ")
+            );
+            o.note = Some(match o.note {
+                Some(n) => format!("{unused}; {n}"),
+                None => unused,
+            });
         }
         Ok((o, evaluated))
     }

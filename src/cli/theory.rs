@@ -62,6 +62,11 @@ pub struct ModelArgs {
     /// (docs/THEORY.md, "The energy budget"). Only with `--transport enskog`.
     #[arg(long, value_name = "FACTOR", default_value_t = 1.0)]
     pub heat_flux_factor: f64,
+    /// The vibrating plate's injection: `expansion`, to second order in A omega over the gas's
+    /// thermal speed; `exact`, the collision integral over the Maxwellian and the plate's phase
+    /// (docs/THEORY.md, "The vibrating base"). Used by `--base flux` and by `--terms`.
+    #[arg(long, value_enum, default_value_t = PlateArg::Expansion)]
+    pub plate: PlateArg,
     /// Discretisation of the height.
     #[arg(long, value_enum, default_value_t = MethodArg::Chebyshev)]
     pub method: MethodArg,
@@ -85,6 +90,23 @@ pub enum BaseArg {
 pub enum TransportArg {
     Dilute,
     Enskog,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PlateArg {
+    Expansion,
+    Exact,
+}
+
+impl PlateArg {
+    /// The plate of disk-plate restitution `e` with this injection.
+    fn plate(self, e: f64) -> crate::theory::Plate {
+        let plate = crate::theory::Plate::new(e);
+        match self {
+            PlateArg::Expansion => plate,
+            PlateArg::Exact => plate.exact(),
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -273,6 +295,15 @@ fn layer_of(
             Transport::Dilute => bail!("--heat-flux-factor applies to `--transport enskog` only"),
         }
     }
+    if model.plate == PlateArg::Exact {
+        let Some(plate) = layer.plate else {
+            bail!(
+                "--plate exact needs a vibrating base (`base.kind = \"vibrating\"`) in `{}`",
+                path.display()
+            );
+        };
+        layer.plate = Some(model.plate.plate(plate.restitution));
+    }
     Ok(layer)
 }
 
@@ -384,6 +415,7 @@ fn print_terms(
     report: &Path,
     md: &[RowAverage],
     enskog: bool,
+    plate: PlateArg,
     format: Format,
 ) -> anyhow::Result<ExitCode> {
     use crate::engine::{Floor, Vertical};
@@ -413,7 +445,7 @@ fn print_terms(
         mass: sc.species[0].mass,
         restitution: sc.restitution[0],
         a_omega: amplitude * omega,
-        plate: crate::theory::Plate::new(restitution),
+        plate: plate.plate(restitution),
         enskog,
     };
     let budget = report_budget(report)?;
@@ -477,7 +509,7 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
             bail!("--heat-flux-factor changes the threshold's model; `--terms` prints Enskog's own terms");
         }
         let enskog = models[0].1 == TransportModel::Enskog;
-        return print_terms(&scene, &args.scene, report, md, enskog, args.format);
+        return print_terms(&scene, &args.scene, report, md, enskog, args.model.plate, args.format);
     }
     let layer = layer_of(&scene, &args.scene, models[0], &args.model)?;
     let opts = args.model.options(1e4)?;

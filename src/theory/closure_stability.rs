@@ -11,12 +11,13 @@
 //! flux perturbation q1 = -K [a T1' + b nu1' + (a_n T' + b_n nu') nu1 + (a_t T' + b_t nu') T1]
 //! and loss1 = loss_n nu1 + loss_t T1. Walls: w = 0, U' = 0; q1 = 0 at the lid; at the base
 //! T1 = 0 (a thermal wall) or q1 = j_n nu1 + j_t T1, the perturbed injection of the plate
-//! j = nu_w theta^(1/2) (c - W theta), c = C(e) m <V^2> / T_base.
+//! j = nu_w theta^(1/2) (c - W theta), c = C(e) m <V^2> / T_base (with the expansion; exact:
+//! nu_w theta^(3/2) j(tau theta), `super::plate`).
 
 use nalgebra::{Complex, DMatrix, DVector};
 
 use super::base::BaseState;
-use super::plate::Plate;
+use super::plate::{Injection, Plate};
 use super::TheoryError;
 
 /// What the base imposes on the gas, in the scaled units of the base state.
@@ -24,23 +25,40 @@ use super::TheoryError;
 pub enum BaseCondition {
     /// theta = 1 at z = 0: a wall at the base temperature.
     Temperature,
-    /// The plate's energy flux: `gain` = C(e) m <V^2> / T_base, `plate` its constants.
-    Flux { gain: f64, plate: Plate },
+    /// The plate's energy flux under a floor at `tau` = T_base / T_ref, T_ref = m (A omega)^2 / 2.
+    Flux { tau: f64, plate: Plate },
 }
 
 impl BaseCondition {
-    /// Scaled injection j(nu, theta) and its partial derivatives (zero for a thermal wall).
+    /// Scaled injection j(nu, theta) and its partial derivatives (zero for a thermal wall):
+    /// nu_w theta^(3/2) j(tau theta) with the plate's j (`Plate::scaled`); with the expansion
+    /// nu_w theta^(1/2) (c - W theta), c = C(e) / tau.
     pub fn injection(&self, wall: f64, wall_n: f64, theta: f64) -> (f64, f64, f64) {
         match *self {
             BaseCondition::Temperature => (0.0, 0.0, 0.0),
-            BaseCondition::Flux { gain, plate } => {
+            BaseCondition::Flux { tau, plate } => {
                 let st = theta.sqrt();
-                let bracket = gain - plate.loss * theta;
-                (
-                    wall * st * bracket,
-                    wall_n * st * bracket,
-                    wall * (gain / (2.0 * st) - 1.5 * plate.loss * st),
-                )
+                match plate.injection {
+                    Injection::Expansion => {
+                        let gain = plate.gain / tau;
+                        let bracket = gain - plate.loss * theta;
+                        (
+                            wall * st * bracket,
+                            wall_n * st * bracket,
+                            wall * (gain / (2.0 * st) - 1.5 * plate.loss * st),
+                        )
+                    }
+                    Injection::Exact => {
+                        // d/dtheta of theta^(3/2) j(tau theta) = theta^(1/2) (3/2 j + tau' j'),
+                        // tau' = tau theta.
+                        let (j, dj) = plate.scaled(tau * theta);
+                        (
+                            wall * st * theta * j,
+                            wall_n * st * theta * j,
+                            wall * st * (1.5 * j + dj),
+                        )
+                    }
+                }
             }
         }
     }
@@ -198,7 +216,7 @@ mod tests {
     }
 
     /// An elastic Enskog layer is stable, on a thermal wall and on an adiabatic one (the flux
-    /// condition of an elastic plate at rest, gain 0).
+    /// condition of an elastic plate at rest, either injection).
     #[test]
     fn elastic_enskog_layer_is_stable() {
         let tr = Transport::Enskog {
@@ -207,11 +225,15 @@ mod tests {
             heat_flux: 1.0,
         };
         let b = closure_base::solve(tr, 0.5, 0.0, 1.0, Method::Chebyshev, 32).unwrap();
-        let flux = BaseCondition::Flux {
-            gain: 0.0,
-            plate: Plate::new(1.0),
+        let at_rest = |plate| BaseCondition::Flux {
+            tau: f64::INFINITY,
+            plate,
         };
-        for bc in [BaseCondition::Temperature, flux] {
+        for bc in [
+            BaseCondition::Temperature,
+            at_rest(Plate::new(1.0)),
+            at_rest(Plate::new(1.0).exact()),
+        ] {
             let ev = growth_rates(&b, 0.071, std::f64::consts::PI, bc).unwrap();
             assert!(ev[0].re < 1e-9, "{bc:?}: {}", ev[0]);
         }

@@ -5,7 +5,7 @@
 //! depends on F = m g L_z / T_b (and R, K, the closure) only. With T_ref = m (A omega)^2 / 2,
 //! tau = T_b / T_ref and F = F_r / tau, the balance at the base reads (scaled by
 //! <n> T_b^(3/2) / m^(1/2))
-//!   K D(F_r / tau) = nu_w(0) (C(e) / tau - W(e)),
+//!   K D(F_r / tau) = nu_w(0) j(tau),   j(tau) = C(e) / tau - W(e) to second order (`Plate::scaled`),
 //! D the layer's loss per K (`BaseState::dissipation_rate`, equal to the conducted flux through
 //! the base) and nu_w(0) the contact density at the plate. Solved for ln tau by a fixed-point
 //! start and the secant method; no parameter is fitted.
@@ -64,16 +64,16 @@ impl FluxProblem {
         self.transport.local(s.density[0], s.temperature[0]).wall
     }
 
-    /// tau implied by the balance for the state at tau: C nu_w / (K D + W nu_w).
+    /// tau implied by the balance for the state at tau: the plate's j(tau) = K D / nu_w (with
+    /// the expansion, C nu_w / (K D + W nu_w)); NaN where no tau gives it.
     fn implied(&self, s: &BaseState) -> f64 {
-        let w = self.wall(s);
-        self.plate.gain * w / (self.knudsen * s.dissipation_rate() + self.plate.loss * w)
+        let target = self.knudsen * s.dissipation_rate() / self.wall(s);
+        self.plate.tau_for(target).unwrap_or(f64::NAN)
     }
 
     /// The injection minus the loss, both scaled as in the module's balance.
     pub fn imbalance(&self, tau: f64, s: &BaseState) -> f64 {
-        self.wall(s) * (self.plate.gain / tau - self.plate.loss)
-            - self.knudsen * s.dissipation_rate()
+        self.wall(s) * self.plate.scaled(tau).0 - self.knudsen * s.dissipation_rate()
     }
 
     /// Solves the balance for tau, to 1e-12 in ln tau.
@@ -157,23 +157,28 @@ mod tests {
                 heat_flux: 1.0,
             },
         ] {
-            let p = problem(tr);
-            let fl = p.solve(Resolution::default()).unwrap();
-            let s = &fl.state;
-            let w = p.transport.local(s.density[0], 1.0).wall;
-            let injected = w * (p.plate.gain / fl.tau - p.plate.loss);
-            let conducted = p.knudsen * s.base_heat_flux();
-            let lost = p.knudsen * s.dissipation_rate();
-            assert!(
-                (injected - lost).abs() < 1e-10 * lost,
-                "{tr:?}: {injected} vs {lost}"
-            );
-            assert!(
-                (conducted - lost).abs() < 1e-8 * lost,
-                "{tr:?}: {conducted} vs {lost}"
-            );
-            // The floor is far hotter than m (A omega)^2 / 2 in this nearly elastic layer.
-            assert!(fl.tau > 10.0, "tau = {}", fl.tau);
+            for plate in [Plate::new(1.0), Plate::new(0.8).exact()] {
+                let p = FluxProblem {
+                    plate,
+                    ..problem(tr)
+                };
+                let fl = p.solve(Resolution::default()).unwrap();
+                let s = &fl.state;
+                let w = p.transport.local(s.density[0], 1.0).wall;
+                let injected = w * p.plate.scaled(fl.tau).0;
+                let conducted = p.knudsen * s.base_heat_flux();
+                let lost = p.knudsen * s.dissipation_rate();
+                assert!(
+                    (injected - lost).abs() < 1e-10 * lost,
+                    "{tr:?} {plate:?}: {injected} vs {lost}"
+                );
+                assert!(
+                    (conducted - lost).abs() < 1e-8 * lost,
+                    "{tr:?} {plate:?}: {conducted} vs {lost}"
+                );
+                // The floor is far hotter than m (A omega)^2 / 2 in this nearly elastic layer.
+                assert!(fl.tau > 2.0, "tau = {}", fl.tau);
+            }
         }
     }
 

@@ -418,10 +418,7 @@ impl Layer {
             BaseModel::Flux => {
                 let fl = self.floor_at(r, res)?;
                 let plate = self.plate.ok_or(TheoryError::FluxNeedsPlate)?;
-                let bc = BaseCondition::Flux {
-                    gain: plate.gain / fl.tau,
-                    plate,
-                };
+                let bc = BaseCondition::Flux { tau: fl.tau, plate };
                 (fl.state, bc, self.t0 * fl.tau)
             }
             _ => (self.state_at(r, res)?, BaseCondition::Temperature, self.t0),

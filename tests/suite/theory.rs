@@ -118,6 +118,42 @@ fn a_larger_heat_flux_raises_the_threshold_and_the_flag_names_its_misuse() {
     }
 }
 
+/// The plate's exact injection: the flux base's threshold moves by a few per cent from the
+/// expansion's (the floor gets less than the expansion gives it at onset's (A omega)^2 / (T / m)
+/// of a few tenths), and the flag refuses a scene without a vibrating base, naming itself.
+#[test]
+fn the_exact_plate_moves_the_threshold_a_little_and_names_its_misuse() {
+    let r_c = |plate: &str| {
+        let (ok, out, err) = theory(&[
+            "threshold",
+            "sweeps/scenes/no-roll.toml",
+            "--base",
+            "flux",
+            "--transport",
+            "enskog",
+            "--plate",
+            plate,
+            "--json",
+            "--no-check",
+        ]);
+        assert!(ok, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v[0]["r_c"].as_f64().unwrap()
+    };
+    let (expansion, exact) = (r_c("expansion"), r_c("exact"));
+    let shift = exact / expansion - 1.0;
+    assert!(shift != 0.0 && shift.abs() < 0.1, "{expansion} -> {exact}");
+    let dir = tempfile::tempdir().unwrap();
+    let thermal = scene_with(dir.path(), "thermal.toml", |t| {
+        t.replace(
+            "kind = \"vibrating\"\namplitude = 0.5\nomega = 50.0",
+            "kind = \"thermal\"\ntemperature = 625.0",
+        )
+    });
+    let (ok, _, err) = theory(&["threshold", &thermal, "--plate", "exact"]);
+    assert!(!ok && err.contains("--plate exact") && err.contains("thermal.toml"), "{err}");
+}
+
 /// A refine file stands for one scene per boundary: its `across` values of F_r, in order.
 #[test]
 fn threshold_of_a_refine_file_gives_one_row_per_boundary() {

@@ -215,6 +215,35 @@ mod tests {
         }
     }
 
+    /// The flux condition's derivative in theta is the finite difference of its value, for
+    /// either injection, and its derivative in nu is wall_n / wall times the value; far from
+    /// the plate's speed (large tau) the two injections agree.
+    #[test]
+    fn the_flux_condition_differentiates_its_injection() {
+        let (wall, wall_n) = (0.3, 0.7);
+        for e in [1.0, 0.8] {
+            for tau in [0.5, 3.0, 40.0] {
+                for plate in [Plate::new(e), Plate::new(e).exact()] {
+                    let bc = BaseCondition::Flux { tau, plate };
+                    for theta in [0.6, 1.0, 1.7] {
+                        let (j, j_n, j_t) = bc.injection(wall, wall_n, theta);
+                        let h = 1e-6 * theta;
+                        let fd = (bc.injection(wall, wall_n, theta + h).0
+                            - bc.injection(wall, wall_n, theta - h).0)
+                            / (2.0 * h);
+                        assert!((j_t - fd).abs() < 1e-6 * fd.abs().max(1e-3), "{plate:?} {tau} {theta}");
+                        assert!((j_n - j * wall_n / wall).abs() < 1e-12 * j.abs().max(1.0));
+                    }
+                }
+                if tau == 40.0 {
+                    let value = |p: Plate| BaseCondition::Flux { tau, plate: p }.injection(wall, wall_n, 1.0).0;
+                    let (a, b) = (value(Plate::new(e)), value(Plate::new(e).exact()));
+                    assert!((a - b).abs() < 0.05 * a.abs(), "e={e}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
     /// An elastic Enskog layer is stable, on a thermal wall and on an adiabatic one (the flux
     /// condition of an elastic plate at rest, either injection).
     #[test]

@@ -509,7 +509,15 @@ fn base(args: BaseArgs) -> anyhow::Result<ExitCode> {
             bail!("--heat-flux-factor changes the threshold's model; `--terms` prints Enskog's own terms");
         }
         let enskog = models[0].1 == TransportModel::Enskog;
-        return print_terms(&scene, &args.scene, report, md, enskog, args.model.plate, args.format);
+        return print_terms(
+            &scene,
+            &args.scene,
+            report,
+            md,
+            enskog,
+            args.model.plate,
+            args.format,
+        );
     }
     let layer = layer_of(&scene, &args.scene, models[0], &args.model)?;
     let opts = args.model.options(1e4)?;

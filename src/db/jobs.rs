@@ -15,6 +15,9 @@ use crate::config::SceneFile;
 use crate::engine::{Floor, Lateral, RestitutionLaw, Vertical};
 use crate::plan::{Plan, PlannedJob};
 
+/// A pending job's workload: (id, t_end, simulated time of its checkpoint if it has one).
+pub type PendingJob = (i64, f64, Option<f64>);
+
 /// What `insert_plan` did.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct InsertReport {
@@ -839,8 +842,8 @@ impl Db {
         Ok(report)
     }
 
-    /// The pending jobs: (id, t_end, simulated time of its checkpoint if it has one).
-    pub fn pending_workload(&self) -> Result<Vec<(i64, f64, Option<f64>)>, DbError> {
+    /// The pending jobs' workloads.
+    pub fn pending_workload(&self) -> Result<Vec<PendingJob>, DbError> {
         let e = |e| self.err(e);
         let mut st = self
             .conn

@@ -18,7 +18,9 @@ use rusqlite::{Connection, ErrorCode, OpenFlags};
 use thiserror::Error;
 
 pub use job_status::{JobStatus, UnknownStatus};
-pub use jobs::{Claimed, Finished, InsertReport, ReclaimReport, ResultFields, StartBlob};
+pub use jobs::{
+    Claimed, Finished, InsertReport, PendingJob, ReclaimReport, ResultFields, StartBlob,
+};
 pub use query::{FailedJob, Outstanding, PointRow, RunningJob, Status, SweepCounts, Table};
 pub use states::INLINE_LIMIT;
 

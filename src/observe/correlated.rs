@@ -902,7 +902,7 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "prints the coverage of the posterior-quantile interval beside the t-interval, ~2 min"]
+    #[ignore = "prints the coverage of the posterior-quantile intervals beside the t-interval, ~5 min"]
     fn explore_posterior_quantile() {
         // Windows of 128 and 256 elements, as Phi's per-block series has (128-256 blocks), and
         // 2-100 integrated times: each truth's decay is set from the window.
@@ -919,16 +919,25 @@ mod tests {
                     let (phi1, phi2) = ar2_coefficients((-1.0 / tau).exp(), r2);
                     let exact =
                         ((1.0 - f) * ar2_mean_variance(n, phi1, phi2) + f / n as f64).sqrt();
-                    let mut inside = [0usize; 3];
+                    let mut inside = [0usize; 4];
                     let mut ratios: Vec<Vec<f64>> =
-                        (0..3).map(|_| Vec::with_capacity(reps)).collect();
+                        (0..4).map(|_| Vec::with_capacity(reps)).collect();
                     for _ in 0..reps {
                         let x = ar2_white(&mut rng, n, tau, r2, f);
                         let mean = x.iter().sum::<f64>() / n as f64;
+                        let fit = correlated_mean_error(&x).unwrap();
+                        let q7 = posterior_quantile_error(&x, 0.7);
+                        // The wider of the two only where the fit's own window is short.
+                        let short = fit.tau_int > n as f64 / 20.0;
                         let errors = [
-                            correlated_mean_error(&x).unwrap().std_err,
+                            fit.std_err,
                             posterior_quantile_error(&x, 0.6),
-                            posterior_quantile_error(&x, 0.7),
+                            q7,
+                            if short {
+                                fit.std_err.max(q7)
+                            } else {
+                                fit.std_err
+                            },
                         ];
                         for (k, e) in errors.iter().enumerate() {
                             inside[k] += (mean.abs() <= 2.0 * e) as usize;
@@ -936,7 +945,8 @@ mod tests {
                         }
                     }
                     let mut line = format!("n = {n}, {name}, {windows} integrated times:");
-                    for (k, label) in ["t", "q = 0.6", "q = 0.7"].iter().enumerate() {
+                    let labels = ["t", "q = 0.6", "q = 0.7", "q = 0.7 where tau_int > n / 20"];
+                    for (k, label) in labels.iter().enumerate() {
                         ratios[k].sort_by(f64::total_cmp);
                         line += &format!(
                             " {label} {:.3} (median error / exact {:.2})",

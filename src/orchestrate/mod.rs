@@ -21,7 +21,7 @@ pub use engine::EngineRunner;
 pub use job::{run_job, JobRun, JobStore, StartError};
 pub use runner::{execute_job, Hooks, JobOutcome, JobStart, Progress, Runner};
 
-use crate::db::{Claimed, Db, DbError, Finished, StartBlob};
+use crate::db::{Claimed, Db, DbError, Finished, PendingJob, StartBlob};
 
 /// How `run_pending` runs.
 #[derive(Clone, Debug)]
@@ -271,7 +271,7 @@ pub fn run_pending_with(
 }
 
 /// The workload of pending jobs (id, t_end, the checkpoint's time).
-fn workload(todo: &[(i64, f64, Option<f64>)]) -> Workload {
+fn workload(todo: &[PendingJob]) -> Workload {
     Workload {
         jobs: todo.len() as u64,
         sim_time: todo
@@ -456,7 +456,7 @@ fn plan_more(
     more: &dyn Replenish,
     db: &mut Db,
     known: &mut HashSet<i64>,
-) -> anyhow::Result<(usize, Vec<(i64, f64, Option<f64>)>)> {
+) -> anyhow::Result<(usize, Vec<PendingJob>)> {
     let mut planned = 0;
     loop {
         let n = more.replenish(db)?;

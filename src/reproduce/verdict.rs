@@ -1186,7 +1186,11 @@ mod tests {
         assert_eq!(trend(&rising, Trend::NonMonotone), Verdict::Undecided);
         assert_eq!(trend(&rising, Trend::Decreasing), Verdict::Disagrees);
         assert_eq!(changes(&rising, 0.01), Verdict::Agrees);
-        let flat = [unknown, [Some(0.500), Some(0.505)], [Some(0.502), Some(0.508)]];
+        let flat = [
+            unknown,
+            [Some(0.500), Some(0.505)],
+            [Some(0.502), Some(0.508)],
+        ];
         assert_eq!(changes(&flat, 0.01), Verdict::Undecided);
     }
 

@@ -231,12 +231,19 @@ mod tests {
                         let fd = (bc.injection(wall, wall_n, theta + h).0
                             - bc.injection(wall, wall_n, theta - h).0)
                             / (2.0 * h);
-                        assert!((j_t - fd).abs() < 1e-6 * fd.abs().max(1e-3), "{plate:?} {tau} {theta}");
+                        assert!(
+                            (j_t - fd).abs() < 1e-6 * fd.abs().max(1e-3),
+                            "{plate:?} {tau} {theta}"
+                        );
                         assert!((j_n - j * wall_n / wall).abs() < 1e-12 * j.abs().max(1.0));
                     }
                 }
                 if tau == 40.0 {
-                    let value = |p: Plate| BaseCondition::Flux { tau, plate: p }.injection(wall, wall_n, 1.0).0;
+                    let value = |p: Plate| {
+                        BaseCondition::Flux { tau, plate: p }
+                            .injection(wall, wall_n, 1.0)
+                            .0
+                    };
                     let (a, b) = (value(Plate::new(e)), value(Plate::new(e).exact()));
                     assert!((a - b).abs() < 0.05 * a.abs(), "e={e}: {a} vs {b}");
                 }

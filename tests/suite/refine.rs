@@ -1355,7 +1355,11 @@ fn shipped_refine_files_validate() {
             }
         }
     }
-    assert!(checked >= 6, "only {checked} refine files under {}", root.display());
+    assert!(
+        checked >= 6,
+        "only {checked} refine files under {}",
+        root.display()
+    );
 }
 
 #[test]

@@ -73,28 +73,31 @@ fn threshold_across_froude_gives_one_row_per_value() {
     );
 }
 
+/// The flux/Enskog threshold of the fig. 2 scene with one more option `flag value`.
+fn flux_enskog_r_c(flag: &str, value: &str) -> f64 {
+    let (ok, out, err) = theory(&[
+        "threshold",
+        "sweeps/scenes/no-roll.toml",
+        "--base",
+        "flux",
+        "--transport",
+        "enskog",
+        flag,
+        value,
+        "--json",
+        "--no-check",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    v[0]["r_c"].as_f64().unwrap()
+}
+
 /// The heat-flux diagnostic: a layer that conducts better is more stable, and the flux base's
 /// threshold grows about in proportion to the factor; the flag refuses the dilute closure and
 /// a factor that is not positive, naming itself.
 #[test]
 fn a_larger_heat_flux_raises_the_threshold_and_the_flag_names_its_misuse() {
-    let r_c = |factor: &str| {
-        let (ok, out, err) = theory(&[
-            "threshold",
-            "sweeps/scenes/no-roll.toml",
-            "--base",
-            "flux",
-            "--transport",
-            "enskog",
-            "--heat-flux-factor",
-            factor,
-            "--json",
-            "--no-check",
-        ]);
-        assert!(ok, "{err}");
-        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        v[0]["r_c"].as_f64().unwrap()
-    };
+    let r_c = |factor: &str| flux_enskog_r_c("--heat-flux-factor", factor);
     let (one, more) = (r_c("1"), r_c("1.1"));
     let ratio = more / one;
     assert!((1.05..1.15).contains(&ratio), "{one} -> {more}");
@@ -123,23 +126,7 @@ fn a_larger_heat_flux_raises_the_threshold_and_the_flag_names_its_misuse() {
 /// of a few tenths), and the flag refuses a scene without a vibrating base, naming itself.
 #[test]
 fn the_exact_plate_moves_the_threshold_a_little_and_names_its_misuse() {
-    let r_c = |plate: &str| {
-        let (ok, out, err) = theory(&[
-            "threshold",
-            "sweeps/scenes/no-roll.toml",
-            "--base",
-            "flux",
-            "--transport",
-            "enskog",
-            "--plate",
-            plate,
-            "--json",
-            "--no-check",
-        ]);
-        assert!(ok, "{err}");
-        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        v[0]["r_c"].as_f64().unwrap()
-    };
+    let r_c = |plate: &str| flux_enskog_r_c("--plate", plate);
     let (expansion, exact) = (r_c("expansion"), r_c("exact"));
     let shift = exact / expansion - 1.0;
     assert!(shift != 0.0 && shift.abs() < 0.1, "{expansion} -> {exact}");
@@ -151,7 +138,10 @@ fn the_exact_plate_moves_the_threshold_a_little_and_names_its_misuse() {
         )
     });
     let (ok, _, err) = theory(&["threshold", &thermal, "--plate", "exact"]);
-    assert!(!ok && err.contains("--plate exact") && err.contains("thermal.toml"), "{err}");
+    assert!(
+        !ok && err.contains("--plate exact") && err.contains("thermal.toml"),
+        "{err}"
+    );
 }
 
 /// A refine file stands for one scene per boundary: its `across` values of F_r, in order.

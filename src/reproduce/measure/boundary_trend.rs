@@ -6,10 +6,10 @@ use serde::{Deserialize, Serialize};
 use super::{mismatch, Context, Evaluated, KeyError, Kind};
 use crate::db::DbError;
 use crate::plan::Plan;
+use crate::plot::ticks::format_significant;
 use crate::reproduce::evidence::BoundaryInterval;
 use crate::reproduce::expect::Expect;
 use crate::reproduce::lookup::read_refine;
-use crate::plot::ticks::format_significant;
 use crate::reproduce::verdict;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -93,7 +93,12 @@ impl Kind for BoundaryTrend {
                 BoundaryInterval::Bracket([lo, hi]) => ([Some(lo), Some(hi)], [None, None]),
                 BoundaryInterval::None => ([None, None], [None, None]),
             };
-            seq.push((x, shown, used, matches!(ev.interval, BoundaryInterval::Bracket(_))));
+            seq.push((
+                x,
+                shown,
+                used,
+                matches!(ev.interval, BoundaryInterval::Bracket(_)),
+            ));
         }
         seq.sort_by(|a, b| a.0.total_cmp(&b.0));
         let what = format!("threshold against {}", self.along);

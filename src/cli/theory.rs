@@ -302,7 +302,7 @@ fn layer_of(
                 path.display()
             );
         };
-        layer.plate = Some(model.plate.plate(plate.restitution));
+        layer.plate = Some(plate.exact());
     }
     Ok(layer)
 }

@@ -17,7 +17,7 @@
 use nalgebra::{Complex, DMatrix, DVector};
 
 use super::base::BaseState;
-use super::plate::{Injection, Plate};
+use super::plate::Plate;
 use super::TheoryError;
 
 /// What the base imposes on the gas, in the scaled units of the base state.
@@ -37,28 +37,15 @@ impl BaseCondition {
         match *self {
             BaseCondition::Temperature => (0.0, 0.0, 0.0),
             BaseCondition::Flux { tau, plate } => {
+                // d/dtheta of theta^(3/2) j(tau theta) = theta^(1/2) (3/2 j + tau' j'),
+                // tau' = tau theta, and `scaled` gives tau' j'.
+                let (j, dj) = plate.scaled(tau * theta);
                 let st = theta.sqrt();
-                match plate.injection {
-                    Injection::Expansion => {
-                        let gain = plate.gain / tau;
-                        let bracket = gain - plate.loss * theta;
-                        (
-                            wall * st * bracket,
-                            wall_n * st * bracket,
-                            wall * (gain / (2.0 * st) - 1.5 * plate.loss * st),
-                        )
-                    }
-                    Injection::Exact => {
-                        // d/dtheta of theta^(3/2) j(tau theta) = theta^(1/2) (3/2 j + tau' j'),
-                        // tau' = tau theta.
-                        let (j, dj) = plate.scaled(tau * theta);
-                        (
-                            wall * st * theta * j,
-                            wall_n * st * theta * j,
-                            wall * st * (1.5 * j + dj),
-                        )
-                    }
-                }
+                (
+                    wall * st * theta * j,
+                    wall_n * st * theta * j,
+                    wall * st * (1.5 * j + dj),
+                )
             }
         }
     }

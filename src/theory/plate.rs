@@ -109,15 +109,8 @@ impl Plate {
     /// J per unit length at contact density `n_w` and temperature `t`, for a plate of
     /// velocity amplitude `a_omega` and disks of mass `m`.
     pub fn injection(&self, n_w: f64, t: f64, a_omega: f64, m: f64) -> f64 {
-        match self.injection {
-            Injection::Expansion => {
-                n_w * (t / m).sqrt() * (self.gain * m * a_omega * a_omega / 2.0 - self.loss * t)
-            }
-            Injection::Exact => {
-                let t_ref = m * a_omega * a_omega / 2.0;
-                n_w * (t / m).sqrt() * t * exact_scaled(self.restitution, t / t_ref).0
-            }
-        }
+        let t_ref = m * a_omega * a_omega / 2.0;
+        n_w * (t / m).sqrt() * t * self.scaled(t / t_ref).0
     }
 }
 
